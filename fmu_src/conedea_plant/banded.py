@@ -1,0 +1,92 @@
+"""Band matrices with three sub- and super-diagonals, the shape of every matrix of the model.
+
+A :class:`Band` wraps the (7, N) LAPACK general band storage ``ab[3 + i - j, j] = A[i, j]`` and
+offers what the model needs: products, solves (LU with pivoting, or Cholesky for symmetric
+positive-definite matrices), a positive-definiteness test and the dense form. Every operation
+costs O(N).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+
+from .kernels import BANDWIDTH, band_matvec
+
+
+class Band:
+    """An N x N matrix with bandwidth 3 in general band storage."""
+
+    __slots__ = ("ab",)
+
+    def __init__(self, ab: np.ndarray):
+        self.ab = np.asarray(ab, dtype=float)
+
+    @property
+    def size(self) -> int:
+        return self.ab.shape[1]
+
+    def __add__(self, other: "Band") -> "Band":
+        return Band(self.ab + other.ab)
+
+    def __sub__(self, other: "Band") -> "Band":
+        return Band(self.ab - other.ab)
+
+    def __mul__(self, factor: float) -> "Band":
+        return Band(self.ab * factor)
+
+    __rmul__ = __mul__
+
+    def __matmul__(self, x: np.ndarray) -> np.ndarray:
+        return band_matvec(self.ab, np.ascontiguousarray(x, dtype=float))
+
+    def toarray(self) -> np.ndarray:
+        N = self.size
+        A = np.zeros((N, N))
+        for d in range(-BANDWIDTH, BANDWIDTH + 1):
+            i = np.arange(max(0, -d), min(N, N - d))
+            A[i, i + d] = self.ab[BANDWIDTH - d, i + d]
+        return A
+
+    @classmethod
+    def from_dense(cls, A: np.ndarray) -> "Band":
+        N = A.shape[0]
+        ab = np.zeros((2 * BANDWIDTH + 1, N))
+        for d in range(-BANDWIDTH, BANDWIDTH + 1):
+            i = np.arange(max(0, -d), min(N, N - d))
+            ab[BANDWIDTH - d, i + d] = A[i, i + d]
+        return cls(ab)
+
+    def submatrix(self, keep: int) -> "Band":
+        """The leading ``keep`` x ``keep`` block (used to hold the last coordinate, z_n, fixed)."""
+        ab = self.ab[:, :keep].copy()
+        for d in range(1, BANDWIDTH + 1):  # sub-diagonal entries of the dropped rows
+            ab[BANDWIDTH + d, max(0, keep - d):keep] = 0.0
+        return Band(ab)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """``A^-1 b`` by banded LU with partial pivoting (LAPACK gbsv)."""
+        return sla.solve_banded((BANDWIDTH, BANDWIDTH), self.ab, b, check_finite=False)
+
+    def cholesky(self) -> "BandCholesky":
+        """Cholesky factor of a symmetric positive-definite band matrix (raises LinAlgError if not)."""
+        return BandCholesky(sla.cholesky_banded(self.ab[: BANDWIDTH + 1], lower=False, check_finite=False))
+
+    def is_positive_definite(self) -> bool:
+        try:
+            self.cholesky()
+        except np.linalg.LinAlgError:
+            return False
+        return True
+
+
+class BandCholesky:
+    """A stored banded Cholesky factor: repeated solves at O(N) each."""
+
+    __slots__ = ("factor",)
+
+    def __init__(self, factor: np.ndarray):
+        self.factor = factor
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return sla.cho_solve_banded((self.factor, False), b, check_finite=False)

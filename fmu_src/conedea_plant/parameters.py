@@ -1,0 +1,256 @@
+"""Parameter sets of the cone DEA loudspeaker: one spec table, TOML data in SI, one frozen object.
+
+A parameter set is a TOML file whose entries are either bare numbers in the SI unit of the spec, or
+tables ``{value = ..., unit = "..."}`` whose unit must be that SI unit (we convert nothing: a file in
+millimetres is refused with the unit it should use). Sections (``[geometry]``, ``[material]``, ...)
+are for the reader only; names are unique across them.
+
+The default set is Table 1 of the paper with the corrections of MODEL_NOTES.md (``rho_e`` =
+1230 kg/m^3, ``l_e`` is Table 1's ``h_e``), plus the air and receptor of the case study.
+
+Validation collects every problem before raising one :class:`~conedea_plant.errors.ParameterError`:
+unknown names (with the closest valid names), missing names, non-finite values, wrong units and
+violated bounds, each naming the quantity, its value and the bound.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+from .errors import ParameterError
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One entry of the spec table: the name, its SI unit, what it is, and its bound."""
+
+    name: str
+    unit: str
+    description: str
+    bound: str  # human-readable bound, used in messages
+    check: Callable[[float], bool]
+    integer: bool = False
+
+
+def _positive(x: float) -> bool:
+    return x > 0.0
+
+
+def _non_negative(x: float) -> bool:
+    return x >= 0.0
+
+
+def _any(x: float) -> bool:
+    return True
+
+
+SPECS: tuple[Spec, ...] = (
+    # geometry
+    Spec("r_i", "m", "radius of the rigid central disc (inner membrane edge)", "0 < r_i < r_o", _positive),
+    Spec("r_o", "m", "radius of the fixed outer frame (outer membrane edge)", "r_o > r_i", _positive),
+    Spec("t0", "m", "membrane thickness in the undeformed (unstretched) state", "t0 > 0", _positive),
+    Spec("lambda_p", "1", "equibiaxial pre-stretch of the flat membrane", "lambda_p >= 1", lambda x: x >= 1.0),
+    Spec("n", "1", "number of concentric membrane elements", "integer n >= 1", lambda x: x >= 1, integer=True),
+    # material (Yeoh hyperelasticity, Eq. 16; Kelvin-Voigt viscosity, Eq. 8; dielectric)
+    Spec("C10", "Pa", "Yeoh constant C10 (initial shear modulus 2*C10)", "2*C10 > 0", _positive),
+    Spec("C20", "Pa", "Yeoh constant C20", "finite", _any),
+    Spec("C30", "Pa", "Yeoh constant C30", "finite", _any),
+    Spec("eta", "Pa*s", "viscous coefficient of the Kelvin-Voigt model", "eta >= 0", _non_negative),
+    Spec("epsilon", "F/m", "permittivity of the elastomer", "epsilon > 0", _positive),
+    Spec("rho_e", "kg/m^3", "equivalent density of membrane and electrodes", "rho_e > 0", _positive),
+    # dynamics of the disc and the biasing spring
+    Spec("M_e", "kg", "mass of the rigid central disc", "M_e > 0", _positive),
+    Spec("k_e", "N/m", "stiffness of the biasing spring", "k_e >= 0", _non_negative),
+    Spec("l_e", "m", "free position of the biasing spring (Table 1: h_e)", "finite", _any),
+    Spec("B_zn", "kg/s", "viscous damping on the disc coordinate z_n", "B_zn >= 0", _non_negative),
+    # air and receptor (Sect. 3.2)
+    Spec("h_r", "m", "distance of the on-axis receptor from the baffle plane", "h_r > 0", _positive),
+    Spec("rho0", "kg/m^3", "density of air", "rho0 > 0", _positive),
+    Spec("c0", "m/s", "speed of sound in air", "c0 > 0", _positive),
+)
+
+SPEC_BY_NAME: dict[str, Spec] = {s.name: s for s in SPECS}
+NAMES: tuple[str, ...] = tuple(s.name for s in SPECS)
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """A validated parameter set of the cone DEA loudspeaker, all values in SI units.
+
+    Build one with :func:`default_parameters`, :func:`load_parameters` or :meth:`replace`; the
+    constructor validates, so an instance is always within bounds.
+    """
+
+    r_i: float
+    r_o: float
+    t0: float
+    lambda_p: float
+    n: int
+    C10: float
+    C20: float
+    C30: float
+    eta: float
+    epsilon: float
+    rho_e: float
+    M_e: float
+    k_e: float
+    l_e: float
+    B_zn: float
+    h_r: float
+    rho0: float
+    c0: float
+
+    def __post_init__(self) -> None:
+        problems = _check_values({f.name: getattr(self, f.name) for f in dataclasses.fields(self)})
+        if problems:
+            raise ParameterError(problems)
+        object.__setattr__(self, "n", int(self.n))
+
+    def replace(self, **changes: Any) -> "Parameters":
+        """A new, validated set with some values changed (names checked, with suggestions)."""
+        _check_names(changes)
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+    @property
+    def membrane_mass(self) -> float:
+        """Mass of the membrane [kg]: rho_e * (t0/lambda_p^2) * pi (r_o^2 - r_i^2)."""
+        return self.rho_e * self.t0 / self.lambda_p**2 * math.pi * (self.r_o**2 - self.r_i**2)
+
+
+def _suggest(name: str) -> str:
+    close = difflib.get_close_matches(name, NAMES, n=3, cutoff=0.5)
+    return f" (did you mean {', '.join(close)}?)" if close else f" (valid names: {', '.join(NAMES)})"
+
+
+def _check_names(values: Mapping[str, Any]) -> None:
+    problems = [f"unknown parameter '{k}'{_suggest(k)}" for k in values if k not in SPEC_BY_NAME]
+    if problems:
+        raise ParameterError(problems)
+
+
+def _check_values(values: Mapping[str, Any]) -> list[str]:
+    """Every problem with a complete mapping of names to numbers, as messages."""
+    problems: list[str] = []
+    for spec in SPECS:
+        x = values[spec.name]
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            problems.append(f"{spec.name} = {x!r} is not a number ({spec.description}, in {spec.unit})")
+            continue
+        if not math.isfinite(x):
+            problems.append(f"{spec.name} = {x} is not finite ({spec.description})")
+            continue
+        if spec.integer and x != int(x):
+            problems.append(f"{spec.name} = {x} must be an integer ({spec.bound})")
+            continue
+        if not spec.check(x):
+            problems.append(f"{spec.name} = {x:g} {spec.unit} violates {spec.bound}")
+    r_i, r_o = values.get("r_i"), values.get("r_o")
+    if all(isinstance(v, (int, float)) and math.isfinite(v) for v in (r_i, r_o)) and not r_i < r_o:
+        problems.append(f"r_i = {r_i:g} m must be smaller than r_o = {r_o:g} m (0 < r_i < r_o)")
+    return problems
+
+
+def _flatten(table: Mapping[str, Any], source: str) -> tuple[dict[str, Any], list[str]]:
+    """Flatten reader-only sections and strip units; return values and unit problems."""
+    flat: dict[str, Any] = {}
+    problems: list[str] = []
+    for key, item in table.items():
+        if isinstance(item, dict) and "value" not in item:
+            sub, sub_problems = _flatten(item, source)
+            for k in sub:
+                if k in flat:
+                    problems.append(f"parameter '{k}' is given twice in {source}")
+            flat.update(sub)
+            problems += sub_problems
+            continue
+        if isinstance(item, dict):
+            extra = set(item) - {"value", "unit", "description"}
+            if extra:
+                problems.append(f"parameter '{key}' has unknown fields {sorted(extra)} in {source}")
+            unit = item.get("unit")
+            spec = SPEC_BY_NAME.get(key)
+            if spec is not None and unit is not None and unit != spec.unit:
+                problems.append(
+                    f"parameter '{key}' is given in '{unit}'; give it in the SI unit '{spec.unit}'"
+                )
+            item = item.get("value")
+        if key in flat:
+            problems.append(f"parameter '{key}' is given twice in {source}")
+        flat[key] = item
+    return flat, problems
+
+
+def parameters_from_mapping(values: Mapping[str, Any], source: str = "the parameter set") -> Parameters:
+    """Validate a (possibly sectioned) mapping and build :class:`Parameters`; all problems at once."""
+    flat, problems = _flatten(values, source)
+    problems += [f"unknown parameter '{k}'{_suggest(k)} in {source}" for k in flat if k not in SPEC_BY_NAME]
+    missing = [s.name for s in SPECS if s.name not in flat]
+    problems += [f"missing parameter '{m}' ({SPEC_BY_NAME[m].description}, in {SPEC_BY_NAME[m].unit}) in {source}" for m in missing]
+    if not missing:
+        problems += _check_values(flat)
+    if problems:
+        raise ParameterError(problems)
+    return Parameters(**{k: flat[k] for k in NAMES})
+
+
+def load_parameters(path: str | Path) -> Parameters:
+    """Read and validate a TOML parameter file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"parameter file {path} is not valid TOML: {exc}") from None
+    return parameters_from_mapping(data, source=str(path))
+
+
+def default_parameters() -> Parameters:
+    """Table 1 of the paper (corrected as in MODEL_NOTES.md), with air at 1.2 kg/m^3, 343 m/s, h_r = 1 m."""
+    text = resources.files("conedea_plant").joinpath("data/table1.toml").read_text(encoding="utf-8")
+    return parameters_from_mapping(tomllib.loads(text), source="the default parameter set (Table 1)")
+
+
+def parse_override(text: str) -> tuple[str, float]:
+    """Parse one ``NAME=VALUE`` override (value in SI units)."""
+    name, sep, value = text.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise ParameterError(f"override '{text}' is not of the form NAME=VALUE")
+    if name not in SPEC_BY_NAME:
+        raise ParameterError(f"unknown parameter '{name}'{_suggest(name)}")
+    try:
+        number = float(value)
+    except ValueError:
+        raise ParameterError(f"override '{text}': '{value.strip()}' is not a number (SI unit {SPEC_BY_NAME[name].unit})") from None
+    if SPEC_BY_NAME[name].integer and number == int(number):
+        return name, int(number)
+    return name, number
+
+
+def apply_overrides(params: Parameters, overrides: list[str]) -> Parameters:
+    """Apply ``NAME=VALUE`` overrides; every problem (parse and bounds) is reported at once."""
+    values = params.as_dict()
+    problems: list[str] = []
+    for text in overrides:
+        try:
+            name, number = parse_override(text)
+        except ParameterError as exc:
+            problems += exc.problems
+            continue
+        values[name] = number
+    if problems:
+        raise ParameterError(problems)
+    return parameters_from_mapping(values, source="the overridden parameter set")

@@ -1,0 +1,1 @@
+"""conedea: system-level tools (analysis, co-simulation master, scenes, command line)."""
