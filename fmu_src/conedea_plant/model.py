@@ -114,6 +114,10 @@ class ConeDEA:
         """Edge coordinates ``r[0..n]``, ``z[0..n]`` [m] with the fixed ones filled in."""
         return kernels.nodes_from_q(np.asarray(q, dtype=float), self.n, self.params.r_o, self.params.r_i)
 
+    def edge_displacements(self, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Edge displacements ``dr[0..n]``, ``dz[0..n]`` of a perturbation ``dq`` (zero where fixed)."""
+        return kernels.nodes_from_q(np.asarray(dq, dtype=float), self.n, 0.0, 0.0)
+
     def q_from_nodes(self, r: np.ndarray, z: np.ndarray) -> np.ndarray:
         q = np.empty(self.N)
         q[0 : 2 * self.n - 2 : 2] = r[1 : self.n]

@@ -251,6 +251,7 @@ def apply_overrides(params: Parameters, overrides: list[str]) -> Parameters:
             problems += exc.problems
             continue
         values[name] = number
+    problems += _check_values(values)
     if problems:
         raise ParameterError(problems)
-    return parameters_from_mapping(values, source="the overridden parameter set")
+    return Parameters(**values)

@@ -1,0 +1,154 @@
+"""The ``conedea`` command line.
+
+Every command takes the same speaker options (``--params FILE``, ``--set NAME=VALUE``,
+``--elements N``) and output options (``--json`` for a machine-readable result on stdout and
+nothing else there, ``--plot FILE.png``). Commands live in the modules of ``COMMAND_MODULES``; each
+registers itself with :func:`command`. A bad input exits with status 2 and one line on stderr
+naming the problem; an unexpected failure exits with status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import sys
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from conedea_plant import ConedeaError, Parameters, default_parameters, load_parameters
+from conedea_plant.parameters import apply_overrides
+
+#: modules whose import registers commands (one per domain of results)
+COMMAND_MODULES = ["conedea.commands_plant"]
+
+
+class UsageError(ConedeaError, ValueError):
+    """A bad command line."""
+
+
+@dataclass(frozen=True)
+class Command:
+    name: str
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace, Parameters], dict[str, Any]]
+    text: Callable[[dict[str, Any]], str]
+
+
+_COMMANDS: dict[str, Command] = {}
+
+
+def command(name: str, help: str, add_arguments: Callable[[argparse.ArgumentParser], None],
+            text: Callable[[dict[str, Any]], str]):
+    """Register ``run(args, params) -> result dict`` as the command ``name``.
+
+    ``text(result)`` renders the result for a person (without ``--json``).
+    """
+
+    def register(run):
+        _COMMANDS[name] = Command(name, help, add_arguments, run, text)
+        return run
+
+    return register
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, status 2, no usage dump
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
+def finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text} is not finite")
+    return value
+
+
+def _speaker_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("speaker")
+    group.add_argument("--params", metavar="FILE", help="TOML parameter file in SI units (default: Table 1)")
+    group.add_argument("--set", metavar="NAME=VALUE", action="append", default=[], dest="overrides",
+                       help="override one parameter, SI units (repeatable)")
+    group.add_argument("--elements", metavar="N", type=positive_int, help="number of membrane elements n")
+    out = parser.add_argument_group("output")
+    out.add_argument("--json", action="store_true", help="print the result as JSON on stdout (nothing else)")
+    out.add_argument("--plot", metavar="FILE.png", help="draw the result into a PNG file")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    for module in COMMAND_MODULES:
+        importlib.import_module(module)
+    parser = _Parser(prog="conedea", description="Cone dielectric elastomer loudspeaker model")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for cmd in _COMMANDS.values():
+        p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
+        cmd.add_arguments(p)
+        _speaker_options(p)
+    return parser
+
+
+def speaker_parameters(args: argparse.Namespace) -> Parameters:
+    params = load_parameters(args.params) if args.params else default_parameters()
+    overrides = list(args.overrides)
+    if args.elements is not None:
+        overrides.append(f"n={args.elements}")
+    return apply_overrides(params, overrides) if overrides else params
+
+
+def _jsonable(value: Any) -> Any:
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help(sys.stderr)
+            return 2
+        cmd = _COMMANDS[args.command]
+        params = speaker_parameters(args)
+        result = cmd.run(args, params)
+    except ConedeaError as exc:
+        print(f"conedea: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("conedea: interrupted", file=sys.stderr)
+        return 130
+    try:
+        if args.json:
+            json.dump(_jsonable(result), sys.stdout)
+            sys.stdout.write("\n")
+        else:
+            print(cmd.text(result))
+            if args.plot:
+                print(f"figure written to {args.plot}")
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error of ours
+        sys.stderr.close()
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

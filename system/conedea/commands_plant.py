@@ -1,0 +1,107 @@
+"""Commands on the plant alone: ``static``, ``force-displacement``, ``modes`` (Sect. 4.1-4.2)."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from conedea_plant import ConeDEA
+from conedea_plant.linear import linearize, modes
+from conedea_plant.statics import equilibrium, force_displacement
+
+from . import plots
+from .cli import UsageError, command, finite_float, positive_int
+
+
+def _static_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--voltage", type=finite_float, default=0.0, help="voltage V [V] (default 0)")
+    p.add_argument("--force", type=finite_float, default=0.0, help="external axial force on the disc F [N], +z away from the listener")
+
+
+def _static_text(res) -> str:
+    lines = [f"disc position z_n = {res['z_disc_m'] * 1e3:.6g} mm, capacitance C = {res['capacitance_F'] * 1e12:.6g} pF",
+             "edge   r [mm]      z [mm]", *(f"{j:4d}  {r * 1e3:9.5f}  {z * 1e3:9.5f}" for j, (r, z) in enumerate(zip(res["r_m"], res["z_m"]))),
+             "element  lambda1   lambda2", *(f"{k + 1:7d}  {a:8.5f}  {b:8.5f}" for k, (a, b) in enumerate(zip(res["lambda1"], res["lambda2"])))]
+    return "\n".join(lines)
+
+
+@command("static", "static equilibrium at a voltage and disc force (Fig. 2a)", _static_args, _static_text)
+def run_static(args, params):
+    model = ConeDEA(params)
+    eq0 = equilibrium(model, 0.0, args.force)
+    eq = equilibrium(model, args.voltage, args.force, start=eq0)
+    r, z = eq.nodes
+    lam1, lam2 = eq.stretches
+    if args.plot:
+        shown = {"0 V": eq0.nodes} if args.voltage != 0.0 else {}
+        shown[f"{args.voltage:g} V"] = (r, z)
+        plots.profiles(args.plot, shown, params.r_i, params.r_o,
+                       title=f"Equilibrium profiles, n = {params.n}, F = {args.force:g} N (Fig. 2a)")
+    return {"z_disc_m": eq.z_disc, "r_m": r, "z_m": z, "lambda1": lam1, "lambda2": lam2,
+            "capacitance_F": eq.capacitance}
+
+
+def _fd_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--voltage", type=finite_float, action="append", help="voltage V [V] (repeatable; default 0)")
+    p.add_argument("--z-min", type=finite_float, default=0.005, help="smallest disc position [m]")
+    p.add_argument("--z-max", type=finite_float, default=0.02, help="largest disc position [m]")
+    p.add_argument("--points", type=positive_int, default=21, help="number of disc positions")
+
+
+def _fd_text(res) -> str:
+    curves = res.get("curves") or [res]
+    lines = []
+    for c in curves:
+        lines.append(f"V = {c['voltage_V']:g} V\n  z_n [mm]   F [N]")
+        lines += [f"  {z * 1e3:8.4f}  {f:9.5f}" for z, f in zip(c["z_disc_m"], c["force_N"])]
+    return "\n".join(lines)
+
+
+@command("force-displacement", "force on the disc against its position at fixed voltage (Fig. 2b)", _fd_args, _fd_text)
+def run_force_displacement(args, params):
+    if not args.z_min < args.z_max and args.points > 1:
+        raise UsageError(f"--z-min ({args.z_min}) must be smaller than --z-max ({args.z_max})")
+    voltages = args.voltage or [0.0]
+    model = ConeDEA(params)
+    z = np.linspace(args.z_min, args.z_max, args.points) if args.points > 1 else np.array([args.z_min])
+    curves = []
+    eq0 = equilibrium(model, 0.0)
+    for V in voltages:
+        eq = equilibrium(model, V, start=eq0)
+        curves.append({"voltage_V": V, "z_disc_m": z, "force_N": force_displacement(model, V, z, start=eq),
+                       "z_equilibrium_m": eq.z_disc})
+    if args.plot:
+        plots.force_displacement(args.plot, {f"{c['voltage_V']:g} V": (c["z_disc_m"], c["force_N"]) for c in curves})
+    if len(curves) == 1:
+        c = curves[0]
+        return {"z_disc_m": c["z_disc_m"], "force_N": c["force_N"], "voltage_V": c["voltage_V"]}
+    return {"curves": curves}
+
+
+def _modes_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--bias", type=finite_float, default=0.0, help="bias voltage V0 [V] (default 0)")
+    p.add_argument("--fmax", type=finite_float, default=None, help="report only modes below this frequency [Hz]")
+
+
+def _modes_text(res) -> str:
+    lines = [f"{'mode':>4}  {'f [Hz]':>10}  kind"]
+    lines += [f"{i + 1:4d}  {f:10.2f}  {k}" for i, (f, k) in enumerate(zip(res["frequencies_hz"], res["kinds"]))]
+    return "\n".join(lines)
+
+
+@command("modes", "eigenfrequencies and mode shapes of the linearised plant at a bias (Eq. 19, Fig. 3)", _modes_args, _modes_text)
+def run_modes(args, params):
+    model = ConeDEA(params)
+    lin = linearize(model, args.bias)
+    md = modes(lin)
+    keep = np.arange(md.frequencies_hz.size)
+    if args.fmax is not None:
+        keep = keep[md.frequencies_hz < args.fmax]
+    if args.plot:
+        r0, z0 = lin.equilibrium.nodes
+        shapes = [model.edge_displacements(md.shapes[:, i]) for i in keep]
+        plots.mode_shapes(args.plot, r0, z0, shapes, md.frequencies_hz[keep], [md.kinds[i] for i in keep],
+                          params.r_i, title=f"Mode shapes at V0 = {args.bias:g} V, n = {params.n} (Fig. 3)")
+    return {"frequencies_hz": md.frequencies_hz[keep], "kinds": [md.kinds[i] for i in keep],
+            "shapes": md.shapes[:, keep].T, "coordinates": model.state_names()}

@@ -1,0 +1,93 @@
+"""Figures as PNG files (matplotlib, no screen needed).
+
+Each function takes computed data and a path; nothing here computes physics.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from conedea_plant import ConedeaError  # noqa: E402
+
+
+class OutputError(ConedeaError, OSError):
+    """A result could not be written."""
+
+
+def save(fig, path: str | Path) -> Path:
+    """Write ``fig`` as PNG to ``path`` and close it; a clear error if the path is not writable."""
+    path = Path(path)
+    try:
+        fig.savefig(path, dpi=130, bbox_inches="tight")
+    except OSError as exc:
+        raise OutputError(f"cannot write the figure {path}: {exc.strerror or exc}") from None
+    finally:
+        plt.close(fig)
+    return path
+
+
+def _draw_profile(ax, r_m, z_m, r_i, style="-", color="C0", label=None):
+    """One meridian of the membrane and the disc, in mm; z grows downwards (away from the listener)."""
+    r, z = np.asarray(r_m) * 1e3, np.asarray(z_m) * 1e3
+    ax.plot(r, z, style, color=color, marker="o", ms=3, label=label)
+    ax.plot([0, r_i * 1e3], [z[-1], z[-1]], style, color=color, lw=3)
+
+
+def profiles(path, profiles_by_label: dict[str, tuple[np.ndarray, np.ndarray]], r_i: float, r_o: float,
+             title: str = "Equilibrium profiles (Fig. 2a)"):
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for i, (label, (r, z)) in enumerate(profiles_by_label.items()):
+        _draw_profile(ax, r, z, r_i, color=f"C{i}", label=label)
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xlim(0, r_o * 1e3 * 1.05)
+    ax.invert_yaxis()
+    ax.set_xlabel("r [mm]")
+    ax.set_ylabel("z [mm] (listener above)")
+    ax.set_title(title)
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return save(fig, path)
+
+
+def force_displacement(path, curves: dict[str, tuple[np.ndarray, np.ndarray]],
+                       title: str = "Force-displacement of the disc (Fig. 2b)"):
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for label, (z, f) in curves.items():
+        ax.plot(np.asarray(z) * 1e3, f, marker=".", label=label)
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xlabel("disc position z_n [mm]")
+    ax.set_ylabel("external force F [N]")
+    ax.set_title(title)
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return save(fig, path)
+
+
+def mode_shapes(path, r0, z0, shapes_rz, frequencies_hz, kinds, r_i, title="Mode shapes (Fig. 3)"):
+    """``shapes_rz``: list of (dr, dz) edge displacements [m] per mode, drawn over (r0, z0)."""
+    count = len(frequencies_hz)
+    cols = min(3, count)
+    rows = int(np.ceil(count / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
+    span = np.ptp(np.asarray(r0)) + 1e-12
+    for ax, (dr, dz), f, kind, i in zip(axes.flat, shapes_rz, frequencies_hz, kinds, range(count)):
+        amp = max(np.max(np.abs(dr)), np.max(np.abs(dz)), 1e-300)
+        scale = 0.15 * span / amp
+        _draw_profile(ax, r0, z0, r_i, style="-.", color="k")
+        _draw_profile(ax, np.asarray(r0) + scale * dr, np.asarray(z0) + scale * dz, r_i, color="C3")
+        ax.invert_yaxis()
+        ax.set_title(f"mode {i + 1}: {f:.0f} Hz ({kind})", fontsize=10)
+        ax.set_xlabel("r [mm]")
+        ax.set_ylabel("z [mm]")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[count:]:
+        ax.axis("off")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return save(fig, path)
