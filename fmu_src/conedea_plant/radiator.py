@@ -85,21 +85,27 @@ def disc_kernel(omega: np.ndarray, h: float, radius: float, c0: float) -> np.nda
     return out
 
 
+def element_transfer(geo: RadiatorGeometry, omega: np.ndarray, h_r: float, rho0: float, c0: float) -> np.ndarray:
+    """``T`` (len(omega) x n): pressure [Pa] per unit harmonic normal acceleration [m/s^2] of each
+    element, ``rho0 S_k G_k(w)`` with the direct and image retarded Green functions (Eqs. 11, 13)."""
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    d, d_img = distances(geo, h_r)
+    G = (np.exp(-1j * np.outer(omega, d) / c0) / (4 * np.pi * d)
+         + np.exp(-1j * np.outer(omega, d_img) / c0) / (4 * np.pi * d_img))
+    return rho0 * G * geo.area
+
+
 def pressure_kernel(model: ConeDEA, q: np.ndarray, omega: np.ndarray, disc: bool = False) -> np.ndarray:
     """``P`` (len(omega) x N) with ``p_hat(w) = P(w) @ dq_hat(w)`` [Pa/m] about the geometry ``q``."""
     p = model.params
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
     geo = radiator_geometry(model, q)
-    d, d_img = distances(geo, p.h_r)
-    G = (np.exp(-1j * np.outer(omega, d) / p.c0) / (4 * np.pi * d)
-         + np.exp(-1j * np.outer(omega, d_img) / p.c0) / (4 * np.pi * d_img))
-    A = normal_projection(model, q)
-    P = (G * geo.area) @ A
+    P = element_transfer(geo, omega, p.h_r, p.rho0, p.c0) @ normal_projection(model, q)
     if disc:
         Gd = (disc_kernel(omega, p.h_r + geo.z_disc, p.r_i, p.c0)
               + disc_kernel(omega, p.h_r - geo.z_disc, p.r_i, p.c0))
-        P[:, model.disc] -= Gd  # the disc's normal acceleration is -zddot_n
-    return -(omega**2)[:, None] * p.rho0 * P
+        P[:, model.disc] -= p.rho0 * Gd  # the disc's normal acceleration is -zddot_n
+    return -(omega**2)[:, None] * P
 
 
 def spl(p_amplitude: np.ndarray) -> np.ndarray:
