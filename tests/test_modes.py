@@ -45,7 +45,7 @@ def test_flat_annulus_converges_to_bessel_frequencies_at_second_order(table1):
     orders = np.log2(errors[:-1] / errors[1:])
     print("\nflat annulus, exact f [Hz]:", np.round(exact, 2))
     for n, e in zip(ns, errors):
-        print(f"  n = {n:3d}: relative errors {np.array2string(e, formatter={"float_kind": lambda v: f"{v:.2e}"})}")
+        print(f"  n = {n:3d}: relative errors", " ".join(f"{v:.2e}" for v in e))
     print("  observed orders:", np.array2string(orders, precision=3))
     # linear elements with a consistent mass: frequencies converge from above at order 2
     assert np.all(flat_transverse_frequencies(p, 80, 4) > exact)

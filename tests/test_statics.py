@@ -138,3 +138,14 @@ def test_newton_refuses_a_folded_start(model5):
     q[0] = model5.params.r_o + 1e-3  # edge 1 outside the frame: element 1 folded over
     assert "element 1 folded over" in model5.geometry_problem(q)
     assert newton(model5, q, 0.0, 0.0) is None
+
+
+@pytest.mark.parametrize("n", [1, 2, 400])
+def test_few_and_many_elements(table1, n):
+    """The extremes of the discretisation reach a converged, stable equilibrium at 2.5 kV, within
+    the discretisation error of the n = 5 answer (about 0.1 mm, see test_convergence)."""
+    model = ConeDEA(table1.replace(n=n))
+    eq = equilibrium(model, 2500.0)
+    assert eq.relative_residual <= 1e-10
+    assert eq.stiffness().is_positive_definite()
+    assert abs(eq.z_disc - 11.9e-3) < 0.5e-3

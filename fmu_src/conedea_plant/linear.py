@@ -100,15 +100,15 @@ def profile_tangents(model: ConeDEA, q: np.ndarray) -> np.ndarray:
     return t / np.linalg.norm(t, axis=1, keepdims=True)
 
 
-def tangential_part(model: ConeDEA, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-    """The part of the displacement ``dq`` along the equilibrium profile at each edge."""
+def tangential_projector(model: ConeDEA, q: np.ndarray) -> np.ndarray:
+    """``P`` (N x N): ``P dq`` is the part of a membrane displacement along the profile at each edge
+    (``t t^T`` per free edge; the disc row is zero, its motion is accounted for separately)."""
     t = profile_tangents(model, q)
-    out = np.zeros_like(dq)
+    P = np.zeros((model.N, model.N))
     for j in range(1, model.n):
         i = 2 * (j - 1)
-        out[i : i + 2] = t[j] * (t[j] @ dq[i : i + 2])
-    out[model.disc] = t[model.n, 1] * t[model.n, 1] * dq[model.disc]  # the disc moves along z only
-    return out
+        P[i : i + 2, i : i + 2] = np.outer(t[j], t[j])
+    return P
 
 
 def modes(lin: LinearModel) -> Modes:
@@ -119,23 +119,17 @@ def modes(lin: LinearModel) -> Modes:
     w2, phi = sla.eigh(K, M)
     if w2[0] <= 0.0:
         raise ValueError(f"the linearised plant is unstable (omega^2 = {w2[0]:.3g} rad^2/s^2)")
-    for i in range(phi.shape[1]):
-        phi[:, i] /= np.sqrt(phi[:, i] @ M @ phi[:, i])
-        if phi[np.argmax(np.abs(phi[:, i])), i] < 0:
-            phi[:, i] *= -1.0
+    # eigh returns M-orthonormal shapes; fix the sign so that the largest component is positive
+    cols = np.arange(phi.shape[1])
+    phi *= np.sign(phi[np.argmax(np.abs(phi), axis=0), cols])
     disc = model.params.M_e * phi[model.disc] ** 2
-    q0 = lin.equilibrium.q
-    normal = np.empty(phi.shape[1])
-    kinds = []
-    for i in range(phi.shape[1]):
-        membrane = phi[:, i].copy()
-        membrane[model.disc] = 0.0
-        tang = tangential_part(model, q0, membrane)
-        norm = membrane - tang
-        e_t, e_n = tang @ M @ tang, norm @ M @ norm
-        normal[i] = e_n / (e_t + e_n) if e_t + e_n > 0 else 0.0
-        if disc[i] > 0.5:
-            kinds.append(PUMPING)
-        else:
-            kinds.append(TRANSVERSE if normal[i] > 0.5 else RADIAL)
+    membrane = phi.copy()
+    membrane[model.disc] = 0.0
+    tang = tangential_projector(model, lin.equilibrium.q) @ membrane
+    norm = membrane - tang
+    e_t = np.einsum("ij,ij->j", tang, M @ tang)
+    e_n = np.einsum("ij,ij->j", norm, M @ norm)
+    total = e_t + e_n
+    normal = np.divide(e_n, total, out=np.zeros_like(total), where=total > 0)
+    kinds = [PUMPING if d > 0.5 else (TRANSVERSE if s > 0.5 else RADIAL) for d, s in zip(disc, normal)]
     return Modes(np.sqrt(w2) / (2.0 * np.pi), phi, tuple(kinds), disc, normal)
