@@ -36,16 +36,10 @@ def test_stretch_jacobian_and_hessian(case):
     def stretches(x):
         return np.concatenate(model.stretches(x))
 
-    r, z = nodes_from_q(q, model.n, p.r_o, p.r_i)
-    lam1, lam2, g1, g2, h1 = element_kinematics(r, z, model.H, model.Sig, p.lambda_p)
-    J = np.zeros((2 * model.n, model.N))
-    for e in range(model.n):
-        for i, g in enumerate(model.dof[e]):
-            if g >= 0:
-                J[e, g] += g1[e, i]
-                J[model.n + e, g] += g2[e, i]
-    close(np.concatenate([lam1, lam2]), stretches(q), 1e-14)
+    J = model.stretch_jacobian(q)
     close(J, fd_derivative(stretches, q, STEP))
+    r, z = nodes_from_q(q, model.n, p.r_o, p.r_i)
+    _, _, _, _, h1 = element_kinematics(r, z, model.H, model.Sig, p.lambda_p)
     for e in range(model.n):  # Hessian of lambda_1 of each element
         def grad_l1(x, e=e):
             rr, zz = nodes_from_q(x, model.n, p.r_o, p.r_i)
@@ -100,6 +94,10 @@ def test_viscous_force_matrix_and_jacobian(case):
     model, q, v = case
     f, B, dq = model.viscous(q, v)
     np.testing.assert_allclose(f, B @ v, rtol=1e-12, atol=1e-18)
+    # the element assembly equals the global product J^T D J of Eq. 9
+    J = model.stretch_jacobian(q)
+    np.testing.assert_allclose(B.toarray(), J.T @ np.diag(model.viscous_coefficients(q)) @ J, rtol=1e-12,
+                               atol=1e-12 * np.abs(B.toarray()).max())
     close(dq.toarray(), fd_derivative(lambda x: model.viscous(x, v)[0], q, STEP))
     # Eq. 8: the dissipated power is eta sum Omega (ldot1^2/l1 + ldot2^2/l2), with ldot by differences
     lam = np.concatenate(model.stretches(q))

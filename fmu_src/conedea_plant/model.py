@@ -152,6 +152,25 @@ class ConeDEA:
         lam2 = self.params.lambda_p * (r[:-1] + r[1:]) / self.Sig
         return lam1, lam2
 
+    def stretch_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """``J = d lambda / dq`` (2n x N) with ``lambda = [lambda_11..lambda_1n, lambda_21..lambda_2n]``
+        (Eqs. 1, 8); dense, for analysis (the hot paths use the element-level gradients)."""
+        p = self.params
+        r, z = self.nodes(q)
+        _, _, g1, g2, _ = kernels.element_kinematics(r, z, self.H, self.Sig, p.lambda_p)
+        J = np.zeros((2 * self.n, self.N))
+        for e in range(self.n):
+            for i, g in enumerate(self.dof[e]):
+                if g >= 0:
+                    J[e, g] += g1[e, i]
+                    J[self.n + e, g] += g2[e, i]
+        return J
+
+    def viscous_coefficients(self, q: np.ndarray) -> np.ndarray:
+        """The diagonal of ``D`` (Eq. 8): ``eta [Omega_k / lambda_1k ..., Omega_k / lambda_2k ...]``."""
+        lam1, lam2 = self.stretches(q)
+        return self.params.eta * np.concatenate([self.Omega / lam1, self.Omega / lam2])
+
     def geometry_problem(self, q: np.ndarray) -> str | None:
         """Why ``q`` is outside the model's domain, or None.
 
