@@ -1,0 +1,414 @@
+"""A fixed-step FMI 2.0 co-simulation master built on fmpy.
+
+It knows FMI, not loudspeakers. A :class:`SystemSpec` lists components (an FMU each, with start
+values), and connections from outputs to inputs; :func:`check_system` reads every model description
+and reports every problem at once (unknown components or variables, an output set as a start value,
+a connection that does not go from an output to an input, an input fed twice, mismatched types).
+
+Stepping (:meth:`CoSimulation.run`):
+- the time grid is integer-indexed, ``t_k = t0 + k h`` (no accumulated round-off);
+- Gauss-Seidel (default): components step in the listed order, each reading its inputs from the
+  outputs already updated in this step (so a driver's ``V(t_{k+1})`` drives the plant over
+  ``[t_k, t_{k+1}]`` when the driver comes first); Jacobi: every input is read from the outputs at
+  ``t_k`` before any component steps;
+- the FMI life cycle (instantiate, setup, initialisation with one pass of the connections, steps,
+  terminate, free) runs inside ``try/finally``;
+- recorded variables go into a NumPy structured array with ``time`` first (the layout of fmpy's own
+  results, readable by ``fmpy.util.write_csv`` and ``plot_result``) and are streamed to a CSV file
+  while the run goes on, so that a failure half-way keeps every row computed until then;
+- an FMU that returns error, discard or fatal stops the run with :class:`CoSimulationError`
+  naming the component, the time, the FMI function and status, and the component's log.
+
+The hot loop calls the FMUs' C functions with preallocated ctypes buffers (one ``fmi2SetReal``, one
+``fmi2DoStep`` and one ``fmi2GetReal`` per component and step).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import tempfile
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy import calloc, free
+
+from conedea_plant import ConedeaError
+
+STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+_PY_TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,), "String": (str,)}
+
+
+class SystemDescriptionError(ConedeaError, ValueError):
+    """A system description with problems; ``problems`` lists every one of them."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = list(problems)
+        super().__init__("invalid system description:\n  " + "\n  ".join(self.problems))
+
+
+class CoSimulationError(ConedeaError, RuntimeError):
+    """An FMU failed during the run; ``result`` holds every row recorded before the failure."""
+
+    def __init__(self, message: str, component: str, time: float, status: int | None,
+                 log: list[str], result: np.ndarray | None = None):
+        self.component, self.time, self.status, self.log, self.result = component, time, status, log, result
+        tail = "\n    ".join(log[-10:])
+        super().__init__(message + (f"\n  log of {component}:\n    {tail}" if log else ""))
+
+
+@dataclass(frozen=True)
+class ComponentSpec:
+    """One FMU in the system; ``start_values`` maps variable names to values set before initialisation."""
+
+    name: str
+    fmu: Path
+    start_values: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``source`` = (component, output) feeds ``target`` = (component, input)."""
+
+    source: tuple[str, str]
+    target: tuple[str, str]
+
+
+@dataclass(frozen=True)
+class SystemSpec:
+    name: str
+    components: tuple[ComponentSpec, ...]  # also the Gauss-Seidel order
+    connections: tuple[Connection, ...] = ()
+
+
+def check_system(system: SystemSpec, record: Iterable[tuple[str, str]] = ()) -> dict[str, Any]:
+    """Validate ``system`` (and the variables to ``record``); return the model descriptions by name.
+
+    Raises :class:`SystemDescriptionError` with every problem found.
+    """
+    problems: list[str] = []
+    descriptions: dict[str, Any] = {}
+    variables: dict[str, dict[str, Any]] = {}
+    names = [c.name for c in system.components]
+    for dup in sorted({n for n in names if names.count(n) > 1}):
+        problems.append(f"component name '{dup}' is used more than once")
+    for comp in system.components:
+        path = Path(comp.fmu)
+        if not path.is_file():
+            problems.append(f"component '{comp.name}': FMU file {path} does not exist")
+            continue
+        try:
+            md = read_model_description(str(path), validate=False)
+        except Exception as exc:  # fmpy raises plain exceptions for unreadable archives
+            problems.append(f"component '{comp.name}': {path} is not a readable FMU ({exc})")
+            continue
+        if md.fmiVersion != "2.0" or md.coSimulation is None:
+            problems.append(f"component '{comp.name}': {path.name} is not an FMI 2.0 co-simulation FMU")
+            continue
+        descriptions[comp.name] = md
+        variables[comp.name] = {v.name: v for v in md.modelVariables}
+        for name, value in comp.start_values.items():
+            var = variables[comp.name].get(name)
+            if var is None:
+                problems.append(f"component '{comp.name}' has no variable '{name}' (start value)")
+            elif var.causality not in ("parameter", "input"):
+                problems.append(f"'{comp.name}.{name}' is an {var.causality}: only parameters and inputs take start values")
+            elif not isinstance(value, _PY_TYPES[var.type]) or (var.type != "Boolean" and isinstance(value, bool)):
+                problems.append(f"'{comp.name}.{name}' is {var.type}; the start value {value!r} is not")
+
+    def lookup(ref: tuple[str, str], role: str) -> Any:
+        comp, name = ref
+        if comp not in variables:
+            if comp not in names:
+                problems.append(f"{role} '{comp}.{name}': no component '{comp}'")
+            return None
+        var = variables[comp].get(name)
+        if var is None:
+            problems.append(f"{role} '{comp}.{name}': component '{comp}' has no variable '{name}'")
+        return var
+
+    fed: dict[tuple[str, str], tuple[str, str]] = {}
+    for conn in system.connections:
+        src, dst = lookup(conn.source, "connection source"), lookup(conn.target, "connection target")
+        label = f"{conn.source[0]}.{conn.source[1]} -> {conn.target[0]}.{conn.target[1]}"
+        if src is not None and src.causality != "output":
+            problems.append(f"connection {label}: the source is an {src.causality}, not an output")
+        if dst is not None and dst.causality != "input":
+            problems.append(f"connection {label}: the target is an {dst.causality}, not an input")
+        if src is not None and dst is not None and src.type != dst.type:
+            problems.append(f"connection {label}: types differ ({src.type} -> {dst.type})")
+        if conn.target in fed:
+            problems.append(f"input {conn.target[0]}.{conn.target[1]} is fed twice "
+                            f"(from {fed[conn.target][0]}.{fed[conn.target][1]} and {conn.source[0]}.{conn.source[1]})")
+        fed[conn.target] = conn.source
+        if src is not None and dst is not None and src.type != "Real":
+            problems.append(f"connection {label}: only Real signals are connected by this master")
+    for ref in record:
+        var = lookup(ref, "recorded variable")
+        if var is not None and var.type != "Real":
+            problems.append(f"recorded variable '{ref[0]}.{ref[1]}' is {var.type}; only Real variables are recorded")
+    if problems:
+        raise SystemDescriptionError(problems)
+    return descriptions
+
+
+class _Component:
+    """One instantiated FMU with its log and the buffers of its hot-loop calls."""
+
+    def __init__(self, spec: ComponentSpec, md, workdir: Path, logging_on: bool):
+        self.spec, self.md = spec, md
+        self.name = spec.name
+        self.vars = {v.name: v for v in md.modelVariables}
+        self.log: list[str] = []
+        self.unzipdir = extract(str(spec.fmu), unzipdir=str(workdir / spec.name))
+
+        def logger(env, instance, status, category, message):
+            label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
+            self.log.append(f"[{label}] {message.decode('utf-8', 'replace')}")
+
+        self._logger = fmi2CallbackLoggerTYPE(logger)  # kept alive as long as the instance
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=spec.name)
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
+        self.instantiated = True
+        self.initialized = False
+
+    def set_start_values(self) -> None:
+        for name, value in self.spec.start_values.items():
+            var = self.vars[name]
+            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
+                      "Boolean": self.fmu.setBoolean, "String": self.fmu.setString}[var.type]
+            setter([var.valueReference], [value])
+
+    def bind(self, inputs: list[str], outputs: list[str]) -> None:
+        """Preallocate the value references and buffers of the hot loop."""
+        c_vr = ctypes.c_uint
+        self.in_names, self.out_names = inputs, outputs
+        self.in_vr = (c_vr * len(inputs))(*[self.vars[n].valueReference for n in inputs])
+        self.out_vr = (c_vr * len(outputs))(*[self.vars[n].valueReference for n in outputs])
+        self.in_buf = (ctypes.c_double * max(1, len(inputs)))()
+        self.out_buf = (ctypes.c_double * max(1, len(outputs)))()
+        self.inputs = np.ctypeslib.as_array(self.in_buf)[: len(inputs)]
+        self.outputs = np.ctypeslib.as_array(self.out_buf)[: len(outputs)]
+        dll = self.fmu.dll
+        self._set, self._get, self._step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
+        self._c = self.fmu.component
+
+    def push_inputs(self) -> int:
+        return self._set(self._c, self.in_vr, len(self.in_names), self.in_buf) if self.in_names else 0
+
+    def pull_outputs(self) -> int:
+        return self._get(self._c, self.out_vr, len(self.out_names), self.out_buf) if self.out_names else 0
+
+    def step(self, t: float, h: float) -> int:
+        return self._step(self._c, ctypes.c_double(t), ctypes.c_double(h), 1)
+
+    def close(self) -> None:
+        try:
+            if self.initialized:
+                self.fmu.terminate()
+        except FMICallException:
+            pass
+        finally:
+            if self.instantiated:
+                self.fmu.freeInstance()
+                self.instantiated = False
+
+
+class _CsvStream:
+    """Rows appended to a CSV file (fmpy's CSV layout: a header of names, ``time`` first)."""
+
+    def __init__(self, path: Path, names: list[str]):
+        self.path = Path(path)
+        self.file = open(self.path, "w", encoding="utf-8")
+        self.file.write(",".join(f'"{n}"' for n in names) + "\n")
+        self.last_flush = _time.perf_counter()
+
+    def write(self, rows: np.ndarray) -> None:
+        np.savetxt(self.file, rows, delimiter=",", fmt="%.17g")
+        if _time.perf_counter() - self.last_flush > 0.5:
+            self.file.flush()
+            self.last_flush = _time.perf_counter()
+
+    def close(self) -> None:
+        self.file.close()
+
+
+class CoSimulation:
+    """Run a checked :class:`SystemSpec` with a fixed communication step."""
+
+    def __init__(self, system: SystemSpec):
+        self.system = system
+        self.descriptions = check_system(system)
+
+    def run(self, stop_time: float, step_size: float, start_time: float = 0.0,
+            record: Iterable[tuple[str, str]] = (), scheme: str = "gauss-seidel",
+            output: str | Path | None = None, progress: Callable[[float], None] | None = None,
+            logging_on: bool = True, chunk: int = 4096) -> np.ndarray:
+        """Simulate from ``start_time`` to ``stop_time`` [s] with the step ``step_size`` [s].
+
+        ``record``: (component, variable) pairs of Real variables, recorded after initialisation
+        and after every step. ``output``: a CSV file streamed during the run. ``progress`` is called
+        with the fraction done about ten times a second. ``logging_on`` is passed to every
+        instance (pythonfmu drops an FMU's log messages without it). Returns the structured array.
+        """
+        record = list(record)
+        check_system(self.system, record)
+        if scheme not in ("gauss-seidel", "jacobi"):
+            raise SystemDescriptionError([f"unknown scheme '{scheme}' (choose gauss-seidel or jacobi)"])
+        if not (np.isfinite(step_size) and step_size > 0):
+            raise SystemDescriptionError([f"step size {step_size} s must be positive and finite"])
+        if not (np.isfinite(stop_time) and np.isfinite(start_time) and stop_time >= start_time):
+            raise SystemDescriptionError([f"stop time {stop_time} s must be finite and not before the start {start_time} s"])
+        steps = int(round((stop_time - start_time) / step_size))
+        names = ["time"] + [f"{c}.{v}" for c, v in record]
+        dtype = np.dtype([(n, np.float64) for n in names])
+        result = np.zeros(steps + 1, dtype=dtype)
+        rows = np.zeros((steps + 1, len(names)))
+        stream = _CsvStream(Path(output), names) if output is not None else None
+        written = 0
+        recorded = 0  # rows of `rows` filled so far
+        workdir = Path(tempfile.mkdtemp(prefix="conedea-cosim-"))
+        comps: list[_Component] = []
+        by_name: dict[str, _Component] = {}
+        k = 0
+        current = None
+        try:
+            for spec in self.system.components:
+                current = spec.name
+                comp = _Component(spec, self.descriptions[spec.name], workdir, logging_on)
+                comps.append(comp)
+                by_name[spec.name] = comp
+            # which outputs each component must deliver, and where each input comes from
+            needed: dict[str, list[str]] = {c.name: [] for c in comps}
+            for conn in self.system.connections:
+                if conn.source[1] not in needed[conn.source[0]]:
+                    needed[conn.source[0]].append(conn.source[1])
+            for comp_name, var in record:
+                if var not in needed[comp_name] and by_name[comp_name].vars[var].causality == "output":
+                    needed[comp_name].append(var)
+            feeds: dict[str, list[tuple[str, int]]] = {c.name: [] for c in comps}
+            for conn in self.system.connections:
+                feeds[conn.target[0]].append((conn.source[0], needed[conn.source[0]].index(conn.source[1])))
+            for comp in comps:
+                comp.bind([c.target[1] for c in self.system.connections if c.target[0] == comp.name], needed[comp.name])
+            wiring = [(comp, [by_name[s].outputs for s, _ in feeds[comp.name]], [i for _, i in feeds[comp.name]])
+                      for comp in comps]
+            # recorded non-output variables (inputs, parameters) are read through fmpy per row
+            rec_plan = []
+            for comp_name, var in record:
+                comp = by_name[comp_name]
+                if var in comp.out_names:
+                    rec_plan.append((comp.outputs, comp.out_names.index(var), None))
+                else:
+                    rec_plan.append((None, 0, (comp, comp.vars[var].valueReference)))
+
+            t = start_time
+            for comp in comps:
+                current = comp.name
+                comp.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+                comp.set_start_values()
+                comp.fmu.enterInitializationMode()
+            for comp, sources, index in wiring:  # one pass of the connections in initialisation
+                current = comp.name
+                for j, (src, i) in enumerate(zip(sources, index)):
+                    comp.inputs[j] = src[i]
+                self._check(comp, comp.push_inputs(), "fmi2SetReal", t)
+                self._check(comp, comp.pull_outputs(), "fmi2GetReal", t)
+            for comp in comps:
+                current = comp.name
+                comp.fmu.exitInitializationMode()
+                comp.initialized = True
+                self._check(comp, comp.pull_outputs(), "fmi2GetReal", t)
+
+            def record_row(k: int, t: float) -> int:
+                row = rows[k]
+                row[0] = t
+                for j, (buf, i, slow) in enumerate(rec_plan, start=1):
+                    row[j] = buf[i] if slow is None else slow[0].fmu.getReal([slow[1]])[0]
+                return k + 1
+
+            recorded = record_row(0, t)
+            gauss_seidel = scheme == "gauss-seidel"
+            last_report = _time.perf_counter()
+            for k in range(steps):
+                t = start_time + k * step_size
+                if not gauss_seidel:
+                    for comp, sources, index in wiring:
+                        for j, (src, i) in enumerate(zip(sources, index)):
+                            comp.inputs[j] = src[i]
+                for comp, sources, index in wiring:
+                    current = comp.name
+                    if gauss_seidel:
+                        for j, (src, i) in enumerate(zip(sources, index)):
+                            comp.inputs[j] = src[i]
+                    status = comp.push_inputs()
+                    if status > 1:
+                        self._check(comp, status, "fmi2SetReal", t)
+                    status = comp.step(t, step_size)
+                    if status > 1:
+                        self._check(comp, status, "fmi2DoStep", t)
+                    status = comp.pull_outputs()
+                    if status > 1:
+                        self._check(comp, status, "fmi2GetReal", t)
+                recorded = record_row(k + 1, start_time + (k + 1) * step_size)
+                if stream is not None and recorded - written >= chunk:
+                    stream.write(rows[written:recorded])
+                    written = recorded
+                if progress is not None and _time.perf_counter() - last_report > 0.1:
+                    progress((k + 1) / steps)
+                    last_report = _time.perf_counter()
+            if progress is not None:
+                progress(1.0)
+        except CoSimulationError as exc:
+            exc.result = self._fill(result, rows, recorded)
+            raise
+        except FMICallException as exc:
+            comp = by_name.get(current)
+            raise CoSimulationError(
+                f"component '{current}' failed in {exc.function} at t = {start_time + k * step_size:.9g} s "
+                f"with status {exc.status} ({STATUS[exc.status] if 0 <= exc.status < 6 else '?'})",
+                current, start_time + k * step_size, exc.status, comp.log if comp else [],
+                self._fill(result, rows, recorded)) from None
+        except Exception as exc:
+            if isinstance(exc, ConedeaError):
+                raise
+            comp = by_name.get(current)
+            raise CoSimulationError(f"component '{current}' could not be run: {exc}", current or "",
+                                    start_time + k * step_size, None, comp.log if comp else [],
+                                    self._fill(result, rows, recorded)) from exc
+        finally:
+            if stream is not None:
+                if recorded > written:
+                    stream.write(rows[written:recorded])
+                stream.close()
+            for comp in reversed(comps):
+                comp.close()
+            shutil.rmtree(workdir, ignore_errors=True)
+        return self._fill(result, rows, steps + 1)
+
+    @staticmethod
+    def _fill(result: np.ndarray, rows: np.ndarray, count: int) -> np.ndarray:
+        out = result[:count].copy()
+        for j, name in enumerate(result.dtype.names):
+            out[name] = rows[:count, j]
+        return out
+
+    @staticmethod
+    def _check(comp: _Component, status: int, function: str, t: float) -> None:
+        if status > 1:
+            label = STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
+            raise CoSimulationError(
+                f"component '{comp.name}' returned {label} (status {status}) from {function} at t = {t:.9g} s",
+                comp.name, t, status, comp.log)
