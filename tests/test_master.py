@@ -109,3 +109,19 @@ def test_bad_run_settings(blocks):
         sim.run(1.0, 0.0)
     with pytest.raises(SystemDescriptionError, match="unknown scheme"):
         sim.run(1.0, 1e-3, scheme="newton")
+
+
+def test_ssp_round_trip_keeps_components_bindings_and_connections(blocks, tmp_path):
+    from conedea.ssp import pack_ssp, read_ssp
+
+    system = chain(blocks)
+    archive = pack_ssp(system, tmp_path / "chain.ssp", stop_time=0.2)
+    again = read_ssp(archive, tmp_path / "unpacked")  # validated against the SSP 1.0 schema by fmpy
+    assert [c.name for c in again.components] == ["src", "int"]
+    assert again.components[0].start_values == {"a": 2.0, "f": 5.0}
+    assert again.connections == system.connections
+    a = CoSimulation(system).run(0.2, 1e-3, record=[("int", "x")])
+    b = CoSimulation(again).run(0.2, 1e-3, record=[("int", "x")])
+    np.testing.assert_array_equal(a["int.x"], b["int.x"])
+    # deterministic: packing twice gives the same bytes
+    assert archive.read_bytes() == pack_ssp(system, tmp_path / "again.ssp", stop_time=0.2).read_bytes()
