@@ -114,6 +114,20 @@ class ConeDEA:
         """Edge coordinates ``r[0..n]``, ``z[0..n]`` [m] with the fixed ones filled in."""
         return kernels.nodes_from_q(np.asarray(q, dtype=float), self.n, self.params.r_o, self.params.r_i)
 
+    def nodes_many(self, Q: np.ndarray, fixed: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Edge coordinates (m, n+1) for m states ``Q`` (m, N); with ``fixed=False`` the fixed
+        coordinates are zero (for rates and accelerations)."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        n = self.n
+        r = np.zeros((Q.shape[0], n + 1))
+        z = np.zeros((Q.shape[0], n + 1))
+        if fixed:
+            r[:, 0], r[:, n] = self.params.r_o, self.params.r_i
+        r[:, 1:n] = Q[:, 0 : 2 * n - 2 : 2]
+        z[:, 1:n] = Q[:, 1 : 2 * n - 2 : 2]
+        z[:, n] = Q[:, self.disc]
+        return r, z
+
     def edge_displacements(self, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Edge displacements ``dr[0..n]``, ``dz[0..n]`` of a perturbation ``dq`` (zero where fixed)."""
         return kernels.nodes_from_q(np.asarray(dq, dtype=float), self.n, 0.0, 0.0)

@@ -47,13 +47,40 @@ class RadiatorGeometry:
     z_disc: float  # [m]
 
 
+def _segments(r: np.ndarray, z: np.ndarray):
+    """Element quantities from edge coordinates (..., n+1): dr, dz, L, S (Eq. 6), rm, zm."""
+    dr, dz = np.diff(r, axis=-1), np.diff(z, axis=-1)
+    length = np.hypot(dr, dz)
+    return (dr, dz, length, np.pi * (r[..., :-1] + r[..., 1:]) * length,
+            0.5 * (r[..., :-1] + r[..., 1:]), 0.5 * (z[..., :-1] + z[..., 1:]))
+
+
 def radiator_geometry(model: ConeDEA, q: np.ndarray) -> RadiatorGeometry:
     r, z = model.nodes(q)
-    dr, dz = np.diff(r), np.diff(z)
-    length = np.hypot(dr, dz)
-    normal = np.column_stack([-dz, dr]) / length[:, None]
-    return RadiatorGeometry(np.pi * (r[:-1] + r[1:]) * length, 0.5 * (r[:-1] + r[1:]),
-                            0.5 * (z[:-1] + z[1:]), normal, float(z[-1]))
+    dr, dz, length, area, r_mid, z_mid = _segments(r, z)
+    normal = np.column_stack([-dz, dr]) / length[:, None]  # Eq. 12
+    return RadiatorGeometry(area, r_mid, z_mid, normal, float(z[-1]))
+
+
+@dataclass(frozen=True)
+class ElementHistory:
+    """The radiator's inputs along a motion, each (m, n): what the DEA hands to the radiator."""
+
+    area: np.ndarray  # S_k [m^2]
+    r_mid: np.ndarray  # [m]
+    z_mid: np.ndarray  # [m]
+    normal_acceleration: np.ndarray  # a_k [m/s^2], towards the listener
+    z_disc: np.ndarray  # (m,) [m]
+
+
+def element_histories(model: ConeDEA, Q: np.ndarray, Qddot: np.ndarray) -> ElementHistory:
+    """Per-element radiator inputs for m states ``Q`` and accelerations ``Qddot`` (m, N), with the
+    geometry of each state (the same formulas as :func:`radiator_geometry`, vectorised)."""
+    r, z = model.nodes_many(Q)
+    ar, az = model.nodes_many(Qddot, fixed=False)
+    dr, dz, length, area, r_mid, z_mid = _segments(r, z)
+    a_normal = (-dz * 0.5 * (ar[:, :-1] + ar[:, 1:]) + dr * 0.5 * (az[:, :-1] + az[:, 1:])) / length
+    return ElementHistory(area, r_mid, z_mid, a_normal, z[:, -1])
 
 
 def normal_projection(model: ConeDEA, q: np.ndarray) -> np.ndarray:

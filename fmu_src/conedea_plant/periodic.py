@@ -1,0 +1,219 @@
+r"""Periodic steady state of the nonlinear plant by harmonic balance, and its radiated pressure.
+
+Under a T-periodic voltage ``V(t)`` (``T = 1/f``) the steady state of Eq. 10,
+
+    M qddot = f(q, qdot, V(t), F),
+
+is sought as a truncated Fourier series with ``H`` harmonics, ``q(t) = E(t) C`` with the basis
+``E = [1, cos(w t), sin(w t), ..., cos(H w t), sin(H w t)]`` and coefficients ``C`` ((2H+1) x N).
+Rates and accelerations are ``E D C`` and ``E D^2 C`` with the derivative matrix ``D``
+(``a_h' = h w b_h``, ``b_h' = -h w a_h``). The residual is collocated at ``m >= 4H`` uniform times
+and projected back onto the basis (``P = (E^T E)^-1 E^T``, the discrete Fourier projection):
+
+    R(C) = P [ E D^2 C M^T - f(E C, E D C, V) ] = 0                          ((2H+1) N equations)
+    dR/dC = M (x) D^2 - sum_m P_am (df/dq_m E_mb + df/dv_m (E D)_mb)           (Newton's matrix)
+
+The voltage enters Eq. 10 only through ``V^2``, so the path from a static state is a homotopy in
+``V^2``: ``V_s^2(t) = (1 - s) mean(V^2) + s V(t)^2``, ``s: 0 -> 1``, starting from the static
+equilibrium at ``sqrt(mean V^2)`` (a constant series), with halved steps where Newton fails.
+
+The pressure of the steady state uses the same radiator as the time-domain co-simulation (Eqs.
+11-14 with the geometry of each instant and exact retarded times, :func:`radiator.retarded_pressure`),
+evaluated from the Fourier series on a fine grid of samples; its harmonics then give the THD (Eq. 20).
+
+Cost: a Newton step costs ``m`` force-Jacobian evaluations and a dense solve of size ``(2H+1) N``;
+meant for few elements (``n`` up to about 20). Accuracy is set by ``H`` (the THD uses harmonics up to
+10; the default 16 carries the series well beyond) and is checked by doubling it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .distortion import Harmonics, harmonics
+from .errors import ConedeaError
+from .model import ConeDEA
+from .radiator import element_histories, retarded_pressure
+from .statics import equilibrium, reference_force
+
+VoltageFunction = Callable[[np.ndarray], np.ndarray]
+
+
+class PeriodicError(ConedeaError, RuntimeError):
+    """No periodic steady state was found (the drive is too strong, or the series too short)."""
+
+
+@dataclass(frozen=True)
+class PeriodicSolution:
+    """A periodic steady state ``q(t) = E(t) C``."""
+
+    model: ConeDEA
+    frequency: float  # [Hz]
+    coefficients: np.ndarray  # (2H+1, N): [mean, a_1, b_1, ..., a_H, b_H]
+    voltage: VoltageFunction
+    relative_residual: float
+    newton_iterations: int
+
+    @property
+    def harmonics_count(self) -> int:
+        return (self.coefficients.shape[0] - 1) // 2
+
+    def _basis(self, t: np.ndarray, order: int) -> np.ndarray:
+        return basis(np.asarray(t, dtype=float), self.harmonics_count, 2 * np.pi * self.frequency, order)
+
+    def coordinates(self, t: np.ndarray) -> np.ndarray:
+        """q(t) (len(t), N) [m]."""
+        return self._basis(t, 0) @ self.coefficients
+
+    def rates(self, t: np.ndarray) -> np.ndarray:
+        return self._basis(t, 1) @ self.coefficients
+
+    def accelerations(self, t: np.ndarray) -> np.ndarray:
+        return self._basis(t, 2) @ self.coefficients
+
+    def pressure(self, samples_per_period: int = 512, disc: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """On-axis pressure [Pa] over one period ``t in [0, T)``, exact retarded times."""
+        p = self.model.params
+        T = 1.0 / self.frequency
+        delay = np.hypot(p.r_o, p.h_r + abs(p.l_e) + p.r_o) / p.c0  # more than any source's delay
+        periods_before = int(np.ceil(delay / T)) + 1
+        dt = T / samples_per_period
+        k = np.arange(-periods_before * samples_per_period, 2 * samples_per_period)
+        t_hist = k * dt
+        Q, Qdd = self.coordinates(t_hist), self.accelerations(t_hist)
+        hist = element_histories(self.model, Q, Qdd)
+        t_eval = np.arange(samples_per_period) * dt
+        kwargs = {}
+        if disc:
+            kwargs = dict(disc_velocity=-self.rates(t_hist)[:, self.model.disc], z_disc=hist.z_disc,
+                          disc_radius=p.r_i)
+        pressure = retarded_pressure(t_hist, hist.normal_acceleration, hist.area, hist.r_mid, hist.z_mid,
+                                     t_eval, p.h_r, p.rho0, p.c0, cubic=True, **kwargs)
+        return t_eval, pressure
+
+    def pressure_harmonics(self, count: int = 10, samples_per_period: int = 512, disc: bool = False) -> Harmonics:
+        t, pressure = self.pressure(samples_per_period, disc)
+        return harmonics(t, pressure, self.frequency, count)
+
+
+def basis(t: np.ndarray, H: int, omega: float, order: int = 0) -> np.ndarray:
+    """The Fourier basis (len(t), 2H+1) or its ``order``-th time derivative."""
+    h = np.arange(1, H + 1)
+    phase = np.outer(t, h * omega)
+    out = np.empty((t.size, 2 * H + 1))
+    out[:, 0] = 1.0 if order == 0 else 0.0
+    c, s = np.cos(phase), np.sin(phase)
+    w = (h * omega) ** order
+    # d^k/dt^k cos = w^k cos(phase + k pi/2), likewise for sin
+    shift = order * np.pi / 2
+    out[:, 1::2] = w * (c * np.cos(shift) - s * np.sin(shift))
+    out[:, 2::2] = w * (s * np.cos(shift) + c * np.sin(shift))
+    return out
+
+
+def _derivative_matrix(H: int, omega: float) -> np.ndarray:
+    D = np.zeros((2 * H + 1, 2 * H + 1))
+    for h in range(1, H + 1):
+        D[2 * h - 1, 2 * h] = h * omega  # (a_h)' = h w b_h
+        D[2 * h, 2 * h - 1] = -h * omega  # (b_h)' = -h w a_h
+    return D
+
+
+def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: float, harmonics_count: int = 16,
+                          time_points: int | None = None, force: float = 0.0, tol: float = 1e-9,
+                          max_iter: int = 30) -> PeriodicSolution:
+    """The periodic steady state under the T-periodic ``voltage(t)`` [V] at ``frequency`` [Hz]."""
+    if not (np.isfinite(frequency) and frequency > 0):
+        raise PeriodicError(f"frequency = {frequency} Hz must be positive and finite")
+    H = int(harmonics_count)
+    if H < 1:
+        raise PeriodicError(f"harmonics_count = {H} must be >= 1")
+    m = int(time_points or 4 * H)
+    if m < 2 * H + 1:
+        raise PeriodicError(f"time_points = {m} must be >= 2 H + 1 = {2 * H + 1}")
+    omega = 2 * np.pi * frequency
+    t = np.arange(m) / (m * frequency)
+    V = np.asarray(voltage(t), dtype=float)
+    if V.shape != t.shape or not np.all(np.isfinite(V)):
+        raise PeriodicError("the voltage function must return finite values, one per time")
+    v2 = V**2
+    v2_mean = float(np.mean(v2))
+    E0 = basis(t, H, omega, 0)
+    D = _derivative_matrix(H, omega)
+    D2 = D @ D
+    E1, E2 = E0 @ D, E0 @ D2
+    P = np.linalg.solve(E0.T @ E0, E0.T)
+    M = model.mass.toarray()
+    N = model.N
+    scale = reference_force(model)
+
+    static = equilibrium(model, np.sqrt(v2_mean), force)
+    C = np.zeros((2 * H + 1, N))
+    C[0] = static.q
+
+    def residual(C, volts):
+        Q, Qd, Qdd = E0 @ C, E1 @ C, E2 @ C
+        F = np.empty_like(Q)
+        for j in range(m):
+            if model.geometry_problem(Q[j]) is not None:
+                return None, Q
+            F[j] = model.generalized_force(Q[j], Qd[j], volts[j], force)
+        return P @ (Qdd @ M.T - F), Q
+
+    def jacobian(C, volts):
+        Q, Qd = E0 @ C, E1 @ C
+        A = np.empty((m, N, N))
+        B = np.empty((m, N, N))
+        for j in range(m):
+            dfdq, dfdv, _ = model.force_jacobians(Q[j], Qd[j], volts[j], force)
+            A[j], B[j] = dfdq.toarray(), dfdv.toarray()
+        J = np.einsum("ij,ab->aibj", M, D2)
+        J -= np.einsum("am,mij,mb->aibj", P, A, E0, optimize=True)
+        J -= np.einsum("am,mij,mb->aibj", P, B, E1, optimize=True)
+        return J.reshape((2 * H + 1) * N, (2 * H + 1) * N)
+
+    def newton(C, volts):
+        R, _ = residual(C, volts)
+        if R is None:
+            return None
+        for it in range(max_iter + 1):
+            res = np.max(np.abs(R)) / scale
+            if res <= tol:
+                return C, res, it
+            if it == max_iter:
+                return None
+            step = np.linalg.solve(jacobian(C, volts), R.ravel()).reshape(C.shape)
+            norm0 = np.linalg.norm(R)
+            alpha = 1.0
+            while alpha > 1e-4:
+                trial = C - alpha * step
+                R_trial, _ = residual(trial, volts)
+                if R_trial is not None and np.linalg.norm(R_trial) < (1 - 1e-4 * alpha) * norm0:
+                    break
+                alpha *= 0.5
+            else:
+                return None
+            C, R = trial, R_trial
+        return None
+
+    s, ds = 0.0, 1.0
+    result = (C, 0.0, 0)
+    while s < 1.0:
+        s_try = min(1.0, s + ds)
+        volts = np.sqrt(np.maximum((1 - s_try) * v2_mean + s_try * v2, 0.0))
+        attempt = newton(result[0], volts)
+        if attempt is None:
+            ds *= 0.5
+            if ds < 1e-3:
+                raise PeriodicError(
+                    f"no periodic steady state with {H} harmonics beyond {100 * s:.3g} % of the drive at "
+                    f"{frequency:g} Hz (an element leaves the model's domain, or the series is too short)")
+            continue
+        s, result = s_try, attempt
+        if attempt[2] <= 3:
+            ds *= 2.0
+    C, res, it = result
+    return PeriodicSolution(model, float(frequency), C, voltage, float(res), int(it))
