@@ -1,0 +1,247 @@
+"""What every conedea FMU slave shares: finding the physics core, the build configuration, helpers.
+
+Bundled into each FMU next to the slave script (``resources/``). No physics here.
+
+Which ``conedea_plant`` a slave uses
+------------------------------------
+Every FMU bundles the physics core in ``resources/conedea_plant`` and records its content hash in
+``resources/conedea_fmu_build.json``. numba caches compiled kernels keyed by the source folder, and an
+FMU is extracted into a new temporary folder at every load, so kernels imported from ``resources/``
+compile again each time (seconds). The slave therefore prefers an importable ``conedea_plant`` at a
+stable path whose sources are *identical* to the bundled ones (same hash), and falls back to the
+bundled copy otherwise:
+
+1. a ``conedea_plant`` already imported in the process: used if its hash matches; if it differs
+   (another version), the bundled copy is imported under a private alias so that both coexist;
+2. else an installed one (found on ``sys.path`` without ``resources/``): used if its hash matches;
+3. else the bundled copy, imported as ``conedea_plant``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import json
+import math
+import sys
+from pathlib import Path
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+CORE = "conedea_plant"
+CONFIG = "conedea_fmu_build.json"
+_CORES: dict[str, object] = {}
+
+
+def core_hash(package_dir: str | Path) -> str:
+    """SHA-256 over the core's sources and data (relative paths and contents, sorted)."""
+    root = Path(package_dir)
+    digest = hashlib.sha256()
+    files = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in (".py", ".toml")
+                   and "__pycache__" not in p.parts)
+    for f in files:
+        digest.update(f.relative_to(root).as_posix().encode())
+        digest.update(b"\0")
+        digest.update(f.read_bytes())
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
+def read_config(resources: str | Path) -> dict:
+    return json.loads((Path(resources) / CONFIG).read_text(encoding="utf-8"))
+
+
+def _package_dir(module) -> Path:
+    return Path(module.__file__).resolve().parent
+
+
+def _import_alias(bundled: Path, alias: str):
+    if alias in sys.modules:
+        return sys.modules[alias]
+    spec = importlib.util.spec_from_file_location(alias, bundled / "__init__.py",
+                                                  submodule_search_locations=[str(bundled)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[alias] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def load_core(resources: str | Path):
+    """The ``conedea_plant`` module to use (see the module docstring); returns ``(module, origin)``."""
+    resources = Path(resources).resolve()
+    config = read_config(resources)
+    expected = config["core_hash"]
+    if expected in _CORES:
+        return _CORES[expected]
+    bundled = resources / CORE
+    result = None
+    if CORE in sys.modules:
+        module = sys.modules[CORE]
+        if core_hash(_package_dir(module)) == expected:
+            result = (module, f"the imported {_package_dir(module)}")
+        else:
+            result = (_import_alias(bundled, f"{CORE}_{expected[:12]}"),
+                      "the bundled copy (the imported conedea_plant differs)")
+    else:
+        saved = list(sys.path)
+        sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != resources]
+        try:
+            module = importlib.import_module(CORE)
+            if core_hash(_package_dir(module)) == expected:
+                result = (module, f"the installed {_package_dir(module)}")
+        except ImportError:
+            pass
+        finally:
+            sys.path[:] = saved
+        if result is None:
+            for name in [m for m in sys.modules if m == CORE or m.startswith(CORE + ".")]:
+                del sys.modules[name]
+            importlib.invalidate_caches()
+            module = importlib.import_module(CORE)
+            result = (module, "the bundled copy")
+    _CORES[expected] = result
+    return result
+
+
+def submodule(core, name: str):
+    """``core.name`` (works for the aliased copy too)."""
+    return importlib.import_module(f"{core.__name__}.{name}")
+
+
+class ConedeaSlave(Fmi2Slave):
+    """Helpers for the conedea slaves: variable registration, logging, failure state."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.config = read_config(self.resources)
+        self.core, self.core_origin = load_core(self.resources)
+        self.author = "conedea developers"
+        self.license = "MIT"
+        self.version = self.config["core_version"]
+        self.failed: str | None = None
+
+    # ---------------------------------------------------------------- variables
+    def parameter(self, name: str, start, description: str, unit: str | None = None,
+                  kind=Real, variability=Fmi2Variability.fixed):
+        setattr(self, name, start)
+        var = kind(name, causality=Fmi2Causality.parameter, variability=variability,
+                   description=f"{description}" + (f" [{unit}]" if unit else ""),
+                   getter=lambda: getattr(self, name),
+                   setter=lambda v: setattr(self, name, v))
+        self.register_variable(var)
+        return var
+
+    def real_input(self, name: str, getter, setter, description: str):
+        self.register_variable(Real(name, causality=Fmi2Causality.input,
+                                    variability=Fmi2Variability.continuous,
+                                    description=description, getter=getter, setter=setter))
+
+    def real_output(self, name: str, getter, description: str, initial=Fmi2Initial.calculated):
+        self.register_variable(Real(name, causality=Fmi2Causality.output,
+                                    variability=Fmi2Variability.continuous, initial=initial,
+                                    description=description, getter=getter))
+
+    def constant_elements(self, n: int):
+        """The number of elements of this build, a constant."""
+        self.register_variable(Integer("n", causality=Fmi2Causality.local,
+                                       variability=Fmi2Variability.constant, initial=Fmi2Initial.exact,
+                                       description="number of membrane elements (fixed at build time)",
+                                       getter=lambda: n))
+
+    # ---------------------------------------------------------------- errors
+    def error(self, message: str, status=Fmi2Status.error) -> bool:
+        """Log ``message`` and remember the failure; returns False (do_step's discard)."""
+        self.log(message, status)
+        return False
+
+    def fail(self, message: str) -> None:
+        """A failure in initialisation: logged now; every later do_step is discarded with it."""
+        self.failed = message
+        self.log(message, Fmi2Status.error)
+
+    def refuse_step(self) -> bool:
+        return self.error(f"{self.instance_name}: cannot step: {self.failed}")
+
+    def non_finite_inputs(self, names_values) -> str | None:
+        bad = [f"{name} = {value}" for name, value in names_values if not math.isfinite(value)]
+        return ", ".join(bad) if bad else None
+
+
+__all__ = ["Boolean", "ConedeaSlave", "Fmi2Causality", "Fmi2Initial", "Fmi2Status",
+           "Fmi2Variability", "Integer", "Real", "String", "core_hash", "load_core", "read_config",
+           "submodule"]
+
+
+class DriverSlave(ConedeaSlave):
+    """A voltage driver: parameters ``V0``, ``Va``, ``t_start`` (+ the waveform's own), output ``V``.
+
+    Subclasses set ``waveform`` (a description), add their parameters in ``add_parameters`` and
+    implement ``voltage(t)``; ``check()`` raises the core's DriveError for bad parameters.
+    """
+
+    waveform = "voltage"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.drives = submodule(self.core, "drives")
+        self.description = f"Cone DEA loudspeaker driver: {self.waveform}"
+        self.parameter("V0", 1500.0, "bias voltage (>= 0)", "V")
+        self.parameter("Va", 600.0, "amplitude (>= 0)", "V")
+        self.parameter("t_start", 0.0, "start time of the waveform; the bias V0 alone before it", "s")
+        self.add_parameters()
+        self.V = 0.0
+        self.real_output("V", lambda: self.V, "driving voltage [V]")
+        self._t0 = 0.0
+
+    def add_parameters(self) -> None:
+        pass
+
+    def check(self) -> None:
+        pass
+
+    def prepare(self) -> None:
+        """Called once at the end of initialisation (after ``check``)."""
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._t0 = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            if not math.isfinite(float(self.t_start)):
+                raise self.drives.DriveError(f"t_start = {self.t_start} s is not finite")
+            self.check()
+            self.prepare()
+            self.V = self.voltage(self._t0)
+        except (self.core.ConedeaError, ValueError) as exc:
+            self.fail(f"{self.instance_name}: initialisation failed: {exc}")
+
+    def do_step(self, current_time, step_size):
+        if self.failed is not None:
+            return self.refuse_step()
+        self.V = self.voltage(current_time + step_size)
+        return True
+
+    def voltage(self, t: float) -> float:
+        raise NotImplementedError
+
+    def _get_fmu_state(self):
+        return {"values": {v.name: v.getter() for v in self.vars.values()
+                           if v.causality == Fmi2Causality.parameter},
+                "V": self.V, "failed": self.failed, "t0": self._t0}
+
+    def _set_fmu_state(self, state):
+        for name, value in state["values"].items():
+            setattr(self, name, value)
+        self.V, self.failed, self._t0 = state["V"], state["failed"], state["t0"]
+
+
+def mapping_parameter(slave: ConedeaSlave) -> None:
+    """The Integer parameter ``mapping``: 1 = sine mapping (Eq. 21), 2 = square-rooted (Eq. 22)."""
+    slave.mapping = 1
+    slave.register_variable(Integer(
+        "mapping", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+        description="signal to voltage: 1 = V0 + Va s (Eq. 21), 2 = sqrt(V0^2 + Va^2 + 2 V0 Va s) (Eq. 22)",
+        getter=lambda: slave.mapping, setter=lambda v: setattr(slave, "mapping", int(v))))

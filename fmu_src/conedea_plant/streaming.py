@@ -1,0 +1,160 @@
+r"""The on-axis pressure computed sample by sample from a history buffer (Eqs. 11-14, streaming).
+
+The offline reference is :func:`conedea_plant.radiator.retarded_pressure`; this is the same sum for a
+caller that delivers one sample at a time (a co-simulation radiator). Every sample ``j`` of a source
+arrives at the receptor at ``t_j + d_j/c0`` with the contribution ``w_j``; the pressure at ``t`` is
+the sum over sources of their contributions interpolated at ``t`` in arrival time (exact retarded
+times for motion slower than sound). Sources, with the element mid-point ``(rm, zm)``, area ``S``,
+normal acceleration ``a`` and the receptor at ``h_r`` on the axis (Eq. 14):
+
+- element ``k``, direct:  ``d = sqrt(rm^2 + (h_r + zm)^2)``,  ``w = rho0 S a / (4 pi d)``
+- element ``k``, image:   ``d = sqrt(rm^2 + (h_r - zm)^2)``,  ``w = rho0 S a / (4 pi d)``
+- optionally the rigid disc (radius ``r_i`` at ``z_n``, normal velocity ``u = -zdot_n``), direct and
+  image, each the exact piston pair ``(rho0 c0 / 2) [u(t - h/c0) - u(t - sqrt(h^2 + r_i^2)/c0)]``
+  with ``h = h_r +- z_n`` (the time-domain form of :func:`conedea_plant.radiator.disc_kernel`).
+
+Interpolation: 4-point Lagrange (cubic, error O(dt^4 w'''')) on the non-uniform arrival times,
+centred on the interval that contains ``t``, one-sided at the ends of the history; linear with 2 or 3
+samples. Before a source's first arrival it contributes 0 (at rest). A time later than the newest
+arrival cannot be computed (the communication step exceeds the shortest delay): status
+``BEYOND_HISTORY``. Samples no longer needed are dropped when the buffer is full; it grows if needed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+OK, BEYOND_HISTORY, NOT_FINITE = 0, 1, 2
+
+
+@njit(cache=True)
+def source_samples(a, S, rm, zm, z_disc, v_disc, h_r, rho0, c0, disc, r_disc, dist, weight):
+    """Distances [m] and contributions [Pa] of one sample of every source (see the module docstring)."""
+    n = a.shape[0]
+    for k in range(n):
+        d1 = math.sqrt(rm[k] * rm[k] + (h_r + zm[k]) ** 2)
+        d2 = math.sqrt(rm[k] * rm[k] + (h_r - zm[k]) ** 2)
+        dist[2 * k] = d1
+        dist[2 * k + 1] = d2
+        weight[2 * k] = rho0 * S[k] * a[k] / (4.0 * math.pi * d1)
+        weight[2 * k + 1] = rho0 * S[k] * a[k] / (4.0 * math.pi * d2)
+    if disc:
+        u = -v_disc
+        w = 0.5 * rho0 * c0 * u
+        for side in range(2):
+            h = h_r + z_disc if side == 0 else h_r - z_disc
+            dist[2 * n + 2 * side] = h
+            weight[2 * n + 2 * side] = w
+            dist[2 * n + 2 * side + 1] = math.sqrt(h * h + r_disc * r_disc)
+            weight[2 * n + 2 * side + 1] = -w
+
+
+@njit(cache=True)
+def _lagrange(x, t0, t1, t2, t3, y0, y1, y2, y3):
+    l0 = (x - t1) * (x - t2) * (x - t3) / ((t0 - t1) * (t0 - t2) * (t0 - t3))
+    l1 = (x - t0) * (x - t2) * (x - t3) / ((t1 - t0) * (t1 - t2) * (t1 - t3))
+    l2 = (x - t0) * (x - t1) * (x - t3) / ((t2 - t0) * (t2 - t1) * (t2 - t3))
+    l3 = (x - t0) * (x - t1) * (x - t2) / ((t3 - t0) * (t3 - t1) * (t3 - t2))
+    return l0 * y0 + l1 * y1 + l2 * y2 + l3 * y3
+
+
+@njit(cache=True)
+def push_and_evaluate(arrival, value, count, cursor, t_sample, dist, weight, c0, t_eval):
+    """Append one sample taken at ``t_sample`` and return ``(status, p(t_eval))``.
+
+    ``arrival``, ``value`` (capacity, n_sources) hold ``count`` samples; ``cursor[s]`` is the index
+    of the last sample of source ``s`` that arrived by the previous evaluation (-1: none yet). The
+    caller makes sure ``count < capacity`` before the call.
+    """
+    ns = dist.shape[0]
+    for s in range(ns):
+        arrival[count, s] = t_sample + dist[s] / c0
+        value[count, s] = weight[s]
+        if not (np.isfinite(dist[s]) and np.isfinite(weight[s])):
+            return NOT_FINITE, 0.0
+    m = count + 1
+    p = 0.0
+    for s in range(ns):
+        c = cursor[s]
+        while c >= 0 and arrival[c, s] > t_eval:  # a master that retries a shorter step
+            c -= 1
+        while c + 1 < m and arrival[c + 1, s] <= t_eval:
+            c += 1
+        cursor[s] = c
+        if c < 0:
+            continue  # nothing has arrived yet: at rest
+        if c == m - 1:
+            if arrival[c, s] == t_eval:
+                p += value[c, s]
+                continue
+            return BEYOND_HISTORY, 0.0
+        if m >= 4:
+            j0 = min(max(c - 1, 0), m - 4)
+            p += _lagrange(t_eval, arrival[j0, s], arrival[j0 + 1, s], arrival[j0 + 2, s],
+                           arrival[j0 + 3, s], value[j0, s], value[j0 + 1, s], value[j0 + 2, s],
+                           value[j0 + 3, s])
+        else:
+            w = (t_eval - arrival[c, s]) / (arrival[c + 1, s] - arrival[c, s])
+            p += (1.0 - w) * value[c, s] + w * value[c + 1, s]
+    return OK, p
+
+
+class StreamingRadiator:
+    """The radiator of ``n`` elements (and optionally the disc), fed one sample per call."""
+
+    def __init__(self, n: int, h_r: float, rho0: float, c0: float, disc: bool = False,
+                 disc_radius: float = 0.0, capacity: int = 256):
+        self.n = int(n)
+        self.h_r, self.rho0, self.c0 = float(h_r), float(rho0), float(c0)
+        self.disc = bool(disc)
+        self.disc_radius = float(disc_radius)
+        self.n_sources = 2 * self.n + (4 if self.disc else 0)
+        self.arrival = np.zeros((capacity, self.n_sources))
+        self.value = np.zeros((capacity, self.n_sources))
+        self.count = 0
+        self.cursor = np.full(self.n_sources, -1, dtype=np.int64)
+        self._dist = np.empty(self.n_sources)
+        self._weight = np.empty(self.n_sources)
+
+    def _make_room(self) -> None:
+        # keep from one sample before the oldest cursor (the cubic stencil reaches c - 1)
+        drop = int(max(0, self.cursor.min() - 1))
+        if drop > self.arrival.shape[0] // 4:
+            keep = self.count - drop
+            self.arrival[:keep] = self.arrival[drop:self.count]
+            self.value[:keep] = self.value[drop:self.count]
+            self.count = keep
+            self.cursor -= drop
+        else:
+            grow = self.arrival.shape[0]
+            self.arrival = np.concatenate([self.arrival, np.zeros_like(self.arrival[:grow])])
+            self.value = np.concatenate([self.value, np.zeros_like(self.value[:grow])])
+
+    def push(self, t_sample: float, t_eval: float, a, S, r_mid, z_mid, z_disc: float = 0.0,
+             v_disc: float = 0.0) -> tuple[int, float]:
+        """Add the sample at ``t_sample`` [s]; return ``(status, p(t_eval) [Pa])``."""
+        if self.count >= self.arrival.shape[0]:
+            self._make_room()
+        source_samples(a, S, r_mid, z_mid, z_disc, v_disc, self.h_r, self.rho0, self.c0, self.disc,
+                       self.disc_radius, self._dist, self._weight)
+        status, p = push_and_evaluate(self.arrival, self.value, self.count, self.cursor, t_sample,
+                                      self._dist, self._weight, self.c0, t_eval)
+        if status == OK:
+            self.count += 1
+        return status, p
+
+    def snapshot(self) -> tuple:
+        return (self.arrival[: self.count].copy(), self.value[: self.count].copy(), self.count,
+                self.cursor.copy(), self.arrival.shape[0])
+
+    def restore(self, snap: tuple) -> None:
+        arrival, value, count, cursor, capacity = snap
+        self.arrival = np.zeros((capacity, self.n_sources))
+        self.value = np.zeros((capacity, self.n_sources))
+        self.arrival[:count] = arrival
+        self.value[:count] = value
+        self.count = count
+        self.cursor = cursor.copy()
