@@ -1,0 +1,103 @@
+"""Shared fixtures: the FMUs are built once per test session into a temporary folder."""
+
+from __future__ import annotations
+
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory):
+    """``{model name: path}`` of every FMU, built with n = 5 elements."""
+    sys.path.insert(0, str(ROOT))
+    import build_fmu
+
+    out = tmp_path_factory.mktemp("fmu")
+    paths = build_fmu.build(elements=5, out=out)
+    return {p.stem: p for p in paths}
+
+
+class Slave:
+    """A minimal FMI 2.0 co-simulation loop over ``fmpy.fmi2.FMU2Slave`` for the tests."""
+
+    def __init__(self, path, start_values=None, instance_name="inst", t0=0.0, logging=True,
+                 unzipdir=None):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.unzipdir = unzipdir or extract(str(path))
+        self.messages: list[str] = []
+
+        def logger(component, instance, status, category, message):
+            self.messages.append(message.decode())
+
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=instance_name)
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy import calloc, free
+
+        self._callbacks = fmi2CallbackFunctions()  # kept alive as long as the instance
+        self._logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.logger = self._logger
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.fmu.instantiate(loggingOn=logging, callbacks=self._callbacks)
+        self._init(start_values or {}, t0)
+
+    def _init(self, start_values, t0):
+        self.fmu.setupExperiment(startTime=t0)
+        self.fmu.enterInitializationMode()
+        self.set(start_values)
+        self.fmu.exitInitializationMode()
+        self.t = t0
+
+    def set(self, values):
+        for name, value in values.items():
+            kind = self.types[name]
+            if kind == "Real":
+                self.fmu.setReal([self.vr[name]], [float(value)])
+            elif kind == "Integer":
+                self.fmu.setInteger([self.vr[name]], [int(value)])
+            elif kind == "Boolean":
+                self.fmu.setBoolean([self.vr[name]], [bool(value)])
+            else:
+                self.fmu.setString([self.vr[name]], [str(value)])
+
+    def get(self, names):
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def step(self, h):
+        self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
+        self.t += h
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+        shutil.rmtree(self.unzipdir, ignore_errors=True)
+
+
+@pytest.fixture
+def slave_factory():
+    made = []
+
+    def make(*args, **kwargs):
+        s = Slave(*args, **kwargs)
+        made.append(s)
+        return s
+
+    yield make
+    for s in made:
+        try:
+            s.close()
+        except Exception:
+            pass
