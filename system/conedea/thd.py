@@ -1,0 +1,220 @@
+r"""Harmonic distortion of the on-axis pressure (Sect. 4.3): one point, its causes, and sweeps.
+
+A point is the steady state under a periodic drive at bias ``V0``, amplitude ``Va`` and frequency
+``f``: the THD of Eq. 20 (first 10 harmonics, referred to the fundamental), the harmonic amplitudes
+``P_1..P_10`` [Pa] and the SPL of the fundamental, ``20 log10(P_1 / sqrt 2 / 20 uPa)``.
+
+Drives (a registry, :data:`DRIVES`): ``sine`` (Eq. 21), ``sqrt`` (Eq. 22) and ``predistorted`` (the
+quasi-static inverse of :mod:`conedea_plant.predistortion`), all with the peak voltage ``V0 + Va``.
+
+Distortion by cause: the square-rooted drive feeds the membrane a pure-tone load, so its THD is the
+part due to the mechanics; the part due to the quadratic voltage term is the THD of the *linear*
+plant (Eq. 18 about the equilibrium at ``sqrt(mean V^2)``) driven by the exact electrostatic load
+``(V^2(t)/2) dC/dq`` of the drive, whose harmonics come from ``V^2`` alone:
+
+    q_k = (K - (k w)^2 M + j k w B)^-1 (1/2) dC/dq (V^2)_k,    p_k = P(k w) q_k   (radiator kernel).
+
+Sweeps run the points in parallel processes (or on a Dask cluster), write each point to disk as it
+finishes (``points.jsonl`` beside the sweep's settings in ``sweep.json``) and resume from them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+import numpy as np
+
+from conedea_plant import ConeDEA, ConedeaError, Parameters
+from conedea_plant import drives
+from conedea_plant.distortion import harmonics as fit_harmonics
+from conedea_plant.linear import linearize
+from conedea_plant.parameters import parameters_from_mapping
+from conedea_plant.periodic import periodic_steady_state
+from conedea_plant.predistortion import predistorted_drive
+from conedea_plant.radiator import P_REF, pressure_kernel
+
+HARMONICS = 10
+
+
+class ThdError(ConedeaError, ValueError):
+    """Bad settings of a distortion computation."""
+
+
+def _sine(model: ConeDEA, V0: float, Va: float, f: float) -> Callable[[np.ndarray], np.ndarray]:
+    return np.vectorize(lambda t: drives.sine(t, V0, Va, f), otypes=[float])
+
+
+def _sqrt(model: ConeDEA, V0: float, Va: float, f: float) -> Callable[[np.ndarray], np.ndarray]:
+    return np.vectorize(lambda t: drives.square_rooted_sine(t, V0, Va, f), otypes=[float])
+
+
+#: drive name -> builder(model, V0, Va, f) of a vectorised V(t) [V]
+DRIVES: dict[str, Callable[..., Callable[[np.ndarray], np.ndarray]]] = {
+    "sine": _sine,
+    "sqrt": _sqrt,
+    "predistorted": predistorted_drive,
+}
+
+
+def check_drive_settings(bias: float, amplitude: float, frequency: float, drive: str) -> None:
+    problems = []
+    if drive not in DRIVES:
+        problems.append(f"unknown drive '{drive}' (choose {', '.join(DRIVES)})")
+    if not (math.isfinite(bias) and bias > 0):
+        problems.append(f"bias V0 = {bias} V must be > 0")
+    if not (math.isfinite(amplitude) and amplitude > 0):
+        problems.append(f"amplitude Va = {amplitude} V must be > 0")
+    elif drive in ("sqrt", "predistorted") and amplitude > bias:
+        problems.append(f"amplitude Va = {amplitude} V exceeds the bias V0 = {bias} V: the {drive} drive "
+                        "needs Va <= V0 (V^2 would turn negative)")
+    if not (math.isfinite(frequency) and frequency > 0):
+        problems.append(f"frequency = {frequency} Hz must be > 0")
+    if problems:
+        raise ThdError("; ".join(problems))
+
+
+@dataclass(frozen=True)
+class ThdPoint:
+    drive: str
+    bias_V: float
+    amplitude_V: float
+    frequency_hz: float
+    thd: float
+    harmonics_pa: list[float]
+    spl_db: float
+    method: str
+    settings: dict[str, Any] = field(default_factory=dict)
+    waveform: dict[str, list[float]] | None = None  # one period: time_s, pressure_pa
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def thd_periodic(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
+                 harmonics_count: int = 16, disc: bool = False, waveform: bool = False) -> ThdPoint:
+    """One THD point by the harmonic-balance periodic steady state."""
+    check_drive_settings(bias, amplitude, frequency, drive)
+    model = ConeDEA(params)
+    volts = DRIVES[drive](model, bias, amplitude, frequency)
+    sol = periodic_steady_state(model, volts, frequency, harmonics_count=harmonics_count)
+    t, p = sol.pressure(disc=disc)
+    h = fit_harmonics(t, p, frequency, HARMONICS)
+    return ThdPoint(drive, bias, amplitude, frequency, h.thd, h.amplitudes.tolist(),
+                    float(20 * np.log10(h.amplitudes[0] / math.sqrt(2) / P_REF)), "periodic",
+                    {"elements": params.n, "harmonics": harmonics_count, "disc_radiation": disc,
+                     "relative_residual": sol.relative_residual},
+                    {"time_s": t.tolist(), "pressure_pa": p.tolist()} if waveform else None)
+
+
+def thd_voltage_part(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
+                     disc: bool = False, samples: int = 256) -> float:
+    """THD of the linear plant under the drive's exact electrostatic load: the voltage's share."""
+    check_drive_settings(bias, amplitude, frequency, drive)
+    model = ConeDEA(params)
+    volts = DRIVES[drive](model, bias, amplitude, frequency)
+    t = np.arange(samples) / (samples * frequency)
+    v2 = volts(t) ** 2
+    lin = linearize(model, math.sqrt(float(np.mean(v2))))
+    spectrum = np.fft.rfft(v2) / samples  # (V^2)_k as e^{jkwt} coefficients
+    dCdq = lin.current_vector()
+    K, M, B = (x.toarray() for x in (lin.stiffness, lin.mass, lin.damping))
+    amplitudes = []
+    for k in range(1, HARMONICS + 1):
+        w = 2 * np.pi * frequency * k
+        q_k = np.linalg.solve(K - w * w * M + 1j * w * B, 0.5 * dCdq * 2 * spectrum[k])
+        amplitudes.append(abs(pressure_kernel(model, lin.equilibrium.q, np.array([w]), disc=disc)[0] @ q_k))
+    amplitudes = np.array(amplitudes)
+    return float(np.sqrt(np.sum(amplitudes[1:] ** 2)) / amplitudes[0])
+
+
+# ----------------------------------------------------------------------------------------- sweeps
+def _point_task(args: tuple) -> dict[str, Any]:
+    """A picklable task for process pools and Dask workers."""
+    values, bias, amplitude, frequency, drive, harmonics_count, disc = args
+    try:
+        return thd_periodic(parameters_from_mapping(values), bias, amplitude, frequency, drive,
+                            harmonics_count, disc).as_dict()
+    except ConedeaError as exc:
+        return {"drive": drive, "frequency_hz": frequency, "error": str(exc)}
+
+
+def _key(point: dict[str, Any]) -> tuple[str, float]:
+    return point["drive"], float(point["frequency_hz"])
+
+
+def run_sweep(params: Parameters, bias: float, amplitude: float, frequencies: Iterable[float],
+              drives_wanted: Iterable[str], out_dir: str | Path, harmonics_count: int = 16, disc: bool = False,
+              workers: int | None = None, dask_address: str | None = None,
+              progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Every (drive, frequency) point, resumed from ``out_dir`` and written there as it finishes."""
+    frequencies = [float(f) for f in frequencies]
+    drives_wanted = list(drives_wanted)
+    for d in drives_wanted:
+        check_drive_settings(bias, amplitude, min(frequencies) if frequencies else 1.0, d)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = {"parameters": params.as_dict(), "bias_V": bias, "amplitude_V": amplitude,
+                "harmonics": harmonics_count, "disc_radiation": disc}
+    settings_file, points_file = out / "sweep.json", out / "points.jsonl"
+    if settings_file.exists():
+        previous = json.loads(settings_file.read_text())
+        if previous != settings:
+            raise ThdError(f"{out} holds a sweep with other settings; choose another --out or remove it")
+    else:
+        settings_file.write_text(json.dumps(settings, indent=1))
+    done: dict[tuple[str, float], dict[str, Any]] = {}
+    if points_file.exists():
+        for line in points_file.read_text().splitlines():
+            try:
+                point = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a line cut short by an interruption: computed again
+            if "error" not in point:
+                done[_key(point)] = point
+    todo = [(d, f) for d in drives_wanted for f in frequencies if (d, f) not in done]
+    total = len(drives_wanted) * len(frequencies)
+    values = params.as_dict()
+    tasks = [(values, bias, amplitude, f, d, harmonics_count, disc) for d, f in todo]
+    with open(points_file, "a", encoding="utf-8") as sink:
+        def keep(point):
+            sink.write(json.dumps(point) + "\n")
+            sink.flush()
+            if "error" not in point:
+                done[_key(point)] = point
+            if progress:
+                progress(len(done), total)
+
+        if progress:
+            progress(len(done), total)
+        if dask_address:
+            try:
+                from dask.distributed import Client, as_completed as dask_completed
+            except ImportError:
+                raise ThdError("--dask needs the 'distributed' package (pip install 'conedea[dask]')") from None
+            try:
+                client = Client(dask_address, timeout=10)
+            except Exception as exc:
+                raise ThdError(f"cannot reach the Dask scheduler at {dask_address}: {exc}") from None
+            try:
+                for future in dask_completed(client.map(_point_task, tasks, pure=False)):
+                    keep(future.result())
+            finally:
+                client.close()
+        elif (workers or os.cpu_count() or 1) <= 1 or len(tasks) <= 1:
+            for task in tasks:
+                keep(_point_task(task))
+        else:
+            with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+                for future in as_completed([pool.submit(_point_task, t) for t in tasks]):
+                    keep(future.result())
+    missing = [(d, f) for d in drives_wanted for f in frequencies if (d, f) not in done]
+    if missing:
+        d, f = missing[0]
+        raise ThdError(f"{len(missing)} sweep point(s) failed, e.g. {d} at {f:g} Hz; see {points_file}")
+    return [done[(d, f)] for d in drives_wanted for f in frequencies]
