@@ -1,0 +1,143 @@
+"""Commands of the linear analysis at a bias: ``spl`` (Fig. 4a-b) and ``bode`` (Sect. 4.2).
+
+Frequencies are given either as a log-spaced grid (``--fmin``, ``--fmax``, ``--points``, defaults
+20 Hz, 3 kHz, 400) or as a list (``--freqs 100,400,2000``), not both. The disc's own radiation is
+off unless ``--disc`` (Eq. 11 sums over the membrane only); every result says which.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from conedea_plant import ConeDEA
+
+from . import plots_linear
+from .cli import UsageError, command, finite_float, positive_int
+from .linear_analysis import SOLVERS, LinearPlant, frequency_grid, parse_frequencies
+
+GRID_DEFAULTS = {"fmin": 20.0, "fmax": 3000.0, "points": 400}
+
+
+def _frequency_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fmin", type=finite_float, help=f"lowest frequency [Hz] (default {GRID_DEFAULTS['fmin']:g})")
+    p.add_argument("--fmax", type=finite_float, help=f"highest frequency [Hz] (default {GRID_DEFAULTS['fmax']:g})")
+    p.add_argument("--points", type=positive_int, help=f"number of log-spaced frequencies (default {GRID_DEFAULTS['points']})")
+    p.add_argument("--freqs", metavar="F1,F2,...", help="explicit frequencies [Hz] instead of a grid")
+    p.add_argument("--disc", action="store_true", help="include the rigid disc's radiation (default: membrane only, Eq. 11)")
+    p.add_argument("--method", choices=["auto", *SOLVERS], default="auto",
+                   help="frequency-response solver (default auto: modal for small n, banded above)")
+
+
+def _frequencies(args) -> np.ndarray:
+    grid = {k: getattr(args, k) for k in GRID_DEFAULTS}
+    if args.freqs is not None:
+        given = [f"--{k}" for k, v in grid.items() if v is not None]
+        if given:
+            raise UsageError(f"--freqs cannot be combined with {', '.join(given)}")
+        return parse_frequencies(args.freqs)
+    grid = {k: GRID_DEFAULTS[k] if v is None else v for k, v in grid.items()}
+    return frequency_grid(grid["fmin"], grid["fmax"], grid["points"])
+
+
+def _spl_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--bias", type=finite_float, action="append",
+                   help="bias voltage V0 [V] (repeatable for Fig. 4b; default 1500)")
+    p.add_argument("--amplitude", type=finite_float, action="append",
+                   help="voltage amplitude Va [V] of V0 + Va sin(2 pi f t) (repeatable; default 200)")
+    _frequency_args(p)
+
+
+def _spl_text(res) -> str:
+    curves = res.get("curves") or [res]
+    lines = [f"disc radiation: {'on' if res['disc_radiation'] else 'off'}"]
+    for c in curves:
+        lines.append(f"V0 = {c['bias_V']:g} V, Va = {c['amplitude_V']:g} V")
+        lines.append("  f [Hz]     SPL [dB]  pumping [dB]")
+        lines += [f"  {f:9.2f}  {s:8.2f}  {sp:8.2f}"
+                  for f, s, sp in zip(res["frequency_hz"], c["spl_db"], c["spl_pumping_db"])]
+    return "\n".join(lines)
+
+
+@command("spl", "SPL at the on-axis receptor against frequency, linear analysis (Fig. 4a-b)", _spl_args, _spl_text)
+def run_spl(args, params):
+    freqs = _frequencies(args)
+    biases = args.bias or [1500.0]
+    amplitudes = args.amplitude or [200.0]
+    model = ConeDEA(params)
+    curves, plants = [], {}
+    for V0 in biases:
+        plants[V0] = plant = plants.get(V0) or LinearPlant.at_bias(model, V0)
+        for Va in amplitudes:
+            curves.append(plant.spl_curve(freqs, Va, disc=args.disc, method=args.method))
+    meta = {"disc_radiation": bool(args.disc), "receptor_distance_m": params.h_r, "elements": params.n}
+    if args.plot:
+        disc = "with" if args.disc else "without"
+        if len(curves) == 1:
+            c = curves[0]
+            md = plants[biases[0]].undamped_modes
+            plots_linear.spl(args.plot, freqs, c.spl_db, c.spl_pumping_db,
+                             f"SPL at {params.h_r:g} m, V0 = {c.bias_voltage:g} V, Va = {c.amplitude:g} V, "
+                             f"n = {params.n}, {disc} disc (Fig. 4a)", md.frequencies_hz, md.kinds)
+        else:
+            plots_linear.spl_family(args.plot, freqs,
+                                    {f"V0 = {c.bias_voltage:g} V, Va = {c.amplitude:g} V": c.spl_db for c in curves},
+                                    f"SPL at {params.h_r:g} m, n = {params.n}, {disc} disc (Fig. 4b)")
+    rows = [{"bias_V": c.bias_voltage, "amplitude_V": c.amplitude, "spl_db": c.spl_db,
+             "spl_pumping_db": c.spl_pumping_db, "pumping_mode_hz": c.pumping_mode_hz} for c in curves]
+    if len(rows) == 1:
+        return {"frequency_hz": freqs, **rows[0], **meta}
+    return {"frequency_hz": freqs, "curves": rows, **meta}
+
+
+OUTPUTS = {
+    # name: (FRD method, signal, unit, what)
+    "disc": ("disc_response", "dz_disc", "m/V", "disc displacement"),
+    "pressure": ("pressure_response", "p", "Pa/V", "on-axis pressure"),
+    "current": ("admittance_response", "i", "S", "electrical admittance (current)"),
+}
+
+
+def _bode_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--bias", type=finite_float, default=1500.0, help="bias voltage V0 [V] (default 1500)")
+    p.add_argument("--output", choices=list(OUTPUTS), default="disc",
+                   help="disc displacement, pressure at the receptor, or current (admittance)")
+    _frequency_args(p)
+
+
+def _bode_text(res) -> str:
+    lines = [f"{res['output']} / dV at V0 = {res['bias_V']:g} V [{res['unit']}]"
+             + (f", phase relative to the delay {res['phase_delay_removed_s'] * 1e3:.4g} ms"
+                if res["phase_delay_removed_s"] else ""),
+             "  f [Hz]     |H|           phase [deg]"]
+    lines += [f"  {f:9.2f}  {m:12.5e}  {ph:9.2f}"
+              for f, m, ph in zip(res["frequency_hz"], res["magnitude"], res["phase_deg"])]
+    return "\n".join(lines)
+
+
+@command("bode", "Bode plot of voltage to disc displacement, pressure or current at a bias (Sect. 4.2)",
+         _bode_args, _bode_text)
+def run_bode(args, params):
+    freqs = _frequencies(args)
+    plant = LinearPlant.at_bias(ConeDEA(params), args.bias)
+    method_name, signal, unit, what = OUTPUTS[args.output]
+    method = getattr(plant, method_name)
+    frd = method(freqs, disc=args.disc, method=args.method) if args.output == "pressure" else method(freqs, method=args.method)
+    H = frd.frdata[0, 0]
+    delay = params.h_r / params.c0 if args.output == "pressure" else 0.0
+    # the pressure's phase is shown relative to the propagation delay h_r/c0 (the excess phase)
+    phase = np.angle(H * np.exp(1j * 2 * np.pi * freqs * delay))
+    if freqs.size > 1 and np.all(np.diff(freqs) > 0):
+        phase = np.unwrap(phase)
+    phase_deg = np.degrees(phase)
+    if args.plot:
+        md = plant.undamped_modes
+        note = f", phase relative to h_r/c0" if delay else ""
+        plots_linear.bode(args.plot, freqs, np.abs(H), phase_deg, f"|{signal}/dV| [{unit}]",
+                          f"{what} / dV, V0 = {args.bias:g} V, n = {params.n}{note}",
+                          md.frequencies_hz, md.kinds)
+    return {"output": args.output, "signal": signal, "unit": unit, "bias_V": args.bias,
+            "frequency_hz": freqs, "magnitude": np.abs(H), "phase_deg": phase_deg,
+            "phase_delay_removed_s": delay, "disc_radiation": bool(args.disc) and args.output == "pressure",
+            "elements": params.n}

@@ -1,0 +1,576 @@
+r"""Linear analysis of the cone DEA about a bias (Sect. 4.2, Eqs. 11-15 and 17-19, Fig. 4).
+
+The linearised plant of Eq. 18 (forcing ``d_V = V0 dC/dq``, misprint 3 of MODEL_NOTES.md) is
+taken from :func:`conedea_plant.linear.linearize`,
+
+    M dq'' + B dq' + K dq = d_V dV + e_n dF,
+
+and turned into python-control objects a control engineer can keep working with:
+
+State space (:meth:`LinearPlant.state_space`), ``x = [dq, dv]`` (``dv = dq'``), ``u = [dV, dF]``:
+
+    A = [[0, I], [-M^-1 K, -M^-1 B]],   B_u = [[0], [M^-1 [d_V, e_n]]]
+
+    outputs  dz_disc = dq_n                          disc displacement [m]
+             v_r[j], v_z[j] = dv                     node velocities [m/s]
+             v_n[k] = (A_n dv)_k                     element normal velocities [m/s] (towards the listener)
+             Q = sum_k S_k v_n[k] (- pi r_i^2 v_z[n]) volume velocity [m^3/s] (disc term with ``disc``)
+             i_mot = V0 (dC/dq) . dv = d_V . dv      motional current [A]
+
+The current ``i = d(CV)/dt`` linearises to ``i = C0 dV' + V0 (dC/dq) . dq'``. Its first term is the
+derivative of the input, which no proper state space has; the state space therefore outputs the
+*motional* current ``i_mot`` only, and the admittance the amplifier sees is built explicitly as
+``Y(s) = C0 s + G_{i_mot,dV}(s)`` (:meth:`LinearPlant.admittance`, :meth:`LinearPlant.admittance_response`).
+(The coefficient ``V0 dC/dq`` of the motional current is the forcing vector ``d_V``: the
+electromechanical coupling is reciprocal.)
+
+Transfer functions: :func:`transfer_function` (``control.ss2tf``, only for small state counts, where
+the characteristic polynomial is well conditioned) and :func:`modal_form` (real block-diagonal
+modal coordinates from the first-order eigendecomposition; its per-pole second-order transfer
+functions add up to the whole, for any n). The damping ``B`` of the Kelvin-Voigt model is far from
+proportional (the undamped modes couple through it), so the modal forms use the complex modes of the
+first-order system, not the undamped modes of Eq. 19.
+
+Pressure (Eqs. 11-14 about the equilibrium geometry, exact retarded times): with the core's kernel
+``P(w)`` of :func:`conedea_plant.radiator.pressure_kernel`, ``p_hat(w) = P(w) dq_hat(w)``, returned as a
+``control.FrequencyResponseData`` (:meth:`LinearPlant.pressure_response`). SPL of an amplitude ``Va``
+(Eq. 15): ``spl(|p_hat/dV| Va)``.
+
+Modal parts of the pressure (Fig. 4a, dashed line): with the mass-normalised undamped shapes
+``phi_i`` of Eq. 19 (``Phi Phi^T M = I``), the motion splits as ``dq = sum_i phi_i (phi_i^T M dq)``;
+the part of mode ``i`` is ``p_i = P(w) phi_i (phi_i^T M dq_hat)``, and ``sum_i p_i = p``. The
+pumping-mode part is ``p_1``.
+
+Rational pressure model (:meth:`LinearPlant.rational_pressure`): every source ``j`` (element ``k``
+direct or image, and the disc's rim and centre terms) reaches the receptor after ``T_j = d_j / c0``.
+Writing ``T_j = T_0 + tau_j`` with the common delay ``T_0 = min_j T_j``, each residual delay
+``e^{-s tau_j}`` (``tau_j >= 0``) is replaced by its ``(m, m)`` Pade approximant; the result is a
+state space from ``[dV, dF]`` to ``p(t + T_0)``. ``T_0`` is the shortest source distance, not
+``h_r/c0``: the image sources of a cone lying behind the baffle plane are *closer* than ``h_r``, so
+factoring out ``h_r/c0`` would leave time advances, which no stable rational model has. The error
+against the exact kernel over 20 Hz-3 kHz is computed and stored with the model.
+
+Frequency inside: rad/s. Hz only for display and for the ``*_hz`` arguments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Callable
+
+import control
+import numpy as np
+import scipy.linalg as sla
+import scipy.signal
+
+from conedea_plant import ConeDEA, ConedeaError
+from conedea_plant.linear import LinearModel, Modes, linearize, modes
+from conedea_plant.radiator import (distances, normal_projection, pressure_kernel, radiator_geometry,
+                                    spl)
+
+#: The band of the paper's Fig. 4 [Hz], over which rational models are checked.
+AUDIO_BAND_HZ = (20.0, 3000.0)
+#: ``control.ss2tf`` forms the characteristic polynomial; beyond this many states its
+#: coefficients lose every significant digit for this plant (poles from ~10^2 to ~10^6 rad/s).
+MAX_SS2TF_STATES = 20
+#: The first-order eigenvector basis is trusted for the modal solver up to this condition number
+#: (errors grow as cond * machine epsilon, so 1e10 still leaves ~1e-6).
+MAX_MODAL_CONDITION = 1e10
+#: ``method="auto"``: the modal solver below this many coordinates, banded solves above
+#: (measured crossover, see tests/benchmarks/bench_linear.py).
+AUTO_MODAL_MAX_COORDINATES = 60
+
+
+class AnalysisInputError(ConedeaError, ValueError):
+    """A bad argument of the linear analysis (frequency grid, amplitude, signal name)."""
+
+
+# ---------------------------------------------------------------------------- frequency grids
+def frequency_grid(fmin_hz: float, fmax_hz: float, points: int) -> np.ndarray:
+    """``points`` log-spaced frequencies [Hz] from ``fmin_hz`` to ``fmax_hz`` (inclusive)."""
+    if not (np.isfinite(fmin_hz) and fmin_hz > 0.0):
+        raise AnalysisInputError(f"the lowest frequency fmin = {fmin_hz} Hz must be > 0")
+    if not (np.isfinite(fmax_hz) and fmax_hz > fmin_hz):
+        raise AnalysisInputError(f"the highest frequency fmax = {fmax_hz} Hz must be > fmin = {fmin_hz} Hz")
+    if int(points) != points or points < 1:
+        raise AnalysisInputError(f"the number of frequencies points = {points} must be an integer >= 1")
+    if points == 1:
+        return np.array([float(fmin_hz)])
+    return np.geomspace(fmin_hz, fmax_hz, int(points))
+
+
+def parse_frequencies(text: str) -> np.ndarray:
+    """Frequencies [Hz] from a comma-separated list such as ``"100,400,2000"`` (each > 0, finite)."""
+    items = [s.strip() for s in text.split(",")]
+    if not text.strip() or any(not s for s in items):
+        raise AnalysisInputError(f"the frequency list '{text}' must be comma-separated numbers, e.g. 100,400,2000")
+    values = []
+    for s in items:
+        try:
+            f = float(s)
+        except ValueError:
+            raise AnalysisInputError(f"the frequency '{s}' in '{text}' is not a number") from None
+        if not (np.isfinite(f) and f > 0.0):
+            raise AnalysisInputError(f"the frequency {s} Hz in '{text}' must be finite and > 0")
+        values.append(f)
+    return np.array(values)
+
+
+def _omega(frequency_hz) -> np.ndarray:
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0.0):
+        raise AnalysisInputError("frequencies must be a non-empty list of finite values > 0 Hz")
+    return 2.0 * np.pi * f
+
+
+# ---------------------------------------------------------------------------- node response solvers
+# Each solver returns dq_hat (len(omega), N, 2): the coordinate amplitudes per unit dV and per unit dF,
+# i.e. the solution of (K - w^2 M + j w B) x = [d_V, e_n].
+def _solve_dense(plant: "LinearPlant", omega: np.ndarray) -> np.ndarray:
+    K, M, B = (m.toarray() for m in (plant.lin.stiffness, plant.lin.mass, plant.lin.damping))
+    rhs = plant.lin.input_vectors()
+    return np.stack([np.linalg.solve(K - w * w * M + 1j * w * B, rhs) for w in omega])
+
+
+def _solve_banded(plant: "LinearPlant", omega: np.ndarray) -> np.ndarray:
+    K, M, B = plant.lin.stiffness.ab, plant.lin.mass.ab, plant.lin.damping.ab
+    rhs = plant.lin.input_vectors().astype(complex)
+    gbsv, = sla.get_lapack_funcs(("gbsv",), (rhs,))
+    out = np.empty((omega.size,) + rhs.shape, dtype=complex)
+    kl = 3  # every matrix of the model has three sub- and super-diagonals (conedea_plant.banded)
+    lu = np.zeros((3 * kl + 1, K.shape[1]), dtype=complex)  # gbsv wants kl extra rows for the fill-in
+    for i, w in enumerate(omega):
+        lu[kl:] = K - (w * w) * M + (1j * w) * B
+        _, _, x, info = gbsv(kl, kl, lu, rhs, overwrite_ab=True, overwrite_b=False)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"K - w^2 M + j w B is singular at w = {w:.6g} rad/s")
+        out[i] = x
+    return out
+
+
+def _solve_modal(plant: "LinearPlant", omega: np.ndarray) -> np.ndarray:
+    lam, Vq, W = plant.first_order_modes
+    # dq_hat(w) = V_q diag(1 / (j w - lambda)) W: O(N^2) per frequency after one eigendecomposition.
+    H = 1.0 / (1j * omega[:, None] - lam[None, :])
+    return np.matmul(Vq, H[:, :, None] * W[None, :, :])
+
+
+SOLVERS: dict[str, Callable[["LinearPlant", np.ndarray], np.ndarray]] = {
+    "dense": _solve_dense, "banded": _solve_banded, "modal": _solve_modal}
+
+
+# ---------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class SplCurve:
+    """SPL at the receptor against frequency for ``V = V0 + Va sin(w t)`` (Fig. 4a)."""
+
+    frequency_hz: np.ndarray
+    spl_db: np.ndarray  # dB re 20 uPa
+    spl_pumping_db: np.ndarray  # the pumping-mode (mode 1) part alone
+    pressure_per_volt: np.ndarray  # complex p_hat / dV [Pa/V]
+    pumping_per_volt: np.ndarray  # complex pumping-mode part [Pa/V]
+    bias_voltage: float  # V0 [V]
+    amplitude: float  # Va [V]
+    disc_radiation: bool
+    pumping_mode_hz: float
+
+
+@dataclass(frozen=True)
+class ModalPressure:
+    """The pressure split over the undamped modes of Eq. 19: ``parts.sum(axis=1) == total``."""
+
+    frequency_hz: np.ndarray
+    total: np.ndarray  # (F,) p_hat / dV [Pa/V]
+    parts: np.ndarray  # (F, modes) part of each mode [Pa/V]
+    modes: Modes
+
+
+@dataclass(frozen=True)
+class ModalForm:
+    """A state space in real modal coordinates (block diagonal A) and its pole list.
+
+    ``blocks[b]`` is the state slice of pole ``poles[b]``: one state for a real pole, two
+    (``[[sigma, omega], [-omega, sigma]]``) for a complex pair ``sigma +- j omega`` (``omega > 0`` kept).
+    """
+
+    system: control.StateSpace
+    poles: np.ndarray
+    blocks: tuple[slice, ...]
+
+    def transfer_functions(self, output: str, input: str) -> list[control.TransferFunction]:
+        """One first- or second-order transfer function per pole; they add up to the whole
+        (the feedthrough ``D`` is in the first one)."""
+        sys = self.system
+        i, j = _index(sys.output_labels, output, "output"), _index(sys.input_labels, input, "input")
+        tfs = []
+        for b, blk in enumerate(self.blocks):
+            sub = control.ss(sys.A[blk, blk], sys.B[blk, j:j + 1], sys.C[i:i + 1, blk],
+                             sys.D[i:i + 1, j:j + 1] if b == 0 else 0.0)
+            tfs.append(control.ss2tf(sub, inputs=[input], outputs=[output]))
+        return tfs
+
+
+@dataclass(frozen=True)
+class RationalPressure:
+    """A finite-dimensional model of the on-axis pressure, ``p(t) ~ y(t - delay)``.
+
+    ``system`` maps ``[dV, dF]`` to ``y = p(t + delay)`` [Pa]; multiply its response by
+    ``e^{-j w delay}`` (or put a delay block after it) to get the pressure. The errors are the largest
+    over ``check_band_hz`` of the SPL [dB] and the phase [deg] of ``p/dV`` against the exact kernel.
+    """
+
+    system: control.StateSpace
+    delay: float  # common delay T_0 [s]
+    pade_order: int
+    max_error_db: float
+    max_phase_error_deg: float
+    check_band_hz: tuple[float, float]
+
+
+# ---------------------------------------------------------------------------- the plant
+class LinearPlant:
+    """The linearised cone DEA at one bias, with its python-control objects and responses.
+
+    Expensive by-products (undamped modes, first-order eigendecomposition, state space) are computed
+    on first use and kept.
+    """
+
+    def __init__(self, lin: LinearModel):
+        self.lin = lin
+        self.model: ConeDEA = lin.model
+        self.q0 = lin.equilibrium.q
+
+    @classmethod
+    def at_bias(cls, model: ConeDEA, bias_voltage: float, disc_force: float = 0.0) -> "LinearPlant":
+        """Linearise ``model`` about its equilibrium at ``bias_voltage`` [V] and ``disc_force`` [N]."""
+        return cls(linearize(model, bias_voltage, disc_force))
+
+    @property
+    def bias_voltage(self) -> float:
+        return self.lin.bias_voltage
+
+    @property
+    def capacitance(self) -> float:
+        """``C0`` [F] at the equilibrium."""
+        return self.lin.equilibrium.capacitance
+
+    # ------------------------------------------------------------------ signals
+    def state_labels(self) -> list[str]:
+        names = self.model.state_names()
+        return [f"dq.{s}" for s in names] + [f"dv.{s}" for s in names]
+
+    def output_labels(self) -> list[str]:
+        n = self.model.n
+        return (["dz_disc"] + [f"v_{s}" for s in self.model.state_names()]
+                + [f"v_n[{k}]" for k in range(1, n + 1)] + ["Q", "i_mot"])
+
+    @cached_property
+    def undamped_modes(self) -> Modes:
+        """The undamped modes of Eq. 19 (core :func:`conedea_plant.linear.modes`)."""
+        return modes(self.lin)
+
+    @cached_property
+    def _first_order(self) -> tuple[np.ndarray, np.ndarray]:
+        N = self.model.N
+        mf = self.model.mass_factor
+        A = np.zeros((2 * N, 2 * N))
+        A[:N, N:] = np.eye(N)
+        A[N:, :N] = -mf.solve(self.lin.stiffness.toarray())
+        A[N:, N:] = -mf.solve(self.lin.damping.toarray())
+        Bu = np.zeros((2 * N, 2))
+        Bu[N:] = mf.solve(self.lin.input_vectors())
+        return A, Bu
+
+    @cached_property
+    def first_order_modes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(lambda, V_q, W)``: eigenvalues of ``A``, the displacement rows of its eigenvectors and
+        ``V^-1 B_u`` (raises if the eigenvector basis is too ill-conditioned to use)."""
+        A, Bu = self._first_order
+        lam, V = np.linalg.eig(A)
+        cond = np.linalg.cond(V)
+        if not cond < MAX_MODAL_CONDITION:
+            raise np.linalg.LinAlgError(
+                f"the first-order eigenvectors are too ill-conditioned for modal solves "
+                f"(cond = {cond:.3g}, bound {MAX_MODAL_CONDITION:.0e}); use method='banded'")
+        return lam, V[: self.model.N], np.linalg.solve(V, Bu)
+
+    def _output_matrices(self, disc: bool) -> tuple[np.ndarray, np.ndarray]:
+        """``C`` on ``[dq, dv]`` and the element normal projection ``A_n`` (n x N)."""
+        model, N, n = self.model, self.model.N, self.model.n
+        An = normal_projection(model, self.q0)
+        area = radiator_geometry(model, self.q0).area
+        C = np.zeros((1 + N + n + 2, 2 * N))
+        C[0, model.disc] = 1.0
+        C[1:1 + N, N:] = np.eye(N)
+        C[1 + N:1 + N + n, N:] = An
+        C[1 + N + n, N:] = area @ An
+        if disc:  # the disc is a piston of area pi r_i^2 with normal -z
+            C[1 + N + n, N + model.disc] -= np.pi * model.params.r_i ** 2
+        C[2 + N + n, N:] = self.lin.d_voltage  # V0 dC/dq
+        return C, An
+
+    def state_space(self, disc: bool = False) -> control.StateSpace:
+        """The linearised plant as a ``control.StateSpace`` with named states, inputs and outputs.
+
+        States ``dq.r[1], dq.z[1], ..., dq.z[n], dv.r[1], ..., dv.z[n]`` [m, m/s]; inputs ``dV`` [V]
+        and ``dF`` [N]; outputs ``dz_disc`` [m], ``v_r[j]``/``v_z[j]`` [m/s], ``v_n[k]`` [m/s],
+        ``Q`` [m^3/s] (with the disc's piston area if ``disc``) and ``i_mot`` [A], the motional
+        current (see the module docstring for the ``C0 dV'`` term).
+        """
+        A, Bu = self._first_order
+        C, _ = self._output_matrices(disc)
+        return control.ss(A, Bu, C, np.zeros((C.shape[0], 2)), states=self.state_labels(),
+                          inputs=["dV", "dF"], outputs=self.output_labels(),
+                          name=f"cone_dea_V0_{self.bias_voltage:g}V")
+
+    # ------------------------------------------------------------------ responses
+    def node_response(self, omega: np.ndarray, method: str = "auto") -> np.ndarray:
+        """``dq_hat`` (len(omega), N, 2) [m/V, m/N] per unit ``dV`` and ``dF`` at ``omega`` [rad/s].
+
+        ``method``: ``"modal"`` (first-order eigendecomposition once, then O(N^2) per frequency),
+        ``"banded"`` (a banded LU of ``K - w^2 M + j w B`` per frequency, O(N)), ``"dense"`` (a dense
+        solve per frequency: the reference) or ``"auto"`` (modal for small N, banded above).
+        """
+        omega = np.atleast_1d(np.asarray(omega, dtype=float))
+        if method == "auto":
+            method = "modal" if self.model.N <= AUTO_MODAL_MAX_COORDINATES else "banded"
+            if method == "modal":
+                try:
+                    self.first_order_modes
+                except np.linalg.LinAlgError:
+                    method = "banded"
+        try:
+            solver = SOLVERS[method]
+        except KeyError:
+            raise AnalysisInputError(f"unknown solver method '{method}' (choose from auto, {', '.join(SOLVERS)})") from None
+        return solver(self, omega)
+
+    def pressure_per_volt(self, omega: np.ndarray, disc: bool = False, method: str = "auto",
+                          dq: np.ndarray | None = None) -> np.ndarray:
+        """``p_hat / dV`` [Pa/V] at ``omega`` [rad/s] (exact retarded times, Eqs. 11-14)."""
+        dq = self.node_response(omega, method) if dq is None else dq
+        P = pressure_kernel(self.model, self.q0, omega, disc=disc)
+        return np.einsum("fi,fi->f", P, dq[:, :, 0])
+
+    def pressure_response(self, frequency_hz, disc: bool = False, method: str = "auto") -> control.FrequencyResponseData:
+        """The on-axis pressure ``p`` [Pa] from ``[dV, dF]`` as a ``control.FrequencyResponseData``."""
+        omega = _omega(frequency_hz)
+        dq = self.node_response(omega, method)
+        P = pressure_kernel(self.model, self.q0, omega, disc=disc)
+        data = np.einsum("fi,fij->jf", P, dq)[None]  # (1 output, 2 inputs, F)
+        return control.frd(data, omega, inputs=["dV", "dF"], outputs=["p"],
+                           name=f"pressure_V0_{self.bias_voltage:g}V")
+
+    def spl_curve(self, frequency_hz, amplitude: float, disc: bool = False, method: str = "auto") -> SplCurve:
+        """SPL [dB] and its pumping-mode part for ``V = V0 + amplitude sin(w t)`` (Fig. 4a)."""
+        if not (np.isfinite(amplitude) and amplitude > 0.0):
+            raise AnalysisInputError(f"the voltage amplitude Va = {amplitude} V must be finite and > 0")
+        f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+        omega = _omega(f)
+        dq = self.node_response(omega, method)[:, :, 0]
+        P = pressure_kernel(self.model, self.q0, omega, disc=disc)
+        p = np.einsum("fi,fi->f", P, dq)
+        md = self.undamped_modes
+        phi1 = md.shapes[:, 0]
+        # velocity projected on mode 1 (phi_1^T M for mass-normalised shapes) and fed to the radiator
+        p1 = (P @ phi1) * (dq @ (self.lin.mass @ phi1))
+        return SplCurve(f, spl(np.abs(p) * amplitude), spl(np.abs(p1) * amplitude), p, p1,
+                        self.bias_voltage, float(amplitude), bool(disc), float(md.frequencies_hz[0]))
+
+    def modal_pressure(self, frequency_hz, disc: bool = False, method: str = "auto") -> ModalPressure:
+        """The pressure per volt split into the parts of every undamped mode (they sum to the whole)."""
+        f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+        omega = _omega(f)
+        dq = self.node_response(omega, method)[:, :, 0]
+        P = pressure_kernel(self.model, self.q0, omega, disc=disc)
+        md = self.undamped_modes
+        Phi = md.shapes
+        MPhi = np.column_stack([self.lin.mass @ Phi[:, i] for i in range(Phi.shape[1])])
+        parts = (P @ Phi) * (dq @ MPhi)
+        return ModalPressure(f, np.einsum("fi,fi->f", P, dq), parts, md)
+
+    def disc_response(self, frequency_hz, method: str = "auto") -> control.FrequencyResponseData:
+        """The disc displacement ``dz_disc`` [m] from ``[dV, dF]`` as a ``FrequencyResponseData``."""
+        omega = _omega(frequency_hz)
+        dq = self.node_response(omega, method)
+        return control.frd(dq[:, self.model.disc, :].T[None], omega, inputs=["dV", "dF"],
+                           outputs=["dz_disc"], name=f"disc_V0_{self.bias_voltage:g}V")
+
+    def admittance_response(self, frequency_hz, method: str = "auto") -> control.FrequencyResponseData:
+        """The electrical admittance ``Y = i/dV`` [S] (``j w C0 + j w V0 dC/dq . dq_hat``)."""
+        omega = _omega(frequency_hz)
+        dq = self.node_response(omega, method)[:, :, 0]
+        Y = 1j * omega * (self.capacitance + dq @ self.lin.d_voltage)
+        return control.frd(Y[None, None], omega, inputs=["dV"], outputs=["i"],
+                           name=f"admittance_V0_{self.bias_voltage:g}V")
+
+    def admittance(self) -> control.TransferFunction:
+        """``Y(s) = C0 s + G_{i_mot, dV}(s)`` [S] as a ``control.TransferFunction`` (small n only:
+        see :func:`transfer_function`; for any n use :meth:`admittance_response` or the modal form)."""
+        G = transfer_function(self.state_space(), "i_mot", "dV")
+        Y = control.tf([self.capacitance, 0.0], [1.0]) + G
+        return control.tf(Y.num, Y.den, inputs=["dV"], outputs=["i"], name="admittance")
+
+    # ------------------------------------------------------------------ rational pressure model
+    def _radiation_terms(self, disc: bool):
+        """Sources of the on-axis pressure: ``(row, gain, delay)`` with ``p = sum gain * row.y(t - delay)``
+        over the acceleration/velocity signals ``y = [a_n[1..n], u_disc]`` (geometry of the core)."""
+        p, model = self.model.params, self.model
+        geo = radiator_geometry(model, self.q0)
+        d, d_img = distances(geo, p.h_r)
+        terms = []
+        for k in range(model.n):
+            for dist in (d[k], d_img[k]):
+                terms.append((k, p.rho0 * geo.area[k] / (4 * np.pi * dist), dist / p.c0))
+        if disc:  # rigid piston: (rho0 c0 / 2) [u(t - h/c0) - u(t - sqrt(h^2 + r_i^2)/c0)], u = -v_disc
+            for h in (p.h_r + geo.z_disc, p.h_r - geo.z_disc):
+                terms.append((model.n, 0.5 * p.rho0 * p.c0, h / p.c0))
+                terms.append((model.n, -0.5 * p.rho0 * p.c0, np.hypot(h, p.r_i) / p.c0))
+        return terms
+
+    def rational_pressure(self, disc: bool = False, pade_order: int = 3,
+                          check_band_hz: tuple[float, float] = AUDIO_BAND_HZ,
+                          check_points: int = 400) -> RationalPressure:
+        """A state space from ``[dV, dF]`` to the pressure advanced by the common delay (see the module
+        docstring), residual delays by ``(pade_order, pade_order)`` Pade approximants, with its error."""
+        if int(pade_order) != pade_order or not 1 <= pade_order <= 10:
+            raise AnalysisInputError(f"the Pade order {pade_order} must be an integer in 1..10")
+        pade_order = int(pade_order)
+        model, N, n = self.model, self.model.N, self.model.n
+        A, Bu = self._first_order
+        An = normal_projection(model, self.q0)
+        # radiator inputs: element normal accelerations a_n = A_n dv' (with feedthrough) and u = -v_disc
+        Cy = np.zeros((n + 1, 2 * N))
+        Cy[:n] = An @ A[N:]
+        Cy[n, N + model.disc] = -1.0
+        Dy = np.zeros((n + 1, 2))
+        Dy[:n] = An @ Bu[N:]
+        terms = self._radiation_terms(disc)
+        T0 = min(t[2] for t in terms)
+        num, den = control.pade(1.0, pade_order)
+        a1, b1, c1, d1 = scipy.signal.tf2ss(num, den)  # e^{-s} ~ c1 (s - a1)^-1 b1 + d1
+        m = a1.shape[0]
+        delayed = [(k, gain, T - T0) for k, gain, T in terms if T - T0 > 0.0]
+        nr = m * len(delayed)
+        Ar, Br, Cr, Dr = np.zeros((nr, nr)), np.zeros((nr, n + 1)), np.zeros((1, nr)), np.zeros((1, n + 1))
+        for k, gain, T in terms:
+            if T - T0 <= 0.0:  # the nearest source: no residual delay, a pure gain
+                Dr[0, k] += gain
+        for j, (k, gain, tau) in enumerate(delayed):
+            s = slice(j * m, (j + 1) * m)
+            # e^{-s tau} = R(s tau): the normalised approximant with time scaled by tau
+            Ar[s, s] = a1 / tau
+            Br[s, k] = gain * b1[:, 0] / tau
+            Cr[0, s] = c1[0]
+            Dr[0, k] += gain * d1[0, 0]
+        Atot = np.block([[A, np.zeros((2 * N, nr))], [Br @ Cy, Ar]])
+        Btot = np.vstack([Bu, Br @ Dy])
+        Ctot = np.hstack([Dr @ Cy, Cr])
+        Dtot = Dr @ Dy
+        states = self.state_labels() + [f"pade[{j + 1}].x[{i + 1}]" for j in range(len(delayed)) for i in range(m)]
+        sys = control.ss(Atot, Btot, Ctot, Dtot, states=states, inputs=["dV", "dF"], outputs=["p_advanced"],
+                         name=f"pressure_rational_V0_{self.bias_voltage:g}V")
+        # stated error: the rational response (evaluated through the same terms) against the exact kernel
+        f = frequency_grid(check_band_hz[0], check_band_hz[1], check_points)
+        omega = 2 * np.pi * f
+        dq = self.node_response(omega)
+        exact = self.pressure_per_volt(omega, disc=disc, dq=dq)
+        approx = self._rational_evaluate(omega, dq[:, :, 0], terms, T0, num, den) * np.exp(-1j * omega * T0)
+        err_db = np.max(np.abs(20 * np.log10(np.abs(approx) / np.abs(exact))))
+        err_deg = np.max(np.abs(np.degrees(np.angle(approx / exact))))
+        return RationalPressure(sys, float(T0), pade_order, float(err_db), float(err_deg),
+                                (float(check_band_hz[0]), float(check_band_hz[1])))
+
+    def _rational_evaluate(self, omega, dq, terms, T0, num, den):
+        """``y(w)`` of the rational model from ``dq_hat`` (cheap; its state space is tested equal)."""
+        n = self.model.n
+        An = normal_projection(self.model, self.q0)
+        sig = np.empty((omega.size, n + 1), dtype=complex)
+        sig[:, :n] = -(omega ** 2)[:, None] * (dq @ An.T)  # normal accelerations
+        sig[:, n] = -1j * omega * dq[:, self.model.disc]  # u = -v_disc
+        out = np.zeros(omega.size, dtype=complex)
+        for k, gain, T in terms:
+            x = 1j * omega * (T - T0)
+            out += gain * np.polyval(num, x) / np.polyval(den, x) * sig[:, k]
+        return out
+
+
+# ---------------------------------------------------------------------------- transfer functions
+def _index(labels: list[str], name: str, what: str) -> int:
+    try:
+        return labels.index(name)
+    except ValueError:
+        raise AnalysisInputError(f"no {what} named '{name}' (choose from {', '.join(labels)})") from None
+
+
+def transfer_function(sys: control.StateSpace, output: str, input: str) -> control.TransferFunction:
+    """The SISO transfer function ``output/input`` of ``sys`` by ``control.ss2tf``.
+
+    Refused for more than :data:`MAX_SS2TF_STATES` states: a high-order characteristic polynomial of
+    this stiff plant has meaningless coefficients; use :func:`modal_form` instead.
+    """
+    if sys.nstates > MAX_SS2TF_STATES:
+        raise AnalysisInputError(
+            f"a polynomial transfer function of {sys.nstates} states is ill-conditioned (bound "
+            f"{MAX_SS2TF_STATES} states, n <= {(MAX_SS2TF_STATES + 2) // 4} elements); use modal_form()")
+    i, j = _index(sys.output_labels, output, "output"), _index(sys.input_labels, input, "input")
+    sub = control.ss(sys.A, sys.B[:, j:j + 1], sys.C[i:i + 1], sys.D[i:i + 1, j:j + 1])
+    return control.ss2tf(sub, inputs=[input], outputs=[output], name=f"{output}/{input}")
+
+
+def modal_form(sys: control.StateSpace) -> ModalForm:
+    """``sys`` in real modal coordinates (``x = T xi``, block-diagonal ``A``), for any size.
+
+    From the eigendecomposition of ``A``: a real pole keeps its (real) eigenvector; a complex pair
+    ``sigma +- j omega`` with eigenvector ``a +- j b`` gets the real basis ``[a, b]`` and the block
+    ``[[sigma, omega], [-omega, sigma]]``. States are named ``xi[1], xi[2], ...``.
+    """
+    lam, V = np.linalg.eig(sys.A)
+    order = np.argsort(np.abs(lam))
+    lam, V = lam[order], V[:, order]
+    cols, poles, blocks, used = [], [], [], np.zeros(lam.size, bool)
+    tol = 1e-9 * max(1.0, float(np.max(np.abs(lam))))
+    for i, li in enumerate(lam):
+        if used[i]:
+            continue
+        used[i] = True
+        if abs(li.imag) <= tol:
+            cols.append(V[:, i].real / np.linalg.norm(V[:, i].real))
+            blocks.append(slice(len(cols) - 1, len(cols)))
+            poles.append(li.real)
+            continue
+        # its conjugate partner
+        cand = np.flatnonzero(~used)
+        j = cand[np.argmin(np.abs(lam[cand] - np.conj(li)))]
+        used[j] = True
+        v = V[:, i] if li.imag > 0 else V[:, j]
+        cols += [v.real, v.imag]
+        blocks.append(slice(len(cols) - 2, len(cols)))
+        poles.append(li if li.imag > 0 else np.conj(li))
+    T = np.column_stack(cols)
+    Ti = np.linalg.inv(T)
+    Am = Ti @ sys.A @ T
+    for blk, pole in zip(blocks, poles):  # clean the exact structure
+        if blk.stop - blk.start == 1:
+            Am[blk, blk] = pole.real
+        else:
+            Am[blk, blk] = [[pole.real, pole.imag], [-pole.imag, pole.real]]
+    mask = np.zeros_like(Am, bool)
+    for blk in blocks:
+        mask[blk, blk] = True
+    Am[~mask] = 0.0
+    msys = control.ss(Am, Ti @ sys.B, sys.C @ T, sys.D, states=[f"xi[{i + 1}]" for i in range(T.shape[1])],
+                      inputs=sys.input_labels, outputs=sys.output_labels, name=f"{sys.name}_modal")
+    return ModalForm(msys, np.array(poles, dtype=complex), tuple(blocks))
+
+
+# ---------------------------------------------------------------------------- families of curves
+def spl_family(model: ConeDEA, frequency_hz, biases_v, amplitudes_v, disc: bool = False) -> list[SplCurve]:
+    """SPL curves for every (bias, amplitude) pair (Fig. 4b); one linearisation per bias."""
+    curves = []
+    for V0 in biases_v:
+        plant = LinearPlant.at_bias(model, float(V0))
+        for Va in amplitudes_v:
+            curves.append(plant.spl_curve(frequency_hz, float(Va), disc=disc))
+    return curves
