@@ -217,7 +217,10 @@ class RationalPressure:
 
     ``system`` maps ``[dV, dF]`` to ``y = p(t + delay)`` [Pa]; multiply its response by
     ``e^{-j w delay}`` (or put a delay block after it) to get the pressure. The errors are the largest
-    over ``check_band_hz`` of the SPL [dB] and the phase [deg] of ``p/dV`` against the exact kernel.
+    over ``check_band_hz`` (a log grid of ``check_points``) of the SPL [dB] and the phase [deg] of ``p/dV``
+    against the exact kernel, and of ``|p_rational - p|`` relative to the largest ``|p|`` in the band.
+    The pointwise dB and phase errors peak in narrow notches (where the parts of the pressure cancel)
+    and so depend on the grid; the relative error does not.
     """
 
     system: control.StateSpace
@@ -225,7 +228,9 @@ class RationalPressure:
     pade_order: int
     max_error_db: float
     max_phase_error_deg: float
+    max_relative_error: float
     check_band_hz: tuple[float, float]
+    check_points: int
 
 
 # ---------------------------------------------------------------------------- the plant
@@ -431,7 +436,7 @@ class LinearPlant:
 
     def rational_pressure(self, disc: bool = False, pade_order: int = 3,
                           check_band_hz: tuple[float, float] = AUDIO_BAND_HZ,
-                          check_points: int = 400) -> RationalPressure:
+                          check_points: int = 2000) -> RationalPressure:
         """A state space from ``[dV, dF]`` to the pressure advanced by the common delay (see the module
         docstring), residual delays by ``(pade_order, pade_order)`` Pade approximants, with its error."""
         if int(pade_order) != pade_order or not 1 <= pade_order <= 10:
@@ -479,8 +484,9 @@ class LinearPlant:
         approx = self._rational_evaluate(omega, dq[:, :, 0], terms, T0, num, den) * np.exp(-1j * omega * T0)
         err_db = np.max(np.abs(20 * np.log10(np.abs(approx) / np.abs(exact))))
         err_deg = np.max(np.abs(np.degrees(np.angle(approx / exact))))
-        return RationalPressure(sys, float(T0), pade_order, float(err_db), float(err_deg),
-                                (float(check_band_hz[0]), float(check_band_hz[1])))
+        err_rel = np.max(np.abs(approx - exact)) / np.max(np.abs(exact))
+        return RationalPressure(sys, float(T0), pade_order, float(err_db), float(err_deg), float(err_rel),
+                                (float(check_band_hz[0]), float(check_band_hz[1])), int(check_points))
 
     def _rational_evaluate(self, omega, dq, terms, T0, num, den):
         """``y(w)`` of the rational model from ``dq_hat`` (cheap; its state space is tested equal)."""
