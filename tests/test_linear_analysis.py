@@ -293,7 +293,7 @@ def test_rational_pressure_model_error_is_as_stated_and_converges(plant5):
     # Pade (m, m) phase error ~ (w tau)^(2m+1): each order gains orders of magnitude
     assert errs[0][0] > 10 * errs[1][0] > 100 * errs[2][0]
     assert errs[0][1] > 10 * errs[1][1] > 100 * errs[2][1]
-    rp = plant5.rational_pressure()  # default order 3: documented error < 1e-3 dB and < 0.01 deg
+    rp = plant5.rational_pressure()  # default order 3: documented 3.9e-5 dB, 2.6e-4 deg; bound x25
     assert rp.max_error_db < 1e-3 and rp.max_phase_error_deg < 1e-2
     # the common delay is the nearest source (an image point), not h_r / c0
     r, z = model.nodes(plant5.q0)

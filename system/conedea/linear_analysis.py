@@ -47,15 +47,27 @@ Writing ``T_j = T_0 + tau_j`` with the common delay ``T_0 = min_j T_j``, each re
 ``e^{-s tau_j}`` (``tau_j >= 0``) is replaced by its ``(m, m)`` Pade approximant; the result is a
 state space from ``[dV, dF]`` to ``p(t + T_0)``. ``T_0`` is the shortest source distance, not
 ``h_r/c0``: the image sources of a cone lying behind the baffle plane are *closer* than ``h_r``, so
-factoring out ``h_r/c0`` would leave time advances, which no stable rational model has. The error
-against the exact kernel over 20 Hz-3 kHz is computed and stored with the model.
+factoring out ``h_r/c0`` would leave time advances, which no stable rational model has (Table 1 at
+1500 V: ``T_0`` = 2.8886 ms against ``h_r/c0`` = 2.9155 ms; the residual delays reach ~60 us, i.e.
+``w tau`` ~ 1.1 rad at 3 kHz). The Pade approximant is all-pass, so only phases are approximated;
+its phase error grows as ``(w tau)^(2m+1)``. The error against the exact kernel over 20 Hz-3 kHz is
+computed and stored with the model; for Table 1 at 1500 V (n = 5, membrane only) it is
+
+    order m       states added   max SPL error   max phase error   max |dp| / max |p|
+    2             18             6.9e-3 dB       4.8e-2 deg        7.9e-5
+    3 (default)   27             3.9e-5 dB       2.6e-4 deg        4.4e-7
+    4             36             1.2e-7 dB       7.4e-7 deg        1.3e-9
+
+(2000 log-spaced points; the nearest source needs no Pade block, so ``m (2n - 1)`` states are added.)
+``T_0`` is left to the user (a delay block, or ``control.pade(T_0, k)``), since any rational
+approximation of 2.9 ms over 3 kHz would need ~50 states of its own.
 
 Frequency inside: rad/s. Hz only for display and for the ``*_hz`` arguments.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from typing import Callable
 
@@ -78,8 +90,9 @@ MAX_SS2TF_STATES = 20
 #: (errors grow as cond * machine epsilon, so 1e10 still leaves ~1e-6).
 MAX_MODAL_CONDITION = 1e10
 #: ``method="auto"``: the modal solver below this many coordinates, banded solves above
-#: (measured crossover, see tests/benchmarks/bench_linear.py).
-AUTO_MODAL_MAX_COORDINATES = 60
+#: (measured crossover of the first curve at a bias, eigendecomposition included: modal is faster up
+#: to n = 15-20, banded from n = 25; see tests/benchmarks/bench_linear.py).
+AUTO_MODAL_MAX_COORDINATES = 40
 
 
 class AnalysisInputError(ConedeaError, ValueError):
