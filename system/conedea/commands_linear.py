@@ -109,7 +109,8 @@ def _bode_args(p: argparse.ArgumentParser) -> None:
 def _bode_text(res) -> str:
     lines = [f"{res['output']} / dV at V0 = {res['bias_V']:g} V [{res['unit']}]"
              + (f", phase relative to the delay {res['phase_delay_removed_s'] * 1e3:.4g} ms"
-                if res["phase_delay_removed_s"] else ""),
+                if res["phase_delay_removed_s"] else "")
+             + (f", disc radiation {'on' if res['disc_radiation'] else 'off'}" if res["output"] == "pressure" else ""),
              "  f [Hz]     |H|           phase [deg]"]
     lines += [f"  {f:9.2f}  {m:12.5e}  {ph:9.2f}"
               for f, m, ph in zip(res["frequency_hz"], res["magnitude"], res["phase_deg"])]
