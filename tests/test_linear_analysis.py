@@ -437,3 +437,18 @@ def test_cli_bad_input_exits_2_with_one_line(capsys, argv, fragment):
     code, out, err = _run(capsys, argv)
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and fragment in err
+
+
+def test_bode_data_is_the_frd_with_the_propagation_delay_removed(plant3):
+    f = np.geomspace(20.0, 3000.0, 200)
+    bd = la.bode_data(plant3, "pressure", f)
+    frd = plant3.pressure_response(f).frdata[0, 0]
+    assert np.array_equal(bd.response, frd) and bd.delay_removed == pytest.approx(H_R / C0)
+    # the excess phase (delay h_r/c0 removed) is what is left: e^{j w h_r/c0} p, unwrapped
+    ref = np.angle(frd * np.exp(1j * 2 * np.pi * f * H_R / C0))
+    assert np.allclose(np.exp(1j * np.radians(bd.phase_deg)), np.exp(1j * ref))
+    assert np.all(np.abs(np.diff(bd.phase_deg)) < 180.0)
+    disc = la.bode_data(plant3, "disc", f)
+    assert disc.delay_removed == 0.0 and disc.unit == "m/V"
+    with pytest.raises(la.AnalysisInputError, match="unknown Bode output 'speed'"):
+        la.bode_data(plant3, "speed", f)

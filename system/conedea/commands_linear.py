@@ -15,7 +15,7 @@ from conedea_plant import ConeDEA
 
 from . import plots_linear
 from .cli import UsageError, command, finite_float, positive_int
-from .linear_analysis import SOLVERS, LinearPlant, frequency_grid, parse_frequencies
+from .linear_analysis import BODE_OUTPUTS, SOLVERS, LinearPlant, bode_data, frequency_grid, parse_frequencies
 
 GRID_DEFAULTS = {"fmin": 20.0, "fmax": 3000.0, "points": 400}
 
@@ -91,17 +91,12 @@ def run_spl(args, params):
     return {"frequency_hz": freqs, "curves": rows, **meta}
 
 
-OUTPUTS = {
-    # name: (FRD method, signal, unit, what)
-    "disc": ("disc_response", "dz_disc", "m/V", "disc displacement"),
-    "pressure": ("pressure_response", "p", "Pa/V", "on-axis pressure"),
-    "current": ("admittance_response", "i", "S", "electrical admittance (current)"),
-}
+WHAT = {"disc": "disc displacement", "pressure": "on-axis pressure", "current": "electrical admittance (current)"}
 
 
 def _bode_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bias", type=finite_float, default=1500.0, help="bias voltage V0 [V] (default 1500)")
-    p.add_argument("--output", choices=list(OUTPUTS), default="disc",
+    p.add_argument("--output", choices=list(BODE_OUTPUTS), default="disc",
                    help="disc displacement, pressure at the receptor, or current (admittance)")
     _frequency_args(p)
 
@@ -122,23 +117,14 @@ def _bode_text(res) -> str:
 def run_bode(args, params):
     freqs = _frequencies(args)
     plant = LinearPlant.at_bias(ConeDEA(params), args.bias)
-    method_name, signal, unit, what = OUTPUTS[args.output]
-    method = getattr(plant, method_name)
-    frd = method(freqs, disc=args.disc, method=args.method) if args.output == "pressure" else method(freqs, method=args.method)
-    H = frd.frdata[0, 0]
-    delay = params.h_r / params.c0 if args.output == "pressure" else 0.0
-    # the pressure's phase is shown relative to the propagation delay h_r/c0 (the excess phase)
-    phase = np.angle(H * np.exp(1j * 2 * np.pi * freqs * delay))
-    if freqs.size > 1 and np.all(np.diff(freqs) > 0):
-        phase = np.unwrap(phase)
-    phase_deg = np.degrees(phase)
+    bd = bode_data(plant, args.output, freqs, disc=args.disc, method=args.method)
     if args.plot:
         md = plant.undamped_modes
-        note = f", phase relative to h_r/c0" if delay else ""
-        plots_linear.bode(args.plot, freqs, np.abs(H), phase_deg, f"|{signal}/dV| [{unit}]",
-                          f"{what} / dV, V0 = {args.bias:g} V, n = {params.n}{note}",
+        note = ", phase relative to h_r/c0" if bd.delay_removed else ""
+        plots_linear.bode(args.plot, freqs, bd.magnitude, bd.phase_deg, f"|{bd.signal}/dV| [{bd.unit}]",
+                          f"{WHAT[args.output]} / dV, V0 = {args.bias:g} V, n = {params.n}{note}",
                           md.frequencies_hz, md.kinds)
-    return {"output": args.output, "signal": signal, "unit": unit, "bias_V": args.bias,
-            "frequency_hz": freqs, "magnitude": np.abs(H), "phase_deg": phase_deg,
-            "phase_delay_removed_s": delay, "disc_radiation": bool(args.disc) and args.output == "pressure",
+    return {"output": args.output, "signal": bd.signal, "unit": bd.unit, "bias_V": args.bias,
+            "frequency_hz": freqs, "magnitude": bd.magnitude, "phase_deg": bd.phase_deg,
+            "phase_delay_removed_s": bd.delay_removed, "disc_radiation": bd.disc_radiation,
             "elements": params.n}

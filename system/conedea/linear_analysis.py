@@ -584,6 +584,52 @@ def modal_form(sys: control.StateSpace) -> ModalForm:
     return ModalForm(msys, np.array(poles, dtype=complex), tuple(blocks))
 
 
+# ---------------------------------------------------------------------------- Bode data
+@dataclass(frozen=True)
+class BodeData:
+    """A frequency response from ``dV`` for a Bode plot: magnitude [unit] and phase [deg].
+
+    For the pressure the phase is taken relative to the propagation delay ``h_r/c0`` (the excess
+    phase), ``delay_removed`` [s]; it is unwrapped when the frequencies increase.
+    """
+
+    output: str  # disc | pressure | current
+    signal: str
+    unit: str
+    frequency_hz: np.ndarray
+    response: np.ndarray  # complex, the exact response (delay included)
+    magnitude: np.ndarray
+    phase_deg: np.ndarray
+    delay_removed: float
+    disc_radiation: bool
+
+
+#: Bode outputs: (LinearPlant method returning an FRD, signal, unit)
+BODE_OUTPUTS = {
+    "disc": ("disc_response", "dz_disc", "m/V"),
+    "pressure": ("pressure_response", "p", "Pa/V"),
+    "current": ("admittance_response", "i", "S"),
+}
+
+
+def bode_data(plant: LinearPlant, output: str, frequency_hz, disc: bool = False, method: str = "auto") -> BodeData:
+    """Voltage to disc displacement, on-axis pressure or current (admittance) at ``frequency_hz``."""
+    try:
+        name, signal, unit = BODE_OUTPUTS[output]
+    except KeyError:
+        raise AnalysisInputError(f"unknown Bode output '{output}' (choose from {', '.join(BODE_OUTPUTS)})") from None
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    kwargs = {"disc": disc} if output == "pressure" else {}
+    H = getattr(plant, name)(f, method=method, **kwargs).frdata[0, 0]
+    p = plant.model.params
+    delay = p.h_r / p.c0 if output == "pressure" else 0.0
+    phase = np.angle(H * np.exp(2j * np.pi * f * delay))
+    if f.size > 1 and np.all(np.diff(f) > 0):
+        phase = np.unwrap(phase)
+    return BodeData(output, signal, unit, f, H, np.abs(H), np.degrees(phase), delay,
+                    bool(disc) and output == "pressure")
+
+
 # ---------------------------------------------------------------------------- families of curves
 def spl_family(model: ConeDEA, frequency_hz, biases_v, amplitudes_v, disc: bool = False) -> list[SplCurve]:
     """SPL curves for every (bias, amplitude) pair (Fig. 4b); one linearisation per bias."""
