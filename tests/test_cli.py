@@ -75,3 +75,13 @@ def test_bad_input_is_one_line_with_status_2(capsys, argv, fragment):
     assert code == 2 and out == ""
     lines = err.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0] and "Traceback" not in err
+
+
+def test_python_dash_m_conedea_runs_the_same_cli():
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-m", "conedea", "static", "--json"], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert "z_disc_m" in json.loads(run.stdout)

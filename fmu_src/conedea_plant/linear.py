@@ -100,23 +100,26 @@ def profile_tangents(model: ConeDEA, q: np.ndarray) -> np.ndarray:
     return t / np.linalg.norm(t, axis=1, keepdims=True)
 
 
-def tangential_projector(model: ConeDEA, q: np.ndarray) -> np.ndarray:
-    """``P`` (N x N): ``P dq`` is the part of a membrane displacement along the profile at each edge
-    (``t t^T`` per free edge; the disc row is zero, its motion is accounted for separately)."""
-    t = profile_tangents(model, q)
-    P = np.zeros((model.N, model.N))
-    for j in range(1, model.n):
-        i = 2 * (j - 1)
-        P[i : i + 2, i : i + 2] = np.outer(t[j], t[j])
-    return P
+def _tangential_part(model: ConeDEA, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """The part of the membrane displacements ``dq`` (N, m) along the profile at each free edge
+    (``t t^T dq`` per edge; the disc row is zero, its motion is accounted for separately)."""
+    t = profile_tangents(model, q)[1 : model.n]  # free edges 1..n-1
+    r, z = dq[0 : 2 * model.n - 2 : 2], dq[1 : 2 * model.n - 2 : 2]
+    along = t[:, 0:1] * r + t[:, 1:2] * z
+    out = np.zeros_like(dq)
+    out[0 : 2 * model.n - 2 : 2] = t[:, 0:1] * along
+    out[1 : 2 * model.n - 2 : 2] = t[:, 1:2] * along
+    return out
 
 
-def modes(lin: LinearModel) -> Modes:
-    """Solve ``K phi = omega^2 M phi`` (Eq. 19) and classify the shapes."""
+def modes(lin: LinearModel, count: int | None = None) -> Modes:
+    """Solve ``K phi = omega^2 M phi`` (Eq. 19) and classify the shapes; only the ``count`` lowest
+    modes if given (much cheaper for many elements)."""
     model = lin.model
     K = lin.stiffness.toarray()
     M = lin.mass.toarray()
-    w2, phi = sla.eigh(K, M)
+    subset = None if count is None else [0, min(int(count), model.N) - 1]
+    w2, phi = sla.eigh(K, M, subset_by_index=subset)
     if w2[0] <= 0.0:
         raise ValueError(f"the linearised plant is unstable (omega^2 = {w2[0]:.3g} rad^2/s^2)")
     # eigh returns M-orthonormal shapes; fix the sign so that the largest component is positive
@@ -125,7 +128,7 @@ def modes(lin: LinearModel) -> Modes:
     disc = model.params.M_e * phi[model.disc] ** 2
     membrane = phi.copy()
     membrane[model.disc] = 0.0
-    tang = tangential_projector(model, lin.equilibrium.q) @ membrane
+    tang = _tangential_part(model, lin.equilibrium.q, membrane)
     norm = membrane - tang
     e_t = np.einsum("ij,ij->j", tang, M @ tang)
     e_n = np.einsum("ij,ij->j", norm, M @ norm)

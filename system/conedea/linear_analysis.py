@@ -289,6 +289,13 @@ class LinearPlant:
         return modes(self.lin)
 
     @cached_property
+    def pumping_mode(self) -> Modes:
+        """Mode 1 alone (all the SPL curve needs; far cheaper than every mode for large n)."""
+        if "undamped_modes" in self.__dict__:
+            return self.undamped_modes
+        return modes(self.lin, count=1)
+
+    @cached_property
     def _first_order(self) -> tuple[np.ndarray, np.ndarray]:
         N = self.model.N
         mf = self.model.mass_factor
@@ -389,7 +396,7 @@ class LinearPlant:
         dq = self.node_response(omega, method)[:, :, 0]
         P = pressure_kernel(self.model, self.q0, omega, disc=disc)
         p = np.einsum("fi,fi->f", P, dq)
-        md = self.undamped_modes
+        md = self.pumping_mode
         phi1 = md.shapes[:, 0]
         # velocity projected on mode 1 (phi_1^T M for mass-normalised shapes) and fed to the radiator
         p1 = (P @ phi1) * (dq @ (self.lin.mass @ phi1))
