@@ -32,7 +32,7 @@ import numpy as np
 
 from conedea_plant import ConeDEA, ConedeaError, Parameters
 from conedea_plant import drives
-from conedea_plant.distortion import harmonics as fit_harmonics
+from conedea_plant.distortion import Harmonics, harmonics as fit_harmonics
 from conedea_plant.linear import linearize
 from conedea_plant.parameters import parameters_from_mapping
 from conedea_plant.periodic import periodic_steady_state
@@ -112,25 +112,33 @@ def thd_periodic(params: Parameters, bias: float, amplitude: float, frequency: f
                     {"time_s": t.tolist(), "pressure_pa": p.tolist()} if waveform else None)
 
 
-def thd_voltage_part(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
-                     disc: bool = False, samples: int = 256) -> float:
-    """THD of the linear plant under the drive's exact electrostatic load: the voltage's share."""
+def voltage_part(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
+                 disc: bool = False, samples: int = 256) -> Harmonics:
+    """Pressure harmonics of the linear plant under the drive's exact electrostatic load: the
+    distortion due to the quadratic voltage term alone (phases in the sine basis of
+    :class:`~conedea_plant.distortion.Harmonics`)."""
     check_drive_settings(bias, amplitude, frequency, drive)
     model = ConeDEA(params)
     volts = DRIVES[drive](model, bias, amplitude, frequency)
     t = np.arange(samples) / (samples * frequency)
     v2 = volts(t) ** 2
     lin = linearize(model, math.sqrt(float(np.mean(v2))))
-    spectrum = np.fft.rfft(v2) / samples  # (V^2)_k as e^{jkwt} coefficients
+    spectrum = np.fft.rfft(v2) / samples  # V^2 = sum_k Re(2 c_k e^{jkwt})
     dCdq = lin.current_vector()
     K, M, B = (x.toarray() for x in (lin.stiffness, lin.mass, lin.damping))
-    amplitudes = []
+    p_hat = np.empty(HARMONICS, dtype=complex)
     for k in range(1, HARMONICS + 1):
         w = 2 * np.pi * frequency * k
         q_k = np.linalg.solve(K - w * w * M + 1j * w * B, 0.5 * dCdq * 2 * spectrum[k])
-        amplitudes.append(abs(pressure_kernel(model, lin.equilibrium.q, np.array([w]), disc=disc)[0] @ q_k))
-    amplitudes = np.array(amplitudes)
-    return float(np.sqrt(np.sum(amplitudes[1:] ** 2)) / amplitudes[0])
+        p_hat[k - 1] = pressure_kernel(model, lin.equilibrium.q, np.array([w]), disc=disc)[0] @ q_k
+    # Re(p e^{jkwt}) = |p| sin(kwt + arg p + pi/2)
+    return Harmonics(float(frequency), np.abs(p_hat), np.angle(p_hat) + np.pi / 2, 0.0)
+
+
+def thd_voltage_part(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
+                     disc: bool = False) -> float:
+    """THD due to the quadratic voltage term (see :func:`voltage_part`)."""
+    return voltage_part(params, bias, amplitude, frequency, drive, disc).thd
 
 
 # ----------------------------------------------------------------------------------------- sweeps

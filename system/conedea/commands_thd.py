@@ -1,0 +1,110 @@
+"""Commands on harmonic distortion: ``thd`` (one point) and ``thd-sweep`` (Fig. 7)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from . import plots_thd
+from .cli import UsageError, command, finite_float, positive_int
+from .progress import Progress
+from .thd import DRIVES, run_sweep, thd_periodic, thd_voltage_part
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--bias", type=finite_float, default=1500.0, help="bias V0 [V] (default 1500)")
+    p.add_argument("--amplitude", type=finite_float, default=600.0, help="amplitude Va [V] (default 600)")
+    p.add_argument("--harmonics", type=positive_int, default=16,
+                   help="harmonics of the periodic solver's Fourier series (default 16; the THD uses 10)")
+    p.add_argument("--disc", action="store_true", help="include the disc's radiation (off by default, as Eq. 11)")
+
+
+def _thd_args(p: argparse.ArgumentParser) -> None:
+    _common(p)
+    p.add_argument("--frequency", type=finite_float, default=400.0, help="drive frequency f [Hz] (default 400)")
+    p.add_argument("--drive", choices=list(DRIVES), default="sine", help="voltage waveform (default sine)")
+    p.add_argument("--method", choices=["periodic", "cosim"], default="periodic",
+                   help="periodic steady state by harmonic balance (default) or the FMU co-simulation")
+    p.add_argument("--causes", action="store_true",
+                   help="also split the THD into the quadratic-voltage and the mechanical part")
+
+
+def _thd_text(res) -> str:
+    lines = [f"{res['drive']} drive, V0 = {res['bias_V']:g} V, Va = {res['amplitude_V']:g} V, f = {res['frequency_hz']:g} Hz "
+             f"({res['method']}, n = {res['settings']['elements']})",
+             f"THD = {100 * res['thd']:.3f} %   SPL of the fundamental = {res['spl_db']:.2f} dB",
+             "harmonic  P_k [mPa]", *(f"{k + 1:8d}  {p * 1e3:10.5f}" for k, p in enumerate(res["harmonics_pa"]))]
+    if "causes" in res:
+        c = res["causes"]
+        lines.append(f"THD due to the quadratic voltage term (linear mechanics): {100 * c['voltage']:.3f} %")
+        lines.append(f"THD due to the mechanics (square-rooted drive): {100 * c['mechanics']:.3f} %")
+    return "\n".join(lines)
+
+
+@command("thd", "total harmonic distortion of the pressure at one drive point (Eq. 20)", _thd_args, _thd_text)
+def run_thd(args, params):
+    if args.method == "cosim":
+        from .cosim_thd import thd_cosim  # the FMU path: imported only when asked for
+
+        point = thd_cosim(params, args.bias, args.amplitude, args.frequency, args.drive, disc=args.disc,
+                          waveform=bool(args.plot))
+    else:
+        point = thd_periodic(params, args.bias, args.amplitude, args.frequency, args.drive,
+                             harmonics_count=args.harmonics, disc=args.disc, waveform=bool(args.plot))
+    res = point.as_dict()
+    if args.causes:
+        mech = point if args.drive == "sqrt" else thd_periodic(params, args.bias, args.amplitude, args.frequency,
+                                                               "sqrt", args.harmonics, args.disc)
+        res["causes"] = {"voltage": thd_voltage_part(params, args.bias, args.amplitude, args.frequency,
+                                                     args.drive, args.disc),
+                         "mechanics": mech.thd}
+    if args.plot:
+        plots_thd.thd_point(args.plot, [res], f"{args.drive} drive, V0 = {args.bias:g} V, Va = {args.amplitude:g} V, "
+                                              f"f = {args.frequency:g} Hz")
+    res.pop("waveform", None)
+    return res
+
+
+def _sweep_args(p: argparse.ArgumentParser) -> None:
+    _common(p)
+    p.add_argument("--fmin", type=finite_float, default=100.0, help="lowest frequency [Hz]")
+    p.add_argument("--fmax", type=finite_float, default=3000.0, help="highest frequency [Hz]")
+    p.add_argument("--points", type=positive_int, default=60, help="frequencies, log-spaced (default 60)")
+    p.add_argument("--drives", default="sine,sqrt", help="comma-separated drives (default sine,sqrt)")
+    p.add_argument("--out", default="results/thd-sweep", help="folder of the resumable per-point results")
+    p.add_argument("--workers", type=positive_int, default=None, help="parallel processes (default: every core)")
+    p.add_argument("--dask", metavar="tcp://HOST:PORT", default=None, help="run the points on a Dask cluster")
+
+
+def _sweep_text(res) -> str:
+    lines = [f"{'f [Hz]':>9}" + "".join(f"  {d + ' SPL':>11} {d + ' THD %':>11}" for d in res["curves"])]
+    for i, f in enumerate(res["frequency_hz"]):
+        lines.append(f"{f:9.1f}" + "".join(f"  {c['spl_db'][i]:11.2f} {100 * c['thd'][i]:11.3f}"
+                                         for c in res["curves"].values()))
+    lines.append(f"points kept in {res['out']}")
+    return "\n".join(lines)
+
+
+@command("thd-sweep", "SPL and THD against frequency for several drives (Fig. 7), resumable and parallel",
+         _sweep_args, _sweep_text)
+def run_thd_sweep(args, params):
+    if not 0 < args.fmin <= args.fmax:
+        raise UsageError(f"need 0 < --fmin <= --fmax (got {args.fmin:g} and {args.fmax:g} Hz)")
+    drive_names = [d.strip() for d in args.drives.split(",") if d.strip()]
+    unknown = [d for d in drive_names if d not in DRIVES]
+    if unknown or not drive_names:
+        raise UsageError(f"--drives: unknown drive(s) {', '.join(unknown) or '(none given)'} (choose from {', '.join(DRIVES)})")
+    freqs = np.geomspace(args.fmin, args.fmax, args.points) if args.points > 1 else np.array([args.fmin])
+    with Progress("thd-sweep", len(freqs) * len(drive_names)) as bar:
+        points = run_sweep(params, args.bias, args.amplitude, freqs, drive_names, args.out, args.harmonics,
+                           args.disc, args.workers, args.dask, progress=lambda done, total: bar.update(done))
+    curves = {d: {"thd": [p["thd"] for p in points if p["drive"] == d],
+                  "spl_db": [p["spl_db"] for p in points if p["drive"] == d]} for d in drive_names}
+    res = {"frequency_hz": freqs, "curves": curves, "bias_V": args.bias, "amplitude_V": args.amplitude,
+           "elements": params.n, "out": str(Path(args.out))}
+    if args.plot:
+        plots_thd.spl_thd(args.plot, freqs, curves, "f [Hz]",
+                          f"V0 = {args.bias:g} V, Va = {args.amplitude:g} V, n = {params.n} (Fig. 7)")
+    return res

@@ -1,0 +1,56 @@
+"""Figures of harmonic distortion: waveform and harmonics of one point (Figs. 5a/6a), SPL and THD
+against frequency (Fig. 7) or amplitude (Figs. 5b/6b)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .plots import plt, save
+
+
+def thd_point(path, points: list[dict], title: str):
+    """Pressure over two periods and the harmonic amplitudes of each point (one per drive)."""
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    width = 0.8 / max(1, len(points))
+    for i, pt in enumerate(points):
+        t = np.asarray(pt["waveform"]["time_s"])
+        p = np.asarray(pt["waveform"]["pressure_pa"])
+        T = 1.0 / pt["frequency_hz"]
+        ax1.plot(np.concatenate([t, t + T]) * 1e3, np.concatenate([p, p]) * 1e3,
+                 label=f"{pt['drive']}: THD {100 * pt['thd']:.2f} %")
+        k = np.arange(1, len(pt["harmonics_pa"]) + 1)
+        ax2.bar(k + (i - (len(points) - 1) / 2) * width, np.asarray(pt["harmonics_pa"]) * 1e3, width,
+                label=pt["drive"])
+    ax1.set_xlabel("t [ms]")
+    ax1.set_ylabel("p [mPa]")
+    ax1.legend(fontsize=8)
+    ax1.grid(alpha=0.3)
+    ax2.set_yscale("log")
+    ax2.set_xlabel("harmonic k")
+    ax2.set_ylabel("P_k [mPa]")
+    ax2.set_xticks(np.arange(1, 11))
+    ax2.legend(fontsize=8)
+    ax2.grid(alpha=0.3, which="both")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def spl_thd(path, x, curves: dict[str, dict[str, list[float]]], xlabel: str, title: str, logx: bool = True):
+    """SPL of the fundamental and THD against ``x`` for each drive (Fig. 7 style)."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for name, c in curves.items():
+        ax1.plot(x, c["spl_db"], marker=".", label=name)
+        ax2.plot(x, 100 * np.asarray(c["thd"]), marker=".", label=name)
+    ax1.set_ylabel("SPL of the fundamental [dB]")
+    ax2.set_ylabel("THD [%]")
+    ax2.set_yscale("log")
+    ax2.set_xlabel(xlabel)
+    for ax in (ax1, ax2):
+        if logx:
+            ax.set_xscale("log")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend()
+    ax1.set_title(title)
+    fig.tight_layout()
+    return save(fig, path)
