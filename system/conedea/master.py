@@ -246,11 +246,17 @@ class _CsvStream:
 
 
 class CoSimulation:
-    """Run a checked :class:`SystemSpec` with a fixed communication step."""
+    """A checked :class:`SystemSpec`, run with a fixed communication step."""
 
     def __init__(self, system: SystemSpec):
         self.system = system
         self.descriptions = check_system(system)
+
+    def session(self, step_size: float, start_time: float = 0.0, stop_time: float | None = None,
+                record: Iterable[tuple[str, str]] = (), scheme: str = "gauss-seidel",
+                output: str | Path | None = None, logging_on: bool = True, chunk: int = 4096) -> "Session":
+        """An instantiated and initialised system to be advanced step by step (a context manager)."""
+        return Session(self, step_size, start_time, stop_time, record, scheme, output, logging_on, chunk)
 
     def run(self, stop_time: float, step_size: float, start_time: float = 0.0,
             record: Iterable[tuple[str, str]] = (), scheme: str = "gauss-seidel",
@@ -263,152 +269,214 @@ class CoSimulation:
         with the fraction done about ten times a second. ``logging_on`` is passed to every
         instance (pythonfmu drops an FMU's log messages without it). Returns the structured array.
         """
-        record = list(record)
-        check_system(self.system, record)
+        if not (np.isfinite(stop_time) and np.isfinite(start_time) and stop_time >= start_time):
+            raise SystemDescriptionError([f"stop time {stop_time} s must be finite and not before the start {start_time} s"])
+        with self.session(step_size, start_time, stop_time, record, scheme, output, logging_on, chunk) as s:
+            s.advance(int(round((stop_time - start_time) / step_size)), progress)
+            return s.result
+
+
+class Session:
+    """The FMI life cycle of one run: ``__enter__`` instantiates and initialises every component,
+    :meth:`advance` steps on the grid ``t_k = t0 + k h``, ``__exit__`` terminates and frees them."""
+
+    def __init__(self, sim: CoSimulation, step_size: float, start_time: float, stop_time: float | None,
+                 record: Iterable[tuple[str, str]], scheme: str, output: str | Path | None,
+                 logging_on: bool, chunk: int):
+        self.system = sim.system
+        self.descriptions = sim.descriptions
+        self.record = list(record)
+        check_system(self.system, self.record)
         if scheme not in ("gauss-seidel", "jacobi"):
             raise SystemDescriptionError([f"unknown scheme '{scheme}' (choose gauss-seidel or jacobi)"])
         if not (np.isfinite(step_size) and step_size > 0):
             raise SystemDescriptionError([f"step size {step_size} s must be positive and finite"])
-        if not (np.isfinite(stop_time) and np.isfinite(start_time) and stop_time >= start_time):
-            raise SystemDescriptionError([f"stop time {stop_time} s must be finite and not before the start {start_time} s"])
-        steps = int(round((stop_time - start_time) / step_size))
-        names = ["time"] + [f"{c}.{v}" for c, v in record]
-        dtype = np.dtype([(n, np.float64) for n in names])
-        result = np.zeros(steps + 1, dtype=dtype)
-        rows = np.zeros((steps + 1, len(names)))
-        stream = _CsvStream(Path(output), names) if output is not None else None
-        written = 0
-        recorded = 0  # rows of `rows` filled so far
-        workdir = Path(tempfile.mkdtemp(prefix="conedea-cosim-"))
-        comps: list[_Component] = []
-        by_name: dict[str, _Component] = {}
-        k = 0
-        current = None
+        self.step_size, self.start_time, self.stop_time = float(step_size), float(start_time), stop_time
+        self.gauss_seidel = scheme == "gauss-seidel"
+        self.names = ["time"] + [f"{c}.{v}" for c, v in self.record]
+        self.dtype = np.dtype([(n, np.float64) for n in self.names])
+        self.output, self.logging_on, self.chunk = output, logging_on, chunk
+        self.k = 0  # steps taken
+        self._rows: list[np.ndarray] = []  # blocks of recorded rows
+        self._stream: _CsvStream | None = None
+        self._comps: list[_Component] = []
+        self._by_name: dict[str, _Component] = {}
+        self._current: str | None = None
+        self._workdir: Path | None = None
+
+    # ------------------------------------------------------------------ life cycle
+    def __enter__(self) -> "Session":
+        self._workdir = Path(tempfile.mkdtemp(prefix="conedea-cosim-"))
+        self._stream = _CsvStream(Path(self.output), self.names) if self.output is not None else None
         try:
-            for spec in self.system.components:
-                current = spec.name
-                comp = _Component(spec, self.descriptions[spec.name], workdir, logging_on)
-                comps.append(comp)
-                by_name[spec.name] = comp
+            self._open()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def time(self) -> float:
+        return self.start_time + self.k * self.step_size
+
+    @property
+    def result(self) -> np.ndarray:
+        """Every row recorded so far, as a structured array with ``time`` first."""
+        rows = np.concatenate(self._rows) if self._rows else np.zeros((0, len(self.names)))
+        out = np.zeros(rows.shape[0], dtype=self.dtype)
+        for j, name in enumerate(self.names):
+            out[name] = rows[:, j]
+        return out
+
+    def _fail(self, exc: Exception) -> CoSimulationError:
+        comp = self._by_name.get(self._current)
+        log = comp.log if comp else []
+        if isinstance(exc, CoSimulationError):
+            exc.result = self.result
+            return exc
+        if isinstance(exc, FMICallException):
+            label = STATUS[exc.status] if 0 <= exc.status < len(STATUS) else "?"
+            return CoSimulationError(
+                f"component '{self._current}' failed in {exc.function} at t = {self.time:.9g} s "
+                f"with status {exc.status} ({label})", self._current, self.time, exc.status, log, self.result)
+        return CoSimulationError(f"component '{self._current}' could not be run: {exc}", self._current or "",
+                                 self.time, None, log, self.result)
+
+    def _open(self) -> None:
+        system, record = self.system, self.record
+        try:
+            for spec in system.components:
+                self._current = spec.name
+                comp = _Component(spec, self.descriptions[spec.name], self._workdir, self.logging_on)
+                self._comps.append(comp)
+                self._by_name[spec.name] = comp
+            comps, by_name = self._comps, self._by_name
             # which outputs each component must deliver, and where each input comes from
             needed: dict[str, list[str]] = {c.name: [] for c in comps}
-            for conn in self.system.connections:
+            for conn in system.connections:
                 if conn.source[1] not in needed[conn.source[0]]:
                     needed[conn.source[0]].append(conn.source[1])
             for comp_name, var in record:
                 if var not in needed[comp_name] and by_name[comp_name].vars[var].causality == "output":
                     needed[comp_name].append(var)
             feeds: dict[str, list[tuple[str, int]]] = {c.name: [] for c in comps}
-            for conn in self.system.connections:
+            for conn in system.connections:
                 feeds[conn.target[0]].append((conn.source[0], needed[conn.source[0]].index(conn.source[1])))
             for comp in comps:
-                comp.bind([c.target[1] for c in self.system.connections if c.target[0] == comp.name], needed[comp.name])
-            wiring = [(comp, [by_name[s].outputs for s, _ in feeds[comp.name]], [i for _, i in feeds[comp.name]])
-                      for comp in comps]
+                comp.bind([c.target[1] for c in system.connections if c.target[0] == comp.name], needed[comp.name])
+            self._wiring = [(comp, [by_name[s].outputs for s, _ in feeds[comp.name]], [i for _, i in feeds[comp.name]])
+                            for comp in comps]
             # recorded non-output variables (inputs, parameters) are read through fmpy per row
-            rec_plan = []
+            self._rec_plan = []
             for comp_name, var in record:
                 comp = by_name[comp_name]
                 if var in comp.out_names:
-                    rec_plan.append((comp.outputs, comp.out_names.index(var), None))
+                    self._rec_plan.append((comp.outputs, comp.out_names.index(var), None))
                 else:
-                    rec_plan.append((None, 0, (comp, comp.vars[var].valueReference)))
-
-            t = start_time
+                    self._rec_plan.append((None, 0, (comp, comp.vars[var].valueReference)))
+            t = self.start_time
             for comp in comps:
-                current = comp.name
-                comp.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+                self._current = comp.name
+                comp.fmu.setupExperiment(startTime=self.start_time, stopTime=self.stop_time)
                 comp.set_start_values()
                 comp.fmu.enterInitializationMode()
-            for comp, sources, index in wiring:  # one pass of the connections in initialisation
-                current = comp.name
+            for comp, sources, index in self._wiring:  # one pass of the connections in initialisation
+                self._current = comp.name
                 for j, (src, i) in enumerate(zip(sources, index)):
                     comp.inputs[j] = src[i]
-                self._check(comp, comp.push_inputs(), "fmi2SetReal", t)
-                self._check(comp, comp.pull_outputs(), "fmi2GetReal", t)
+                _check(comp, comp.push_inputs(), "fmi2SetReal", t)
+                _check(comp, comp.pull_outputs(), "fmi2GetReal", t)
             for comp in comps:
-                current = comp.name
+                self._current = comp.name
                 comp.fmu.exitInitializationMode()
                 comp.initialized = True
-                self._check(comp, comp.pull_outputs(), "fmi2GetReal", t)
+                _check(comp, comp.pull_outputs(), "fmi2GetReal", t)
+            row = np.empty((1, len(self.names)))
+            self._record_row(row[0], t)
+            self._keep(row)
+        except Exception as exc:
+            raise self._fail(exc) from None
 
-            def record_row(k: int, t: float) -> int:
-                row = rows[k]
-                row[0] = t
-                for j, (buf, i, slow) in enumerate(rec_plan, start=1):
-                    row[j] = buf[i] if slow is None else slow[0].fmu.getReal([slow[1]])[0]
-                return k + 1
+    def _record_row(self, row: np.ndarray, t: float) -> None:
+        row[0] = t
+        for j, (buf, i, slow) in enumerate(self._rec_plan, start=1):
+            row[j] = buf[i] if slow is None else slow[0].fmu.getReal([slow[1]])[0]
 
-            recorded = record_row(0, t)
-            gauss_seidel = scheme == "gauss-seidel"
-            last_report = _time.perf_counter()
-            for k in range(steps):
-                t = start_time + k * step_size
+    def _keep(self, rows: np.ndarray) -> None:
+        self._rows.append(rows)
+        if self._stream is not None:
+            self._stream.write(rows)
+
+    def advance(self, steps: int, progress: Callable[[float], None] | None = None) -> np.ndarray:
+        """Take ``steps`` communication steps; return their recorded rows (structured)."""
+        steps = int(steps)
+        block = np.empty((steps, len(self.names)))
+        filled = 0
+        h, t0 = self.step_size, self.start_time
+        wiring, gauss_seidel = self._wiring, self.gauss_seidel
+        last_report = _time.perf_counter()
+        try:
+            for s in range(steps):
+                t = t0 + self.k * h
                 if not gauss_seidel:
                     for comp, sources, index in wiring:
                         for j, (src, i) in enumerate(zip(sources, index)):
                             comp.inputs[j] = src[i]
                 for comp, sources, index in wiring:
-                    current = comp.name
+                    self._current = comp.name
                     if gauss_seidel:
                         for j, (src, i) in enumerate(zip(sources, index)):
                             comp.inputs[j] = src[i]
                     status = comp.push_inputs()
                     if status > 1:
-                        self._check(comp, status, "fmi2SetReal", t)
-                    status = comp.step(t, step_size)
+                        _check(comp, status, "fmi2SetReal", t)
+                    status = comp.step(t, h)
                     if status > 1:
-                        self._check(comp, status, "fmi2DoStep", t)
+                        _check(comp, status, "fmi2DoStep", t)
                     status = comp.pull_outputs()
                     if status > 1:
-                        self._check(comp, status, "fmi2GetReal", t)
-                recorded = record_row(k + 1, start_time + (k + 1) * step_size)
-                if stream is not None and recorded - written >= chunk:
-                    stream.write(rows[written:recorded])
-                    written = recorded
+                        _check(comp, status, "fmi2GetReal", t)
+                self.k += 1
+                self._record_row(block[s], t0 + self.k * h)
+                filled = s + 1
+                if filled % self.chunk == 0:
+                    self._keep(block[filled - self.chunk:filled])
                 if progress is not None and _time.perf_counter() - last_report > 0.1:
-                    progress((k + 1) / steps)
+                    progress(filled / steps)
                     last_report = _time.perf_counter()
-            if progress is not None:
-                progress(1.0)
-        except CoSimulationError as exc:
-            exc.result = self._fill(result, rows, recorded)
-            raise
-        except FMICallException as exc:
-            comp = by_name.get(current)
-            raise CoSimulationError(
-                f"component '{current}' failed in {exc.function} at t = {start_time + k * step_size:.9g} s "
-                f"with status {exc.status} ({STATUS[exc.status] if 0 <= exc.status < 6 else '?'})",
-                current, start_time + k * step_size, exc.status, comp.log if comp else [],
-                self._fill(result, rows, recorded)) from None
         except Exception as exc:
-            if isinstance(exc, ConedeaError):
-                raise
-            comp = by_name.get(current)
-            raise CoSimulationError(f"component '{current}' could not be run: {exc}", current or "",
-                                    start_time + k * step_size, None, comp.log if comp else [],
-                                    self._fill(result, rows, recorded)) from exc
-        finally:
-            if stream is not None:
-                if recorded > written:
-                    stream.write(rows[written:recorded])
-                stream.close()
-            for comp in reversed(comps):
-                comp.close()
-            shutil.rmtree(workdir, ignore_errors=True)
-        return self._fill(result, rows, steps + 1)
-
-    @staticmethod
-    def _fill(result: np.ndarray, rows: np.ndarray, count: int) -> np.ndarray:
-        out = result[:count].copy()
-        for j, name in enumerate(result.dtype.names):
-            out[name] = rows[:count, j]
+            tail = filled - filled % self.chunk
+            if filled > tail:
+                self._keep(block[tail:filled])
+            raise self._fail(exc) from None
+        tail = filled - filled % self.chunk
+        if filled > tail:
+            self._keep(block[tail:filled])
+        if progress is not None:
+            progress(1.0)
+        out = np.zeros(filled, dtype=self.dtype)
+        for j, name in enumerate(self.names):
+            out[name] = block[:filled, j]
         return out
 
-    @staticmethod
-    def _check(comp: _Component, status: int, function: str, t: float) -> None:
-        if status > 1:
-            label = STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
-            raise CoSimulationError(
-                f"component '{comp.name}' returned {label} (status {status}) from {function} at t = {t:.9g} s",
-                comp.name, t, status, comp.log)
+    def close(self) -> None:
+        if self._stream is not None:
+            self._stream.close()
+            self._stream = None
+        for comp in reversed(self._comps):
+            comp.close()
+        self._comps = []
+        if self._workdir is not None:
+            shutil.rmtree(self._workdir, ignore_errors=True)
+            self._workdir = None
+
+
+def _check(comp: _Component, status: int, function: str, t: float) -> None:
+    if status > 1:
+        label = STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
+        raise CoSimulationError(
+            f"component '{comp.name}' returned {label} (status {status}) from {function} at t = {t:.9g} s",
+            comp.name, t, status, comp.log)
