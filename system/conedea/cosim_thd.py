@@ -1,0 +1,69 @@
+"""THD by the time-domain co-simulation of the driver, DEA and radiator FMUs, run until the periodic
+steady state is detected (not for a guessed duration).
+
+The communication step divides the period exactly, ``h = 1 / (f * m)`` with ``m = round(48 kHz / f)``
+samples per period (at least 16), so each period's samples give the harmonics of Eq. 20 directly.
+Once sound has reached the receptor, every period's THD and fundamental are compared with the
+previous period's; the run stops when both change by less than ``tol`` (relative) over three
+periods in a row, and reports the last period.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from conedea_plant import ConedeaError, Parameters
+from conedea_plant.distortion import harmonics as fit_harmonics
+from conedea_plant.radiator import P_REF
+
+from .master import CoSimulation
+from .speaker import speaker_system
+from .thd import HARMONICS, ThdPoint, check_drive_settings
+
+COSIM_DRIVERS = {"sine": "sine", "sqrt": "sqrt"}
+
+
+class SteadyStateNotReached(ConedeaError, RuntimeError):
+    """The harmonics kept changing up to the largest number of periods allowed."""
+
+
+def thd_cosim(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
+              disc: bool = False, tol: float = 1e-4, max_periods: int = 2000, rtol: float = 1e-7,
+              sample_rate: float = 48000.0, waveform: bool = False, fmu_dir=None) -> ThdPoint:
+    check_drive_settings(bias, amplitude, frequency, drive)
+    if drive not in COSIM_DRIVERS:
+        raise ConedeaError(f"the co-simulation has driver FMUs for {', '.join(COSIM_DRIVERS)}, not '{drive}'")
+    m = max(16, int(round(sample_rate / frequency)))
+    h = 1.0 / (frequency * m)
+    system = speaker_system(params, COSIM_DRIVERS[drive], {"V0": bias, "Va": amplitude, "f": frequency},
+                            disc_radiation=disc, rtol=rtol, fmu_dir=fmu_dir)
+    delay = math.hypot(params.r_o, params.h_r + abs(params.l_e)) / params.c0 + 2 * h
+    previous = None
+    calm = 0
+    t = np.arange(1, m + 1) * h
+    with CoSimulation(system).session(h, record=[("radiator", "p")]) as run:
+        periods = 0
+        while True:
+            rows = run.advance(m)
+            periods += 1
+            if run.time - (m * h) < delay:
+                continue  # this period still holds the silence before the first sound
+            hm = fit_harmonics(rows["time"], rows["radiator.p"], frequency, HARMONICS)
+            if previous is not None:
+                change = max(abs(hm.thd - previous.thd) / max(hm.thd, 1e-12),
+                             abs(hm.amplitudes[0] - previous.amplitudes[0]) / hm.amplitudes[0])
+                calm = calm + 1 if change < tol else 0
+                if calm >= 3:
+                    break
+            previous = hm
+            if periods >= max_periods:
+                raise SteadyStateNotReached(
+                    f"the harmonics still change by {change:.2e} (> {tol:g}) after {periods} periods of {frequency:g} Hz")
+    return ThdPoint(drive, bias, amplitude, frequency, hm.thd, hm.amplitudes.tolist(),
+                    float(20 * np.log10(hm.amplitudes[0] / math.sqrt(2) / P_REF)), "cosim",
+                    {"elements": params.n, "communication_step_s": h, "periods": periods, "rtol": rtol,
+                     "steady_state_tol": tol, "disc_radiation": disc},
+                    {"time_s": (rows["time"] - rows["time"][0]).tolist(), "pressure_pa": rows["radiator.p"].tolist()}
+                    if waveform else None)

@@ -1,0 +1,128 @@
+"""The loudspeaker as a system of FMUs: a driver, the DEA dynamics and (if the pressure is wanted)
+the radiator, wired for the generic master; and where the FMUs of a given ``n`` come from.
+
+Wiring (every name is an FMU variable of the build):
+
+    order (Gauss-Seidel): radiator, driver, dea
+    driver.V -> dea.V
+    dea.{a_n, S, r_mid, z_mid}[k] -> radiator.{a_n, S, r_mid, z_mid}[k],  k = 1..n
+    dea.z_disc -> radiator.z_disc,  dea.v_disc -> radiator.v_disc
+
+Parameters travel as start values named like the parameter set's entries (MODEL_NOTES): the DEA
+takes every entry but ``n`` (fixed at build time), the radiator ``h_r``, ``rho0``, ``c0`` and ``r_i``.
+
+FMUs are found in ``$CONEDEA_FMU_DIR/n{N}`` or else built on first use into a cache folder keyed by
+the number of elements and the core's content hash (a build takes seconds, in a subprocess so that
+the building does not import the slave modules into this process).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from conedea_plant import ConedeaError, Parameters
+from conedea_plant.integrator import METHOD_NAMES
+
+from .master import ComponentSpec, Connection, SystemSpec
+
+#: driver name -> (FMU model name, how its parameters are named)
+DRIVERS = {
+    "sine": "ConeDEADriverSine",
+    "sqrt": "ConeDEADriverSqrtSine",
+    "sweep": "ConeDEADriverSweep",
+    "wav": "ConeDEADriverWav",
+}
+DEA, RADIATOR = "ConeDEADynamics", "ConeDEARadiator"
+ELEMENT_SIGNALS = ("a_n", "S", "r_mid", "z_mid")
+#: integrator name -> the DEA FMU's Integer parameter "method" (1 + its index in the core's list)
+INTEGRATOR_METHODS = {name: i + 1 for i, name in enumerate(METHOD_NAMES)}
+
+
+class FmuUnavailable(ConedeaError, RuntimeError):
+    """The FMUs could not be found or built."""
+
+
+def _repo_root() -> Path | None:
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        if (parent / "build_fmu.py").is_file() and (parent / "fmu_src").is_dir():
+            return parent
+    return None
+
+
+def _core_hash() -> str:
+    import conedea_plant
+
+    root = _repo_root()
+    sys.path.insert(0, str(root / "fmu_src")) if root else None
+    try:
+        from conedea_fmu_common import core_hash
+    finally:
+        if root:
+            sys.path.remove(str(root / "fmu_src"))
+    return core_hash(Path(conedea_plant.__file__).resolve().parent)
+
+
+def _build_config(fmu: Path) -> dict:
+    with zipfile.ZipFile(fmu) as zf:
+        return json.loads(zf.read("resources/conedea_fmu_build.json"))
+
+
+def fmu_directory(elements: int) -> Path:
+    """A folder with every FMU built for ``elements``; built if need be."""
+    base = os.environ.get("CONEDEA_FMU_DIR")
+    if base:
+        folder = Path(base) / f"n{elements}"
+    else:
+        cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "conedea" / "fmu"
+        folder = cache / f"n{elements}-{_core_hash()[:12]}"
+    wanted = [folder / f"{m}.fmu" for m in (DEA, RADIATOR, *DRIVERS.values())]
+    if all(p.is_file() for p in wanted) and _build_config(folder / f"{DEA}.fmu")["elements"] == elements:
+        return folder
+    root = _repo_root()
+    if root is None:
+        raise FmuUnavailable(f"no FMUs for n = {elements} in {folder}, and no build_fmu.py to build them "
+                             "(set CONEDEA_FMU_DIR to a folder with n{N}/ builds)")
+    folder.mkdir(parents=True, exist_ok=True)
+    run = subprocess.run([sys.executable, str(root / "build_fmu.py"), "--elements", str(elements), "--out", str(folder)],
+                         capture_output=True, text=True)
+    if run.returncode != 0 or not all(p.is_file() for p in wanted):
+        raise FmuUnavailable(f"building the FMUs for n = {elements} failed: {run.stderr.strip()[-500:]}")
+    return folder
+
+
+def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, Any], radiator: bool = True,
+                   disc_radiation: bool = False, method: str = "esdirk3", rtol: float = 1e-4,
+                   h_max: float = 1e-3, fmu_dir: Path | None = None) -> SystemSpec:
+    """The system driver -> DEA (-> radiator) for the speaker ``params``."""
+    if driver not in DRIVERS:
+        raise ConedeaError(f"unknown driver '{driver}' (choose {', '.join(DRIVERS)})")
+    if method not in INTEGRATOR_METHODS:
+        raise ConedeaError(f"unknown integrator '{method}' (choose {', '.join(INTEGRATOR_METHODS)})")
+    folder = Path(fmu_dir) if fmu_dir is not None else fmu_directory(params.n)
+    values = {k: float(v) for k, v in params.as_dict().items() if k != "n"}
+    dea_start = {**values, "method": INTEGRATOR_METHODS[method], "rtol": float(rtol), "h_max": float(h_max)}
+    components = [
+        ComponentSpec("driver", folder / f"{DRIVERS[driver]}.fmu", dict(driver_settings)),
+        ComponentSpec("dea", folder / f"{DEA}.fmu", dea_start),
+    ]
+    connections = [Connection(("driver", "V"), ("dea", "V"))]
+    if radiator:
+        # The radiator comes first in the (Gauss-Seidel) order: it time-stamps its inputs with the
+        # start of the step, so it must read the DEA's outputs of t_k, not those of t_{k+1}; it loses
+        # nothing by it, since its pressure at t_{k+1} needs inputs from a sound delay earlier.
+        components.insert(0, ComponentSpec("radiator", folder / f"{RADIATOR}.fmu",
+                                           {"h_r": params.h_r, "rho0": params.rho0, "c0": params.c0,
+                                            "r_i": params.r_i, "disc_radiation": bool(disc_radiation)}))
+        for name in ELEMENT_SIGNALS:
+            for k in range(1, params.n + 1):
+                connections.append(Connection(("dea", f"{name}[{k}]"), ("radiator", f"{name}[{k}]")))
+        connections += [Connection(("dea", "z_disc"), ("radiator", "z_disc")),
+                        Connection(("dea", "v_disc"), ("radiator", "v_disc"))]
+    return SystemSpec(f"cone_dea_speaker_n{params.n}", tuple(components), tuple(connections))

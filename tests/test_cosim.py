@@ -1,0 +1,69 @@
+"""The loudspeaker co-simulation (driver, DEA and radiator FMUs on the generic master) against the
+in-process references: the linear frequency response at small amplitude, the periodic solver's THD."""
+
+import numpy as np
+import pytest
+
+from conedea.cosim_thd import thd_cosim
+from conedea.linear_analysis import LinearPlant
+from conedea.master import CoSimulation
+from conedea.speaker import speaker_system
+from conedea.thd import thd_periodic
+from conedea_plant import ConeDEA
+from conedea_plant.distortion import harmonics
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(fmus):
+    return next(iter(fmus.values())).parent
+
+
+def _small_signal_error(table1, fmu_dir, f, sample_rate, scheme="gauss-seidel"):
+    """Relative amplitude error and phase error [rad] of the co-simulated pressure's fundamental
+    against the linear plant's p_hat/dV (Eq. 18 and the exact-delay kernel), Va = 5 V about 1.5 kV."""
+    V0, Va = 1500.0, 5.0
+    m = int(round(sample_rate / f))
+    h = 1 / (f * m)
+    system = speaker_system(table1, "sine", {"V0": V0, "Va": Va, "f": f}, rtol=1e-8, fmu_dir=fmu_dir)
+    periods = int(np.ceil(0.12 * f))  # the pumping transient (34 Hz, zeta 0.3) decays by e^-8
+    res = CoSimulation(system).run(periods * m * h, h, record=[("radiator", "p")], scheme=scheme)
+    last = res[-m:]
+    hm = harmonics(last["time"], last["radiator.p"], f, count=3)
+    H = LinearPlant.at_bias(ConeDEA(table1), V0).spl_curve(np.array([f]), Va).pressure_per_volt[0]
+    # V = V0 + Va sin(wt) -> p = |H| Va sin(wt + arg H)
+    return hm.amplitudes[0] / (abs(H) * Va) - 1, np.angle(np.exp(1j * (hm.phases[0] - np.angle(H))))
+
+
+@pytest.mark.parametrize("f", [300.0, 2000.0])
+def test_small_signal_cosimulation_matches_the_linear_response(table1, fmu_dir, f):
+    """At 48 kHz the amplitude agrees to 1 % and the phase to 0.1 rad; the remaining error is the
+    zero-order hold of the voltage over a communication step (phase O(w h), amplitude
+    O((w h)^2): sinc(w h / 2) alone is 0.997 at 2 kHz): at 192 kHz the phase error is at least 3.5
+    times smaller, the first order of a held input, and the amplitude within 0.1 %."""
+    amp48, ph48 = _small_signal_error(table1, fmu_dir, f, 48000.0)
+    assert abs(amp48) < 1e-2 and abs(ph48) < 0.1
+    amp192, ph192 = _small_signal_error(table1, fmu_dir, f, 192000.0)
+    assert abs(amp192) < 1e-3
+    assert abs(ph192) < abs(ph48) / 3.5
+
+
+def test_jacobi_and_gauss_seidel_converge_to_each_other(table1, fmu_dir):
+    """Issue 5: the two schemes differ by O(h) (the held voltage is V(t_k) or V(t_k+1))."""
+    f = 1000.0
+    gaps = []
+    for rate in (48000.0, 192000.0):
+        gs = _small_signal_error(table1, fmu_dir, f, rate, "gauss-seidel")
+        ja = _small_signal_error(table1, fmu_dir, f, rate, "jacobi")
+        gaps.append(abs(gs[1] - ja[1]))
+    assert gaps[1] < gaps[0] / 3.5
+
+
+@pytest.mark.parametrize("f,drive", [(400.0, "sine"), (2000.0, "sqrt")])
+def test_cosimulation_and_periodic_solver_agree_on_thd(table1, fmu_dir, f, drive):
+    """Issue 6: THD within 1 % relative and SPL within 0.1 dB; the co-simulation runs until its
+    harmonics stop changing (steady state detected, not guessed)."""
+    cosim = thd_cosim(table1, 1500.0, 600.0, f, drive, fmu_dir=fmu_dir)
+    periodic = thd_periodic(table1, 1500.0, 600.0, f, drive)
+    assert cosim.thd == pytest.approx(periodic.thd, rel=0.01)
+    assert cosim.spl_db == pytest.approx(periodic.spl_db, abs=0.1)
+    assert cosim.settings["periods"] > 10
