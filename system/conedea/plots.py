@@ -91,3 +91,18 @@ def mode_shapes(path, r0, z0, shapes_rz, frequencies_hz, kinds, r_i, title="Mode
     fig.suptitle(title)
     fig.tight_layout()
     return save(fig, path)
+
+
+def timeseries(path, curves: dict[str, tuple[np.ndarray, np.ndarray]], title: str, max_panels: int = 6):
+    """One panel per recorded signal (at most ``max_panels``; node signals are summarised)."""
+    names = list(curves)[:max_panels]
+    fig, axes = plt.subplots(len(names), 1, figsize=(8, 1.8 * len(names) + 0.6), sharex=True, squeeze=False)
+    for ax, name in zip(axes[:, 0], names):
+        t, y = curves[name]
+        ax.plot(np.asarray(t) * 1e3, y, lw=0.8)
+        ax.set_ylabel(name, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("t [ms]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return save(fig, path)

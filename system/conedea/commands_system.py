@@ -1,0 +1,86 @@
+"""Commands of the system level: ``simulate`` (a scene) and ``play`` (an audio file through the
+co-simulation to the predicted sound pressure)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from conedea_plant import ConedeaError
+from conedea_plant.drives import read_wav
+
+from .audio import write_pressure_wav
+from .cli import command, finite_float
+from .progress import Progress
+
+
+def _simulate_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", metavar="SCENE.toml", help="the scene file")
+    p.add_argument("--out", default="results/scene", help="folder of the results (default results/scene)")
+
+
+def _simulate_text(res) -> str:
+    lines = [f"scene {res['scene']} (n = {res['elements']})"]
+    for path, results in res["plan"].items():
+        lines.append(f"  {path}: {', '.join(results)}")
+    lines.append("files: " + ", ".join(res["files"] + ["scene.json"]))
+    return "\n".join(lines)
+
+
+@command("simulate", "run a scene: the results it names, by the cheapest models that deliver them", _simulate_args, _simulate_text)
+def run_simulate(args, params):
+    from .scenes import load_scene, run_scene
+
+    scene = load_scene(args.scene)
+    if args.overrides or args.params or args.elements:
+        raise ConedeaError("a scene names its speaker in [speaker]; --params, --set and --elements do not apply")
+    with Progress("simulate", 1.0) as bar:
+        summary = run_scene(scene, args.out, progress=lambda what, frac: bar.update(frac))
+    summary["out"] = str(Path(args.out))
+    return summary
+
+
+def _play_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("input", metavar="IN.wav", help="the audio to play (any common sample rate, mono or stereo)")
+    p.add_argument("output", metavar="OUT.wav", help="the predicted on-axis sound pressure, at the input's rate")
+    p.add_argument("--bias", type=finite_float, default=1500.0, help="bias V0 [V] (default 1500)")
+    p.add_argument("--amplitude", type=finite_float, default=600.0, help="amplitude Va [V] at full scale (default 600)")
+    p.add_argument("--drive", choices=["sine", "sqrt"], default="sqrt",
+                   help="mapping of the signal onto the voltage: V0 + Va s (sine) or sqrt(V0^2 + Va^2 + 2 V0 Va s)")
+    p.add_argument("--normalise", action="store_true",
+                   help="16-bit PCM scaled to the peak (the scale goes into the WAV's metadata); default float Pa")
+    p.add_argument("--rtol", type=finite_float, default=1e-5, help="relative tolerance of the DEA integrator")
+
+
+def _play_text(res) -> str:
+    scale = (f"normalised: full scale = {res['pascal_per_full_scale']:.6g} Pa" if res["pascal_per_full_scale"]
+             else "float samples in Pa")
+    return (f"{res['output']}: {res['samples']} samples at {res['sample_rate_hz']} Hz ({res['duration_s']:.3f} s), "
+            f"peak {res['peak_pa']:.4g} Pa, {scale}; SPL {res['spl_db']:.1f} dB over the file")
+
+
+@command("play", "play a WAV file through the co-simulated speaker into a WAV of the predicted pressure",
+         _play_args, _play_text)
+def run_play(args, params):
+    from .master import CoSimulation
+    from .speaker import speaker_system
+
+    signal = read_wav(args.input)  # the driver FMU reads it again; this checks it first, clearly
+    rate = signal.sample_rate
+    samples = signal.samples.size
+    start = {"V0": args.bias, "Va": args.amplitude, "t_start": 0.0, "file": str(Path(args.input).resolve()),
+             "mapping": 2 if args.drive == "sqrt" else 1}
+    system = speaker_system(params, "wav", start, rtol=args.rtol)
+    with Progress("play", 1.0) as bar:
+        res = CoSimulation(system).run((samples - 1) / rate, 1.0 / rate, record=[("radiator", "p")],
+                                       progress=bar.fraction)
+    pressure = res["radiator.p"][:samples]
+    written = write_pressure_wav(args.output, pressure, rate, normalise=args.normalise)
+    rms = float(np.sqrt(np.mean(pressure**2)))
+    return {"output": str(written.path), "samples": written.samples, "sample_rate_hz": written.sample_rate,
+            "duration_s": samples / rate, "peak_pa": written.peak_pa,
+            "pascal_per_full_scale": written.pascal_per_full_scale,
+            "spl_db": 20 * np.log10(max(rms, 1e-30) / 20e-6), "drive": args.drive, "bias_V": args.bias,
+            "amplitude_V": args.amplitude, "elements": params.n}

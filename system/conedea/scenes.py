@@ -1,0 +1,310 @@
+"""Scenes: a user names the results wanted; the planner runs only the models they need.
+
+A scene is a TOML file::
+
+    [speaker]                  # optional: a parameter file, overrides, the number of elements
+    params = "speaker.toml"    # relative to the scene file; the default is Table 1
+    elements = 5
+    set = { M_e = 0.006 }
+
+    [driver]                   # the voltage: sine | sqrt | sweep | wav
+    kind = "sine"
+    bias = 1500.0              # V0 [V]
+    amplitude = 600.0          # Va [V]
+    frequency = 400.0          # [Hz] (sine, sqrt); sweep: f_start, f_stop, duration; wav: file, mapping
+
+    [results]
+    want = ["static", "modes", "spl", "thd", "disc_motion", "node_motion", "current", "pressure"]
+
+    [simulation]               # for the time-domain results
+    duration = 0.05            # [s]
+    sample_rate = 48000.0      # communication rate [Hz]
+    scheme = "gauss-seidel"    # or "jacobi"
+    rtol = 1e-6                # the DEA integrator's relative tolerance
+    disc_radiation = false
+
+    [spl]                      # small-signal SPL curve
+    fmin = 20.0
+    fmax = 3000.0
+    points = 200
+
+    [thd]
+    method = "periodic"        # or "cosim"
+
+Paths (:data:`RESULT_PATHS`): ``static`` and ``modes`` need the static and linear analysis only;
+``spl`` the linear state-space path (no time simulation); ``thd`` the periodic steady-state solver
+(or the co-simulation when asked); ``disc_motion``, ``node_motion`` and ``current`` the co-simulation
+of the driver and DEA FMUs (no radiator); ``pressure`` adds the radiator FMU and writes a WAV.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from conedea_plant import ConeDEA, ConedeaError, Parameters, default_parameters, load_parameters
+from conedea_plant.parameters import apply_overrides
+
+STATIC, LINEAR, PERIODIC, COSIM = "static analysis", "linear analysis", "periodic solver", "co-simulation"
+#: result -> the path that delivers it (and, for the co-simulation, whether the radiator is needed)
+RESULT_PATHS: dict[str, tuple[str, bool]] = {
+    "static": (STATIC, False),
+    "modes": (LINEAR, False),
+    "spl": (LINEAR, False),
+    "thd": (PERIODIC, False),
+    "disc_motion": (COSIM, False),
+    "node_motion": (COSIM, False),
+    "current": (COSIM, False),
+    "pressure": (COSIM, True),
+}
+DRIVER_KEYS = {
+    "sine": {"bias", "amplitude", "frequency", "t_start"},
+    "sqrt": {"bias", "amplitude", "frequency", "t_start"},
+    "sweep": {"bias", "amplitude", "f_start", "f_stop", "duration", "mapping", "t_start"},
+    "wav": {"bias", "amplitude", "file", "mapping", "t_start"},
+}
+SECTIONS = {"speaker": {"params", "elements", "set"}, "driver": None, "results": {"want"},
+            "simulation": {"duration", "sample_rate", "scheme", "rtol", "disc_radiation"},
+            "spl": {"fmin", "fmax", "points"}, "thd": {"method"}}
+
+
+class SceneError(ConedeaError, ValueError):
+    """A scene file with problems; every one is listed."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = list(problems)
+        super().__init__("; ".join(self.problems))
+
+
+def _suggest(name: str, valid) -> str:
+    close = difflib.get_close_matches(name, list(valid), n=2, cutoff=0.5)
+    return f" (did you mean {', '.join(close)}?)" if close else f" (valid: {', '.join(sorted(valid))})"
+
+
+@dataclass(frozen=True)
+class Scene:
+    params: Parameters
+    driver: dict[str, Any]
+    want: tuple[str, ...]
+    simulation: dict[str, Any] = field(default_factory=dict)
+    spl: dict[str, Any] = field(default_factory=dict)
+    thd: dict[str, Any] = field(default_factory=dict)
+    source: str = "the scene"
+
+    def plan(self) -> dict[str, list[str]]:
+        """Which path computes which result (only the paths needed)."""
+        plan: dict[str, list[str]] = {}
+        for result in self.want:
+            path = RESULT_PATHS[result][0]
+            if result == "thd" and self.thd.get("method") == "cosim":
+                path = COSIM
+            plan.setdefault(path, []).append(result)
+        return plan
+
+    @property
+    def needs_radiator(self) -> bool:
+        return any(RESULT_PATHS[r][1] for r in self.want) or (
+            "thd" in self.want and self.thd.get("method") == "cosim")
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and check a scene file; every problem is reported at once."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SceneError([f"cannot read scene file {path}: {exc.strerror}"]) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError([f"scene file {path} is not valid TOML: {exc}"]) from None
+    return scene_from_mapping(data, base=path.parent, source=str(path))
+
+
+def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str = "the scene") -> Scene:
+    problems: list[str] = []
+    for section in data:
+        if section not in SECTIONS:
+            problems.append(f"unknown section [{section}]{_suggest(section, SECTIONS)} in {source}")
+    for section, keys in SECTIONS.items():
+        if keys is None or not isinstance(data.get(section, {}), dict):
+            continue
+        for key in data.get(section, {}):
+            if key not in keys:
+                problems.append(f"unknown key '{key}' in [{section}]{_suggest(key, keys)}")
+    speaker = data.get("speaker", {})
+    params = default_parameters()
+    try:
+        if "params" in speaker:
+            params = load_parameters(base / speaker["params"])
+        overrides = [f"{k}={v}" for k, v in speaker.get("set", {}).items()]
+        if "elements" in speaker:
+            overrides.append(f"n={speaker['elements']}")
+        if overrides:
+            params = apply_overrides(params, overrides)
+    except ConedeaError as exc:
+        problems += getattr(exc, "problems", [str(exc)])
+    driver = dict(data.get("driver", {}))
+    kind = driver.pop("kind", None)
+    if kind not in DRIVER_KEYS:
+        problems.append(f"[driver] kind = {kind!r} is not one of {', '.join(DRIVER_KEYS)}")
+    else:
+        for key in driver:
+            if key not in DRIVER_KEYS[kind]:
+                problems.append(f"unknown key '{key}' in [driver] of kind '{kind}'{_suggest(key, DRIVER_KEYS[kind])}")
+        for key in ("bias", "amplitude"):
+            if not isinstance(driver.get(key), (int, float)) or not math.isfinite(driver[key]) or driver[key] < 0:
+                problems.append(f"[driver] {key} = {driver.get(key)!r} must be a number >= 0 [V]")
+        if kind in ("sine", "sqrt") and not (isinstance(driver.get("frequency"), (int, float)) and driver["frequency"] > 0):
+            problems.append(f"[driver] frequency = {driver.get('frequency')!r} must be > 0 [Hz]")
+        if kind == "wav":
+            if "file" not in driver:
+                problems.append("[driver] of kind 'wav' needs file = \"...\"")
+            else:
+                driver["file"] = str((base / driver["file"]).resolve())
+    driver["kind"] = kind
+    want = data.get("results", {}).get("want", [])
+    if not want:
+        problems.append("[results] want = [...] names no result")
+    for w in want:
+        if w not in RESULT_PATHS:
+            problems.append(f"unknown result '{w}'{_suggest(w, RESULT_PATHS)}")
+    sim = {"duration": 0.05, "sample_rate": 48000.0, "scheme": "gauss-seidel", "rtol": 1e-6, "disc_radiation": False}
+    sim.update(data.get("simulation", {}))
+    for key in ("duration", "sample_rate", "rtol"):
+        if not (isinstance(sim[key], (int, float)) and math.isfinite(sim[key]) and sim[key] > 0):
+            problems.append(f"[simulation] {key} = {sim[key]!r} must be > 0")
+    if sim["scheme"] not in ("gauss-seidel", "jacobi"):
+        problems.append(f"[simulation] scheme = {sim['scheme']!r} must be 'gauss-seidel' or 'jacobi'")
+    spl = {"fmin": 20.0, "fmax": 3000.0, "points": 200}
+    spl.update(data.get("spl", {}))
+    if not (0 < spl["fmin"] < spl["fmax"]) or int(spl["points"]) < 1:
+        problems.append(f"[spl] needs 0 < fmin < fmax and points >= 1 (got {spl})")
+    thd = {"method": "periodic"}
+    thd.update(data.get("thd", {}))
+    if thd["method"] not in ("periodic", "cosim"):
+        problems.append(f"[thd] method = {thd['method']!r} must be 'periodic' or 'cosim'")
+    if "thd" in want and kind not in ("sine", "sqrt"):
+        problems.append(f"result 'thd' needs a sine or sqrt driver (the scene has '{kind}')")
+    if problems:
+        raise SceneError(problems)
+    return Scene(params, driver, tuple(want), sim, spl, thd, source)
+
+
+def driver_start_values(driver: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """The driver FMU and its start values for a scene's [driver] table."""
+    kind = driver["kind"]
+    start = {"V0": float(driver["bias"]), "Va": float(driver["amplitude"]), "t_start": float(driver.get("t_start", 0.0))}
+    if kind in ("sine", "sqrt"):
+        start["f"] = float(driver["frequency"])
+    if kind == "sweep":
+        start.update(f_start=float(driver.get("f_start", 20.0)), f_stop=float(driver.get("f_stop", 20000.0)),
+                     duration=float(driver.get("duration", 1.0)))
+    if kind in ("sweep", "wav"):
+        start["mapping"] = {"sine": 1, "sqrt": 2}.get(driver.get("mapping", "sine"), 1)
+    if kind == "wav":
+        start["file"] = driver["file"]
+    return kind, start
+
+
+def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], None] | None = None,
+              fmu_dir=None) -> dict[str, Any]:
+    """Compute every result of ``scene`` into ``out``; return a summary (also written as scene.json)."""
+    from . import plots
+    from .audio import write_pressure_wav
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    p = scene.params
+    plan = scene.plan()
+    summary: dict[str, Any] = {"scene": scene.source, "elements": p.n, "plan": plan, "results": {}, "files": []}
+    model = ConeDEA(p)
+    bias = float(scene.driver["bias"])
+    results = summary["results"]
+
+    def keep(name: str) -> Path:
+        summary["files"].append(name)
+        return out / name
+
+    if "static" in scene.want:
+        from conedea_plant.statics import equilibrium
+
+        eq0 = equilibrium(model, 0.0)
+        eq = equilibrium(model, bias, start=eq0)
+        r, z = eq.nodes
+        results["static"] = {"voltage_V": bias, "z_disc_m": eq.z_disc, "capacitance_F": eq.capacitance,
+                             "r_m": r.tolist(), "z_m": z.tolist()}
+        plots.profiles(keep("static_profiles.png"), {"0 V": eq0.nodes, f"{bias:g} V": (r, z)}, p.r_i, p.r_o)
+    if "modes" in scene.want:
+        from conedea_plant.linear import linearize, modes
+
+        md = modes(linearize(model, bias))
+        results["modes"] = {"bias_V": bias, "frequencies_hz": md.frequencies_hz.tolist(), "kinds": list(md.kinds)}
+    if "spl" in scene.want:
+        from .linear_analysis import LinearPlant
+        from .plots_linear import spl as plot_spl
+
+        f = np.geomspace(scene.spl["fmin"], scene.spl["fmax"], int(scene.spl["points"]))
+        curve = LinearPlant.at_bias(model, bias).spl_curve(f, float(scene.driver["amplitude"]),
+                                                             disc=bool(scene.simulation["disc_radiation"]))
+        results["spl"] = {"frequency_hz": f.tolist(), "spl_db": curve.spl_db.tolist(),
+                          "spl_pumping_db": curve.spl_pumping_db.tolist()}
+        plot_spl(keep("spl.png"), f, curve.spl_db, curve.spl_pumping_db,
+                 f"SPL at {p.h_r:g} m, V0 = {bias:g} V, Va = {scene.driver['amplitude']:g} V, n = {p.n}")
+    if "thd" in scene.want:
+        from .thd import thd_periodic
+
+        args = (p, bias, float(scene.driver["amplitude"]), float(scene.driver["frequency"]), scene.driver["kind"])
+        if scene.thd["method"] == "cosim":
+            from .cosim_thd import thd_cosim
+
+            point = thd_cosim(*args, disc=bool(scene.simulation["disc_radiation"]), fmu_dir=fmu_dir)
+        else:
+            point = thd_periodic(*args, disc=bool(scene.simulation["disc_radiation"]))
+        results["thd"] = {k: v for k, v in point.as_dict().items() if k != "waveform"}
+    timeseries = [w for w in scene.want if RESULT_PATHS[w][0] == COSIM]
+    if timeseries:
+        results.update(_run_cosim(scene, timeseries, out, keep, progress, fmu_dir, write_pressure_wav))
+    (out / "scene.json").write_text(json.dumps(summary, indent=1))
+    return summary
+
+
+def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, write_wav):
+    from . import plots
+    from .master import CoSimulation
+    from .speaker import speaker_system
+
+    p = scene.params
+    kind, start = driver_start_values(scene.driver)
+    system = speaker_system(p, kind, start, radiator=scene.needs_radiator,
+                            disc_radiation=bool(scene.simulation["disc_radiation"]),
+                            rtol=float(scene.simulation["rtol"]), fmu_dir=fmu_dir)
+    record = [("driver", "V")]
+    if "disc_motion" in wanted:
+        record += [("dea", "z_disc"), ("dea", "v_disc")]
+    if "node_motion" in wanted:
+        record += [("dea", f"{c}[{j}]") for j in range(p.n + 1) for c in ("r", "z", "vr", "vz")]
+    if "current" in wanted:
+        record += [("dea", "C"), ("dea", "Q"), ("dea", "i")]
+    if "pressure" in wanted:
+        record += [("radiator", "p")]
+    h = 1.0 / float(scene.simulation["sample_rate"])
+    csv = keep("timeseries.csv")
+    res = CoSimulation(system).run(float(scene.simulation["duration"]), h, record=record,
+                                   scheme=scene.simulation["scheme"], output=csv,
+                                   progress=(lambda frac: progress("co-simulation", frac)) if progress else None)
+    found: dict[str, Any] = {"timeseries": {"file": csv.name, "rows": int(res.size), "step_s": h,
+                                            "columns": list(res.dtype.names)}}
+    shown = ["driver.V", "radiator.p", "dea.z_disc", "dea.v_disc", "dea.i", "dea.C"]
+    shown += [n for n in res.dtype.names if n.startswith("dea.z[")]
+    curves = {name: (res["time"], res[name]) for name in shown if name in res.dtype.names}
+    plots.timeseries(keep("timeseries.png"), curves, f"{kind} drive, n = {p.n}")
+    if "pressure" in wanted:
+        wav = write_wav(keep("pressure.wav"), res["radiator.p"], float(scene.simulation["sample_rate"]))
+        found["pressure"] = {"wav": wav.path.name, "peak_pa": wav.peak_pa, "samples": wav.samples}
+    return found
