@@ -21,7 +21,7 @@ from conedea_plant import ConedeaError, Parameters, default_parameters, load_par
 from conedea_plant.parameters import apply_overrides
 
 #: modules whose import registers commands (one per domain of results)
-COMMAND_MODULES = ["conedea.commands_plant", "conedea.commands_linear", "conedea.commands_thd", "conedea.commands_system"]
+COMMAND_MODULES = ["conedea.commands_plant", "conedea.commands_linear", "conedea.commands_thd", "conedea.commands_system", "conedea.commands_paper"]
 
 
 class UsageError(ConedeaError, ValueError):

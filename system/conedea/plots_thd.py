@@ -17,10 +17,10 @@ def thd_point(path, points: list[dict], title: str):
         p = np.asarray(pt["waveform"]["pressure_pa"])
         T = 1.0 / pt["frequency_hz"]
         ax1.plot(np.concatenate([t, t + T]) * 1e3, np.concatenate([p, p]) * 1e3,
-                 label=f"{pt['drive']}: THD {100 * pt['thd']:.2f} %")
+                 label=f"{pt.get('label', pt['drive'])}: THD {100 * pt['thd']:.2f} %")
         k = np.arange(1, len(pt["harmonics_pa"]) + 1)
         ax2.bar(k + (i - (len(points) - 1) / 2) * width, np.asarray(pt["harmonics_pa"]) * 1e3, width,
-                label=pt["drive"])
+                label=pt.get("label", pt["drive"]))
     ax1.set_xlabel("t [ms]")
     ax1.set_ylabel("p [mPa]")
     ax1.legend(fontsize=8)

@@ -22,8 +22,10 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
@@ -142,14 +144,68 @@ def thd_voltage_part(params: Parameters, bias: float, amplitude: float, frequenc
 
 
 # ----------------------------------------------------------------------------------------- sweeps
+@contextmanager
+def process_pool(workers: int | None):
+    """Worker processes for independent points, each with a single-threaded BLAS.
+
+    Forked workers inherit the parent's multi-threaded BLAS pool; with two of them on two cores the
+    small dense solves of the periodic solver spin against each other (measured: 0.5 s a point
+    instead of 0.04 s). Spawned workers with ``OPENBLAS_NUM_THREADS=1`` run at the serial speed.
+    """
+    saved = {k: os.environ.get(k) for k in _BLAS_THREADS}
+    os.environ.update({k: "1" for k in _BLAS_THREADS})
+    try:
+        with ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            yield pool
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+_BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+#: below this many points the start of worker processes (about a second) costs more than it saves
+PARALLEL_MIN_POINTS = 40
+
+
 def _point_task(args: tuple) -> dict[str, Any]:
     """A picklable task for process pools and Dask workers."""
-    values, bias, amplitude, frequency, drive, harmonics_count, disc = args
+    values, bias, amplitude, frequency, drive, harmonics_count, disc, *rest = args
+    waveform = bool(rest[0]) if rest else False
     try:
         return thd_periodic(parameters_from_mapping(values), bias, amplitude, frequency, drive,
-                            harmonics_count, disc).as_dict()
+                            harmonics_count, disc, waveform).as_dict()
     except ConedeaError as exc:
-        return {"drive": drive, "frequency_hz": frequency, "error": str(exc)}
+        return {"drive": drive, "frequency_hz": frequency, "amplitude_V": amplitude, "error": str(exc)}
+
+
+def thd_points(params: Parameters, points: Iterable[tuple[float, float, float, str]], harmonics_count: int = 16,
+               disc: bool = False, workers: int | None = None, waveform: bool = False,
+               progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """THD points ``(bias, amplitude, frequency, drive)`` in parallel processes, in the given order;
+    a failed point is a dict with an ``error`` entry."""
+    values = params.as_dict()
+    tasks = [(values, b, a, f, d, harmonics_count, disc, waveform) for b, a, f, d in points]
+    results: list[dict[str, Any] | None] = [None] * len(tasks)
+    done = 0
+    if (workers or os.cpu_count() or 1) <= 1 or len(tasks) < (2 if workers else PARALLEL_MIN_POINTS):
+        for i, task in enumerate(tasks):
+            results[i] = _point_task(task)
+            done += 1
+            if progress:
+                progress(done, len(tasks))
+        return results
+    with process_pool(workers) as pool:
+        futures = {pool.submit(_point_task, t): i for i, t in enumerate(tasks)}
+        for future in as_completed(futures):
+            results[futures[future]] = future.result()
+            done += 1
+            if progress:
+                progress(done, len(tasks))
+    return results
 
 
 def _key(point: dict[str, Any]) -> tuple[str, float]:
@@ -214,11 +270,11 @@ def run_sweep(params: Parameters, bias: float, amplitude: float, frequencies: It
                     keep(future.result())
             finally:
                 client.close()
-        elif (workers or os.cpu_count() or 1) <= 1 or len(tasks) <= 1:
+        elif (workers or os.cpu_count() or 1) <= 1 or len(tasks) < (2 if workers else PARALLEL_MIN_POINTS):
             for task in tasks:
                 keep(_point_task(task))
         else:
-            with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+            with process_pool(workers) as pool:
                 for future in as_completed([pool.submit(_point_task, t) for t in tasks]):
                     keep(future.result())
     missing = [(d, f) for d in drives_wanted for f in frequencies if (d, f) not in done]

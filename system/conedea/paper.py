@@ -1,0 +1,520 @@
+"""``conedea paper``: every result of the paper's Sect. 4 for one speaker, as figures, data and a report.
+
+Each figure is a function of a :class:`Context` returning a :class:`Figure` (its files, the paper's
+statements beside the numbers we get, the settings used). A figure that fails is reported in the
+report with its error; the others are kept. Each figure takes the cheapest path for its result:
+statics and the linear analysis for Figs. 2-4, the periodic steady-state solver (in parallel
+processes) for the distortion of Figs. 5-7, and the FMU co-simulation where a time signal is the
+result (the sound examples).
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import json
+import math
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from conedea_plant import ConeDEA, Parameters
+from conedea_plant.linear import linearize, modes
+from conedea_plant.statics import equilibrium, force_displacement
+
+from . import plots, plots_linear, plots_thd
+from .progress import Progress
+
+BIAS = 1500.0  # V0 of Sect. 4.2-4.3 [V]
+
+
+@dataclass
+class Statement:
+    claim: str  # what the paper says
+    ours: str  # what we get
+    holds: bool | None  # None: shown, not judged
+
+
+@dataclass
+class Figure:
+    key: str
+    title: str
+    files: list[str] = field(default_factory=list)
+    statements: list[Statement] = field(default_factory=list)
+    settings: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+    seconds: float = 0.0
+
+
+@dataclass
+class Context:
+    params: Parameters
+    out: Path
+    quick: bool
+    workers: int | None
+    progress: bool
+    cache: dict[str, Any] = field(default_factory=dict)  # results shared between figures
+
+    @property
+    def model(self) -> ConeDEA:
+        return ConeDEA(self.params)
+
+    def bar(self, label: str, total: float) -> Progress:
+        return Progress(label, total, enabled=None if self.progress else False)
+
+
+def _write_csv(path: Path, header: list[str], columns: list) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for row in zip(*columns):
+            w.writerow([f"{x:.10g}" if isinstance(x, float) else x for x in row])
+
+
+def _write_json(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(data, indent=1, default=lambda x: x.tolist() if hasattr(x, "tolist") else str(x)))
+
+
+# --------------------------------------------------------------------------------- Fig. 2
+def fig2(ctx: Context) -> Figure:
+    fig = Figure("fig2", "Fig. 2: equilibrium profiles and force-displacement at 0 and 2.5 kV")
+    model = ctx.model
+    p = ctx.params
+    eq0 = equilibrium(model, 0.0)
+    eq25 = equilibrium(model, 2500.0, start=eq0)
+    z = np.linspace(0.005, 0.02, 16 if ctx.quick else 31)
+    with ctx.bar("Fig. 2", 2) as bar:
+        f0 = force_displacement(model, 0.0, z, start=eq0)
+        bar.update(1)
+        f25 = force_displacement(model, 2500.0, z, start=eq25)
+        bar.update(2)
+    plots.profiles(ctx.out / "fig2a_profiles.png", {"0 V": eq0.nodes, "2.5 kV": eq25.nodes}, p.r_i, p.r_o)
+    _write_json(ctx.out / "fig2a_profiles.json", {
+        "0V": {"r_m": eq0.nodes[0], "z_m": eq0.nodes[1]}, "2500V": {"r_m": eq25.nodes[0], "z_m": eq25.nodes[1]}})
+    plots.force_displacement(ctx.out / "fig2b_force_displacement.png", {"0 V": (z, f0), "2.5 kV": (z, f25)})
+    _write_csv(ctx.out / "fig2b_force_displacement.csv", ["z_disc_m", "force_0V_N", "force_2500V_N"], [z, f0, f25])
+    fig.files = ["fig2a_profiles.png", "fig2a_profiles.json", "fig2b_force_displacement.png",
+                 "fig2b_force_displacement.csv"]
+    lam1, lam2 = eq25.stretches
+    e_max = 2500.0 * np.max(lam1 * lam2) / p.t0  # E = V / t with t = t0 / (lambda_1 lambda_2)
+    fig.statements = [
+        Statement("A voltage makes the membrane deform further out of plane: the disc moves away from the frame.",
+                  f"z_disc = {eq0.z_disc * 1e3:.3f} mm at 0 V and {eq25.z_disc * 1e3:.3f} mm at 2.5 kV",
+                  eq25.z_disc > eq0.z_disc),
+        Statement("2.5 kV is roughly 80 kV/mm maximum electric field.", f"{e_max / 1e6:.1f} kV/mm",
+                  60e6 < e_max < 100e6),
+        Statement("At 2.5 kV the force-displacement curve lies below the one at 0 V (the DEA is softer "
+                  "and pushes less against the spring).",
+                  f"F(2.5 kV) - F(0 V) from {np.min(f25 - f0):.3f} N to {np.max(f25 - f0):.3f} N",
+                  bool(np.all(f25 < f0))),
+    ]
+    fig.settings = {"elements": p.n, "Newton relative residual": max(eq0.relative_residual, eq25.relative_residual)}
+    return fig
+
+
+# --------------------------------------------------------------------------------- Fig. 3
+def fig3(ctx: Context) -> Figure:
+    fig = Figure("fig3", f"Fig. 3: mode shapes below 3 kHz at V0 = {BIAS / 1e3:g} kV")
+    model = ctx.model
+    lin = linearize(model, BIAS)
+    md = modes(lin)
+    below = np.flatnonzero(md.frequencies_hz < 3000.0)
+    r0, z0 = lin.equilibrium.nodes
+    plots.mode_shapes(ctx.out / "fig3_modes.png", r0, z0, [model.edge_displacements(md.shapes[:, i]) for i in below],
+                      md.frequencies_hz[below], [md.kinds[i] for i in below], ctx.params.r_i,
+                      title=f"Mode shapes below 3 kHz, V0 = {BIAS:g} V, n = {ctx.params.n} (Fig. 3)")
+    _write_json(ctx.out / "fig3_modes.json", {"frequencies_hz": md.frequencies_hz, "kinds": md.kinds,
+                                               "shapes": md.shapes.T, "coordinates": model.state_names()})
+    fig.files = ["fig3_modes.png", "fig3_modes.json"]
+    kinds = list(md.kinds)
+    want = {1: "pumping", 2: "transverse", 3: "radial", 4: "transverse", 5: "radial", 6: "transverse",
+            7: "transverse", 8: "radial"}
+    got = {i: kinds[i - 1] for i in want if i <= len(kinds)}
+    f = md.frequencies_hz
+    gaps = np.diff(f[1 : below.size])
+    fig.statements = [
+        Statement(f"{2 * ctx.params.n - 1} modes; 8 of them below 3 kHz (n = 5).",
+                  f"{below.size} of {f.size} below 3 kHz: " + ", ".join(f"{x:.0f}" for x in f[below]) + " Hz",
+                  below.size == 8 if ctx.params.n == 5 else None),
+        Statement("Mode 1 is the pumping mode; modes 2, 4, 6, 7 are transverse; modes 3, 5, 8 are radial.",
+                  ", ".join(f"{i}: {k}" for i, k in got.items()), got == want),
+        Statement("The gap between the pumping mode and mode 2 is larger than the gap between consecutive "
+                  "structural modes.",
+                  f"{f[1] - f[0]:.0f} Hz against {np.mean(gaps):.0f} Hz on average between modes 2-8 "
+                  f"(from {np.min(gaps):.0f} to {np.max(gaps):.0f} Hz)" if gaps.size else "too few modes",
+                  bool(gaps.size and f[1] - f[0] > np.mean(gaps))),
+        Statement("In all other modes the central disc does not move.",
+                  f"disc share of the kinetic energy: {md.disc_energy_fraction[0]:.3f} in mode 1, at most "
+                  f"{np.max(md.disc_energy_fraction[1:]):.4f} in the others",
+                  bool(np.max(md.disc_energy_fraction[1:]) < 0.01)),
+    ]
+    fig.settings = {"elements": ctx.params.n, "bias_V": BIAS}
+    return fig
+
+
+# --------------------------------------------------------------------------------- Fig. 4
+def fig4(ctx: Context) -> Figure:
+    from .linear_analysis import LinearPlant
+
+    fig = Figure("fig4", "Fig. 4: SPL at 1 m with the pumping-mode part; SPL against bias and amplitude")
+    model = ctx.model
+    f = np.geomspace(20.0, 3000.0, 300 if ctx.quick else 1000)
+    plant = LinearPlant.at_bias(model, BIAS)
+    curve = plant.spl_curve(f, 200.0)
+    md = plant.undamped_modes
+    plots_linear.spl(ctx.out / "fig4a_spl.png", f, curve.spl_db, curve.spl_pumping_db,
+                     f"SPL at 1 m, V0 = {BIAS:g} V, Va = 200 V, n = {ctx.params.n} (Fig. 4a)",
+                     md.frequencies_hz, md.kinds)
+    _write_csv(ctx.out / "fig4a_spl.csv", ["frequency_hz", "spl_db", "spl_pumping_db"], [f, curve.spl_db, curve.spl_pumping_db])
+    family = {}
+    for V0 in (1000.0, 1500.0, 2000.0):
+        family[f"V0 = {V0:g} V, Va = 200 V"] = LinearPlant.at_bias(model, V0).spl_curve(f, 200.0).spl_db
+    for Va in (100.0, 400.0):
+        family[f"V0 = {BIAS:g} V, Va = {Va:g} V"] = plant.spl_curve(f, Va).spl_db
+    plots_linear.spl_family(ctx.out / "fig4b_spl_bias_amplitude.png", f, family,
+                            f"SPL against bias and amplitude, n = {ctx.params.n} (Fig. 4b)")
+    _write_csv(ctx.out / "fig4b_spl_bias_amplitude.csv", ["frequency_hz", *family], [f, *family.values()])
+    fig.files = ["fig4a_spl.png", "fig4a_spl.csv", "fig4b_spl_bias_amplitude.png", "fig4b_spl_bias_amplitude.csv"]
+    # peaks of the SPL curve and the modes they sit at
+    s = curve.spl_db
+    peaks = [i for i in range(1, s.size - 1) if s[i] > s[i - 1] and s[i] >= s[i + 1] and f[i] > 100.0]
+    top = sorted(peaks, key=lambda i: -s[i])[:2]
+    nearest = [int(np.argmin(np.abs(md.frequencies_hz - f[i]))) + 1 for i in top]
+    radial_peaks = [i for i in peaks if md.kinds[int(np.argmin(np.abs(md.frequencies_hz - f[i])))] == "radial"
+                    and abs(md.frequencies_hz[int(np.argmin(np.abs(md.frequencies_hz - f[i])))] - f[i]) < 0.03 * f[i]]
+    band = (f >= 300.0) & (f <= 3000.0)
+    minor = float(np.mean(curve.spl_pumping_db[band] < curve.spl_db[band] - 6.0))
+    low, high = np.mean(s[f < 200.0]), np.mean(s[f > 500.0])
+    mean_by_bias = [np.mean(family[f"V0 = {V0:g} V, Va = 200 V"]) for V0 in (1000.0, 1500.0, 2000.0)]
+    f2_by_bias = [modes(linearize(model, V0), count=2).frequencies_hz[1] for V0 in (1000.0, 1500.0, 2000.0)]
+    doubling = float(np.mean(family[f"V0 = {BIAS:g} V, Va = 400 V"] - s))
+    fig.statements = [
+        Statement("The highest SPL is generated by modes 2 and 6 (transverse).",
+                  f"the two highest peaks at {', '.join(f'{f[i]:.0f} Hz' for i in top)}, nearest modes {nearest}",
+                  sorted(nearest) == [2, 6]),
+        Statement("Modes 3, 5 and 8 (radial) induce no peak in the SPL.",
+                  f"{len(radial_peaks)} peak(s) within 3 % of a radial mode", len(radial_peaks) == 0),
+        Statement("Only a minor part of the SPL comes from the pumping mode, over most of the range.",
+                  f"the pumping part is more than 6 dB below the total on {100 * minor:.0f} % of 300 Hz - 3 kHz",
+                  minor > 0.8),
+        Statement("The SPL at low frequency is significantly lower than at higher frequencies.",
+                  f"mean {low:.1f} dB below 200 Hz against {high:.1f} dB above 500 Hz", high - low > 20.0),
+        Statement("A higher bias increases the SPL and lowers the natural frequencies.",
+                  f"mean SPL {', '.join(f'{m:.1f}' for m in mean_by_bias)} dB and f2 "
+                  f"{', '.join(f'{x:.0f}' for x in f2_by_bias)} Hz at 1, 1.5, 2 kV",
+                  bool(np.all(np.diff(mean_by_bias) > 0) and np.all(np.diff(f2_by_bias) < 0))),
+        Statement("Under linear dynamics the pressure is proportional to Va.",
+                  f"doubling Va from 200 V to 400 V adds {doubling:.3f} dB", abs(doubling - 20 * math.log10(2)) < 1e-6),
+    ]
+    fig.settings = {"elements": ctx.params.n, "bias_V": BIAS, "amplitude_V": 200.0, "frequencies": f.size,
+                    "disc radiation": False, "receptor": f"{ctx.params.h_r:g} m on the axis"}
+    return fig
+
+
+# --------------------------------------------------------------------------------- Figs. 5-6
+def _amplitude_points(ctx: Context, label: str, drives: list[str]) -> dict:
+    from .thd import thd_points
+
+    amps = np.array([200.0, 400.0, 600.0, 800.0, 1000.0]) if ctx.quick else np.linspace(200.0, 1000.0, 9)
+    specs = [(BIAS, a, f, d) for d in drives for f in (400.0, 2000.0) for a in amps]
+    with ctx.bar(label, len(specs)) as bar:
+        points = thd_points(ctx.params, specs, harmonics_count=12 if ctx.quick else 16, workers=ctx.workers,
+                            waveform=True, progress=lambda done, total: bar.update(done))
+    failed = [pt for pt in points if "error" in pt]
+    if failed:
+        raise RuntimeError(f"{len(failed)} point(s) failed, e.g. {failed[0]['error']}")
+    table = {}
+    for pt in points:
+        table[(pt["drive"], pt["frequency_hz"], pt["amplitude_V"])] = pt
+    return {"amplitudes": amps, "points": table}
+
+
+def _ranges(ctx, data, drive):
+    out = {}
+    for f in (400.0, 2000.0):
+        thd = np.array([data["points"][(drive, f, a)]["thd"] for a in data["amplitudes"]])
+        spl = np.array([data["points"][(drive, f, a)]["spl_db"] for a in data["amplitudes"]])
+        out[f] = (thd, spl)
+    return out
+
+
+def fig5(ctx: Context) -> Figure:
+    fig = Figure("fig5", "Fig. 5: sine drive, pressure waveforms, SPL and THD against amplitude at 400 Hz and 2 kHz")
+    data = ctx.cache["amplitude_points"] = _amplitude_points(ctx, "Figs. 5-6", ["sine", "sqrt"])
+    amps = data["amplitudes"]
+    rows = []
+    for f in (400.0, 2000.0):
+        pts = [data["points"][("sine", f, a)] for a in amps]
+        shown = [dict(pts[i], label=f"Va = {amps[i]:g} V") for i in (-1, len(pts) // 2, 0)]
+        plots_thd.thd_point(ctx.out / f"fig5_waveforms_{int(f)}hz.png", shown,
+                            f"sine drive, V0 = {BIAS:g} V, f = {f:g} Hz (Fig. 5a, 5c)")
+        rows += [(f, a, pt["thd"], pt["spl_db"]) for a, pt in zip(amps, pts)]
+    r = _ranges(ctx, data, "sine")
+    curves = {f"{int(f)} Hz": {"thd": r[f][0].tolist(), "spl_db": r[f][1].tolist()} for f in (400.0, 2000.0)}
+    plots_thd.spl_thd(ctx.out / "fig5_spl_thd_vs_amplitude.png", amps, curves, "Va [V]",
+                      f"sine drive, V0 = {BIAS:g} V, n = {ctx.params.n} (Fig. 5b, 5d)", logx=False)
+    _write_csv(ctx.out / "fig5_spl_thd_vs_amplitude.csv", ["frequency_hz", "amplitude_V", "thd", "spl_db"],
+               [list(c) for c in zip(*rows)])
+    fig.files = ["fig5_waveforms_400hz.png", "fig5_waveforms_2000hz.png", "fig5_spl_thd_vs_amplitude.png",
+                 "fig5_spl_thd_vs_amplitude.csv"]
+    t400, s400 = r[400.0]
+    t2k, s2k = r[2000.0]
+
+    def within(values, lo, hi):
+        return bool(np.min(values) >= lo / 1.5 and np.max(values) <= hi * 1.5 and np.max(values) >= lo and np.min(values) <= hi)
+
+    fig.statements = [
+        Statement("Sine drive: the THD ranges from 10 to 40 % at low frequency (400 Hz).",
+                  f"{100 * t400.min():.1f} - {100 * t400.max():.1f} % for Va = {amps[0]:g} - {amps[-1]:g} V",
+                  within(t400, 0.10, 0.40)),
+        Statement("Sine drive: the THD is 2 - 10 % at 2 kHz.",
+                  f"{100 * t2k.min():.1f} - {100 * t2k.max():.1f} % for Va = {amps[0]:g} - {amps[-1]:g} V",
+                  within(t2k, 0.02, 0.10)),
+        Statement("A larger amplitude increases both the SPL and the THD.",
+                  f"SPL +{s400[-1] - s400[0]:.1f} dB and THD x{t400[-1] / t400[0]:.1f} at 400 Hz from "
+                  f"{amps[0]:g} to {amps[-1]:g} V",
+                  bool(np.all(np.diff(s400) > 0) and np.all(np.diff(t400) > 0) and np.all(np.diff(s2k) > 0))),
+        Statement("The THD is larger at low frequency than at high frequency.",
+                  f"{100 * np.median(t400):.1f} % at 400 Hz against {100 * np.median(t2k):.1f} % at 2 kHz (medians)",
+                  bool(np.median(t400) > np.median(t2k))),
+    ]
+    fig.settings = {"method": "periodic steady state (harmonic balance)", "harmonics": 12 if ctx.quick else 16,
+                    "elements": ctx.params.n, "bias_V": BIAS}
+    return fig
+
+
+def fig6(ctx: Context) -> Figure:
+    fig = Figure("fig6", "Fig. 6: sine against square-rooted drive at 400 Hz and 2 kHz")
+    data = ctx.cache.get("amplitude_points") or _amplitude_points(ctx, "Fig. 6", ["sine", "sqrt"])
+    amps = data["amplitudes"]
+    for f in (400.0, 2000.0):
+        pts = [data["points"][(d, f, amps[-1])] for d in ("sine", "sqrt")]
+        plots_thd.thd_point(ctx.out / f"fig6_waveforms_{int(f)}hz.png", pts,
+                            f"V0 = {BIAS:g} V, Va = {amps[-1]:g} V, f = {f:g} Hz (Fig. 6a, 6c)")
+    rs, rq = _ranges(ctx, data, "sine"), _ranges(ctx, data, "sqrt")
+    curves = {f"{d} {int(f)} Hz": {"thd": r[f][0].tolist(), "spl_db": r[f][1].tolist()}
+              for d, r in (("sine", rs), ("sqrt", rq)) for f in (400.0, 2000.0)}
+    plots_thd.spl_thd(ctx.out / "fig6_thd_vs_amplitude.png", amps, curves, "Va [V]",
+                      f"sine and square-rooted drive, V0 = {BIAS:g} V (Fig. 6b, 6d)", logx=False)
+    _write_csv(ctx.out / "fig6_thd_vs_amplitude.csv", ["amplitude_V", *[f"thd {k}" for k in curves]],
+               [amps, *[c["thd"] for c in curves.values()]])
+    fig.files = ["fig6_waveforms_400hz.png", "fig6_waveforms_2000hz.png", "fig6_thd_vs_amplitude.png",
+                 "fig6_thd_vs_amplitude.csv"]
+    r400 = rs[400.0][0] / rq[400.0][0]
+    r2k = rs[2000.0][0] / rq[2000.0][0]
+    fig.statements = [
+        Statement("The square-rooted drive roughly halves the THD at 400 Hz.",
+                  f"sine/sqrt THD ratio {r400.min():.2f} - {r400.max():.2f} (median {np.median(r400):.2f})",
+                  bool(1.5 <= np.median(r400) <= 3.0)),
+        Statement("... and decreases it by a factor 4 at 2 kHz.",
+                  f"ratio {r2k.min():.2f} - {r2k.max():.2f} (median {np.median(r2k):.2f})", bool(3.0 <= np.median(r2k) <= 6.0)),
+        Statement("The pressure amplitude is similar at the two frequencies.",
+                  f"SPL of the fundamental at Va = {amps[-1]:g} V: {rq[400.0][1][-1]:.1f} dB at 400 Hz, "
+                  f"{rq[2000.0][1][-1]:.1f} dB at 2 kHz", abs(rq[400.0][1][-1] - rq[2000.0][1][-1]) < 3.0),
+    ]
+    fig.settings = {"method": "periodic steady state (harmonic balance)", "elements": ctx.params.n}
+    return fig
+
+
+# --------------------------------------------------------------------------------- Fig. 7
+def fig7(ctx: Context) -> Figure:
+    from .thd import thd_points
+
+    fig = Figure("fig7", "Fig. 7: SPL and THD against frequency, V0 = 1.5 kV, Va = 600 V, both drives")
+    freqs = np.geomspace(100.0, 3000.0, 16 if ctx.quick else 60)
+    specs = [(BIAS, 600.0, f, d) for d in ("sine", "sqrt") for f in freqs]
+    with ctx.bar("Fig. 7", len(specs)) as bar:
+        points = thd_points(ctx.params, specs, harmonics_count=12 if ctx.quick else 16, workers=ctx.workers,
+                            progress=lambda done, total: bar.update(done))
+    failed = [pt for pt in points if "error" in pt]
+    if failed:
+        raise RuntimeError(f"{len(failed)} point(s) failed, e.g. {failed[0]['error']}")
+    curves = {d: {"thd": [pt["thd"] for pt in points if pt["drive"] == d],
+                  "spl_db": [pt["spl_db"] for pt in points if pt["drive"] == d]} for d in ("sine", "sqrt")}
+    plots_thd.spl_thd(ctx.out / "fig7_spl_thd_vs_frequency.png", freqs, curves, "f [Hz]",
+                      f"V0 = {BIAS:g} V, Va = 600 V, n = {ctx.params.n} (Fig. 7)")
+    _write_csv(ctx.out / "fig7_spl_thd_vs_frequency.csv",
+               ["frequency_hz", "spl_sine_db", "thd_sine", "spl_sqrt_db", "thd_sqrt"],
+               [freqs, curves["sine"]["spl_db"], curves["sine"]["thd"], curves["sqrt"]["spl_db"], curves["sqrt"]["thd"]])
+    fig.files = ["fig7_spl_thd_vs_frequency.png", "fig7_spl_thd_vs_frequency.csv"]
+    ts, tq = np.array(curves["sine"]["thd"]), np.array(curves["sqrt"]["thd"])
+    ss, sq = np.array(curves["sine"]["spl_db"]), np.array(curves["sqrt"]["spl_db"])
+    same = float(np.mean(np.abs(ss - sq) < 1.0))
+    lower = float(np.mean(tq < ts))
+    slope = float(np.polyfit(np.log(freqs), np.log(ts), 1)[0])
+    fig.statements = [
+        Statement("Both waveforms give nearly identical SPL over most of the range.",
+                  f"within 1 dB at {100 * same:.0f} % of the frequencies", same > 0.8),
+        Statement("The square-rooted waveform reduces the THD.", f"lower THD at {100 * lower:.0f} % of the frequencies",
+                  lower > 0.7),
+        Statement("The THD has an average decreasing trend with the frequency.",
+                  f"log-log slope of the sine drive's THD {slope:.2f}", slope < 0),
+    ]
+    fig.settings = {"method": "periodic steady state (harmonic balance)", "frequencies": freqs.size,
+                    "elements": ctx.params.n}
+    return fig
+
+
+# --------------------------------------------------------------------------------- sound
+def _music_like(rate: int, duration: float) -> np.ndarray:
+    """A short synthetic melody: notes with a few harmonics and smooth envelopes, peak 0.9."""
+    t = np.arange(int(rate * duration)) / rate
+    notes = [261.63, 329.63, 392.0, 523.25, 440.0, 349.23]
+    seg = duration / len(notes)
+    s = np.zeros_like(t)
+    for i, f0 in enumerate(notes):
+        tau = t - i * seg
+        env = np.where((tau >= 0) & (tau < seg), np.sin(np.pi * np.clip(tau / seg, 0, 1)) ** 2, 0.0)
+        s += env * sum(a * np.sin(2 * np.pi * k * f0 * t) for k, a in ((1, 1.0), (2, 0.4), (3, 0.2)))
+    return 0.9 * s / np.max(np.abs(s))
+
+
+def _tone_burst(rate: int, duration: float, f: float = 1000.0) -> np.ndarray:
+    t = np.arange(int(rate * duration)) / rate
+    window = np.where((t > 0.1 * duration) & (t < 0.6 * duration),
+                      np.sin(np.pi * (t - 0.1 * duration) / (0.5 * duration)) ** 2, 0.0)
+    return 0.9 * window * np.sin(2 * np.pi * f * t)
+
+
+def sound(ctx: Context) -> Figure:
+    from scipy.io import wavfile
+
+    from .audio import write_pressure_wav
+    from .master import CoSimulation
+    from .speaker import speaker_system
+
+    fig = Figure("sound", "Predicted sound: a tone burst and a music-like signal, both drives (co-simulation)")
+    rate = 48000
+    signals = {"tone_burst": _tone_burst(rate, 0.04 if ctx.quick else 0.1),
+               "music": _music_like(rate, 0.12 if ctx.quick else 0.6)}
+    rows = []
+    with ctx.bar("sound", len(signals) * 2) as bar:
+        for name, s in signals.items():
+            src = ctx.out / f"sound_{name}_input.wav"
+            wavfile.write(src, rate, (s * 32767).astype(np.int16))
+            fig.files.append(src.name)
+            for drive, mapping in (("sine", 1), ("sqrt", 2)):
+                system = speaker_system(ctx.params, "wav", {"V0": BIAS, "Va": 600.0, "t_start": 0.0,
+                                                            "file": str(src.resolve()), "mapping": mapping}, rtol=1e-5)
+                res = CoSimulation(system).run((s.size - 1) / rate, 1.0 / rate, record=[("radiator", "p")])
+                p = res["radiator.p"][: s.size]
+                out = write_pressure_wav(ctx.out / f"sound_{name}_{drive}.wav", p, rate)
+                fig.files.append(out.path.name)
+                rms = float(np.sqrt(np.mean(p**2)))
+                rows.append(f"{name}, {drive}: peak {out.peak_pa:.3f} Pa, {20 * math.log10(max(rms, 1e-30) / 20e-6):.1f} dB")
+                bar.update(len(fig.files) - len(signals))
+    fig.statements = [Statement("(no statement in the paper) The predicted pressure at 1 m as float WAV in pascal.",
+                                "; ".join(rows), None)]
+    fig.settings = {"method": "co-simulation of the WAV driver, DEA and radiator FMUs", "sample rate": rate,
+                    "bias_V": BIAS, "amplitude_V": 600.0, "integrator rtol": 1e-5}
+    return fig
+
+
+FIGURES: list[Callable[[Context], Figure]] = [fig2, fig3, fig4, fig5, fig6, fig7, sound]
+
+
+# --------------------------------------------------------------------------------- report
+def _markdown(figures: list[Figure], ctx: Context, total: float) -> str:
+    lines = ["# conedea: the paper's results for this speaker", "",
+             f"Speaker: n = {ctx.params.n} elements; parameters in `parameters.json`. "
+             f"{'Quick run (coarser sweeps). ' if ctx.quick else ''}Total time {total:.1f} s.", ""]
+    checked = [s for f in figures for s in f.statements if s.holds is not None]
+    held = sum(1 for s in checked if s.holds)
+    lines += [f"**{held} of {len(checked)} statements of the paper hold** for this speaker.", ""]
+    for f in figures:
+        lines += [f"## {f.title}", ""]
+        if f.error:
+            lines += [f"**This figure failed:** `{f.error}`", ""]
+            continue
+        for name in f.files:
+            if name.endswith(".png"):
+                lines += [f"![{name}]({name})", ""]
+        data = [n for n in f.files if not n.endswith(".png")]
+        if data:
+            lines += ["Files: " + ", ".join(f"[{n}]({n})" for n in data), ""]
+        lines += ["| the paper says | we get | holds |", "|---|---|---|"]
+        for s in f.statements:
+            mark = "n/a" if s.holds is None else ("yes" if s.holds else "**no**")
+            lines.append(f"| {s.claim} | {s.ours} | {mark} |")
+        lines += ["", "Settings: " + ", ".join(f"{k}: {v}" for k, v in f.settings.items()) + f"; {f.seconds:.1f} s", ""]
+    return "\n".join(lines) + "\n"
+
+
+def _html(markdown: str, out: Path) -> str:
+    """A self-contained HTML version of the report (images embedded), without a Markdown library."""
+    import html as _h
+
+    body = []
+    table = False
+    for line in markdown.splitlines():
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if set("".join(cells)) <= set("-"):
+                continue
+            tag = "th" if not table else "td"
+            if not table:
+                body.append("<table>")
+                table = True
+            body.append("<tr>" + "".join(f"<{tag}>{_inline(_h.escape(c))}</{tag}>" for c in cells) + "</tr>")
+            continue
+        if table:
+            body.append("</table>")
+            table = False
+        if line.startswith("!["):
+            name = line[line.index("(") + 1 : -1]
+            data = base64.b64encode((out / name).read_bytes()).decode()
+            body.append(f'<p><img alt="{name}" src="data:image/png;base64,{data}" style="max-width:100%"></p>')
+        elif line.startswith("## "):
+            body.append(f"<h2>{_h.escape(line[3:])}</h2>")
+        elif line.startswith("# "):
+            body.append(f"<h1>{_h.escape(line[2:])}</h1>")
+        elif line.strip():
+            body.append(f"<p>{_inline(_h.escape(line))}</p>")
+    if table:
+        body.append("</table>")
+    style = ("body{font-family:sans-serif;max-width:60em;margin:auto;padding:1em}"
+             "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:.3em .6em;vertical-align:top}")
+    return f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>conedea report</title><style>{style}</style></head><body>\n" \
+           + "\n".join(body) + "\n</body></html>\n"
+
+
+def _inline(text: str) -> str:
+    import re
+
+    text = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", text)
+    text = re.sub(r"`(.+?)`", r"<code>\1</code>", text)
+    return re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', text)
+
+
+def run_paper(params: Parameters, out: str | Path = "results", quick: bool = False, workers: int | None = None,
+              progress: bool = True, only: list[str] | None = None) -> dict[str, Any]:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ctx = Context(params, out, quick, workers, progress)
+    _write_json(out / "parameters.json", params.as_dict())
+    start = time.perf_counter()
+    figures = []
+    for make in FIGURES:
+        if only and make.__name__ not in only:
+            continue
+        t = time.perf_counter()
+        try:
+            fig = make(ctx)
+        except Exception as exc:  # a failed figure is reported, the others are kept
+            fig = Figure(make.__name__, f"{make.__name__}: failed", error=f"{type(exc).__name__}: {exc}")
+            (out / f"{make.__name__}_error.txt").write_text(traceback.format_exc())
+        fig.seconds = time.perf_counter() - t
+        figures.append(fig)
+    total = time.perf_counter() - start
+    md = _markdown(figures, ctx, total)
+    (out / "report.md").write_text(md, encoding="utf-8")
+    (out / "report.html").write_text(_html(md, out), encoding="utf-8")
+    summary = {"out": str(out), "seconds": total, "quick": quick, "figures": [
+        {"key": f.key, "title": f.title, "files": f.files, "error": f.error, "seconds": f.seconds,
+         "statements": [s.__dict__ for s in f.statements]} for f in figures]}
+    _write_json(out / "summary.json", summary)
+    return summary
