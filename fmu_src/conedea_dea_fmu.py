@@ -8,6 +8,7 @@ per-element radiator inputs, the capacitance, the charge and the mean current ov
 
 from __future__ import annotations
 
+import math
 import tomllib
 
 import numpy as np
@@ -47,28 +48,30 @@ class ConeDEADynamics(ConedeaSlave):
         self.real_input("F_ext", lambda: self.F_ext, lambda v: setattr(self, "F_ext", v),
                         "external axial force on the disc, > 0 away from the listener [N]")
         # outputs (filled in exit_initialization_mode)
-        self._elem = np.zeros((4, n))  # a_n, S, r_mid, z_mid
-        self._nodes = np.zeros((4, n + 1))  # r, z, vr, vz
-        self._scalars = np.zeros(3)  # C, Q, i
+        # every output lives in one flat array (the layout of integrator.plant_outputs) + Q, i
+        self._y = np.zeros(integrator.output_size(n) + 2)
+        e0, m = 4 * n, n + 1
+        iC = e0 + 4 * m
+        y = lambda i: (lambda: self._y[i])  # noqa: E731  (the getter reads the current array)
         out = self.real_output
-        out("z_disc", lambda: self._nodes[1, n], "disc position z_n, > 0 away from the listener [m]")
-        out("v_disc", lambda: self._nodes[3, n], "disc velocity dz_n/dt [m/s]")
-        for j in range(n + 1):
-            out(f"r[{j}]", lambda j=j: self._nodes[0, j], f"radius of edge {j} [m]")
-            out(f"z[{j}]", lambda j=j: self._nodes[1, j], f"axial position of edge {j} [m]")
-            out(f"vr[{j}]", lambda j=j: self._nodes[2, j], f"radial velocity of edge {j} [m/s]")
-            out(f"vz[{j}]", lambda j=j: self._nodes[3, j], f"axial velocity of edge {j} [m/s]")
-        for k in range(1, n + 1):
-            out(f"a_n[{k}]", lambda k=k: self._elem[0, k - 1],
-                f"normal acceleration of element {k}, towards the listener [m/s2]")
-            out(f"S[{k}]", lambda k=k: self._elem[1, k - 1], f"lateral area of element {k} [m2]")
-            out(f"r_mid[{k}]", lambda k=k: self._elem[2, k - 1], f"mid-point radius of element {k} [m]")
-            out(f"z_mid[{k}]", lambda k=k: self._elem[3, k - 1], f"mid-point axial position of element {k} [m]")
-        out("C", lambda: self._scalars[0], "capacitance [F]")
-        out("Q", lambda: self._scalars[1], "charge C V [C]")
-        out("i", lambda: self._scalars[2],
-            "current d(CV)/dt drawn from the driver, mean over the last communication step [A]")
+        out("z_disc", y(e0 + m + n), "disc position z_n, > 0 away from the listener [m]")
+        out("v_disc", y(e0 + 3 * m + n), "disc velocity dz_n/dt [m/s]")
+        for j in range(m):
+            out(f"r[{j}]", y(e0 + j), f"radius of edge {j} [m]")
+            out(f"z[{j}]", y(e0 + m + j), f"axial position of edge {j} [m]")
+            out(f"vr[{j}]", y(e0 + 2 * m + j), f"radial velocity of edge {j} [m/s]")
+            out(f"vz[{j}]", y(e0 + 3 * m + j), f"axial velocity of edge {j} [m/s]")
+        for k in range(n):
+            out(f"a_n[{k + 1}]", y(k), f"normal acceleration of element {k + 1}, towards the listener [m/s2]")
+            out(f"S[{k + 1}]", y(n + k), f"lateral area of element {k + 1} [m2]")
+            out(f"r_mid[{k + 1}]", y(2 * n + k), f"mid-point radius of element {k + 1} [m]")
+            out(f"z_mid[{k + 1}]", y(3 * n + k), f"mid-point axial position of element {k + 1} [m]")
+        out("C", y(iC), "capacitance [F]")
+        out("Q", y(iC + 1), "charge C V [C]")
+        out("i", y(iC + 2), "current d(CV)/dt drawn from the driver, mean over the last communication step [A]")
+        self._iC = iC
         self._integ = None
+        self._integration_error = integrator.IntegrationError
         self._t = 0.0
 
     def _core_dir(self):
@@ -108,31 +111,25 @@ class ConeDEADynamics(ConedeaSlave):
         self._update_outputs(0.0)
 
     def _update_outputs(self, h: float) -> None:
-        integ = self._integ
-        st = integ.state
-        p = integ.model.params
-        e, nd = self._elem, self._nodes
-        integrator = submodule(self.core, "integrator")
-        integrator.element_outputs(st.q, st.v, st.a, integ.model.n, p.r_o, p.r_i, e[0], e[1], e[2],
-                                   e[3], nd[0], nd[1], nd[2], nd[3])
-        C = integ.capacitance()
-        Q = C * self.V
-        self._scalars[2] = (Q - self._scalars[1]) / h if h > 0.0 else 0.0
-        self._scalars[0] = C
-        self._scalars[1] = Q
+        y, iC = self._y, self._iC
+        Q_before = y[iC + 1]
+        self._integ.plant_outputs(y)
+        Q = y[iC] * self.V
+        y[iC + 1] = Q
+        y[iC + 2] = (Q - Q_before) / h if h > 0.0 else 0.0
 
     def do_step(self, current_time, step_size):
         if self.failed is not None or self._integ is None:
             return self.refuse_step()
         V, F = self.V, self.F_ext
-        if not (np.isfinite(V) and np.isfinite(F)):
+        if not (math.isfinite(V) and math.isfinite(F)):
             return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
                               f"{self.non_finite_inputs((('V', V), ('F_ext', F)))} is not finite; step discarded")
         if not step_size > 0.0:
             return self.error(f"{self.instance_name}: communication step {step_size} s must be > 0")
         try:
             self._integ.step(step_size, V, F)
-        except submodule(self.core, "integrator").IntegrationError as exc:
+        except self._integration_error as exc:
             return self.error(f"{self.instance_name}: step of {step_size:.6g} s discarded: {exc}")
         self._t = current_time + step_size
         self._update_outputs(step_size)
@@ -143,8 +140,7 @@ class ConeDEADynamics(ConedeaSlave):
         values = {v.name: v.getter() for v in self.vars.values()
                   if v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)}
         return {"values": values, "integ": None if self._integ is None else self._integ.state.copy(),
-                "elem": self._elem.copy(), "nodes": self._nodes.copy(), "scalars": self._scalars.copy(),
-                "t": self._t, "failed": self.failed}
+                "y": self._y.copy(), "t": self._t, "failed": self.failed}
 
     def _set_fmu_state(self, state):
         by_name = {v.name: v for v in self.vars.values()}
@@ -153,8 +149,6 @@ class ConeDEADynamics(ConedeaSlave):
                 by_name[name].setter(value)
         if state["integ"] is not None and self._integ is not None:
             self._integ.state = state["integ"].copy()
-        self._elem = state["elem"].copy()
-        self._nodes = state["nodes"].copy()
-        self._scalars = state["scalars"].copy()
+        self._y = state["y"].copy()
         self._t = state["t"]
         self.failed = state["failed"]

@@ -122,6 +122,7 @@ class ConedeaSlave(Fmi2Slave):
         self.license = "MIT"
         self.version = self.config["core_version"]
         self.failed: str | None = None
+        self.log(f"{self.instance_name}: physics core {self.version} from {self.core_origin}")
 
     # ---------------------------------------------------------------- variables
     def parameter(self, name: str, start, description: str, unit: str | None = None,

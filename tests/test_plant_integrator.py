@@ -143,3 +143,36 @@ def test_bad_settings_are_refused(model, eq1500):
     for kwargs, word in (({"rtol": 0.0}, "rtol"), ({"h_max": -1.0}, "h_max"), ({"method": "rk4"}, "rk4")):
         with pytest.raises(ValueError, match=word):
             DeaIntegrator(model, eq1500.q, **kwargs)
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 12])
+def test_fused_force_equals_generalized_force(n):
+    from conedea_plant.integrator import force
+
+    m = ConeDEA(default_parameters().replace(n=n))
+    rng = np.random.default_rng(n)
+    q = m.cone_state(8e-3) + 2e-4 * rng.normal(size=m.N)
+    v = rng.normal(size=m.N)
+    p = m.params
+    out = np.empty(m.N)
+    force(q, v, 1700.0, 0.3, m.n, p.r_o, p.r_i, m.H, m.Sig, m.Omega, m.cap, p.lambda_p, p.C10, p.C20,
+          p.C30, p.k_e, p.l_e, p.eta, p.B_zn, m.dof, out)
+    ref = m.generalized_force(q, v, 1700.0, 0.3)
+    # the same sums in another order: round-off relative to the largest term
+    assert np.max(np.abs(out - ref)) <= 1e-12 * np.max(np.abs(ref))
+
+
+def test_plant_outputs_layout_and_capacitance(model, eq1500):
+    from conedea_plant.integrator import output_size, plant_outputs
+
+    rng = np.random.default_rng(3)
+    q = eq1500.q + 1e-4 * rng.normal(size=model.N)
+    v, a = rng.normal(size=model.N), rng.normal(size=model.N)
+    p, n = model.params, model.n
+    y = np.empty(output_size(n))
+    plant_outputs(q, v, a, n, p.r_o, p.r_i, model.H, model.Sig, model.Omega, model.cap, p.lambda_p, y)
+    assert y[-1] == pytest.approx(model.capacitance(q), rel=1e-13)  # Eq. 6 both ways: round-off
+    r, z = model.nodes(q)
+    e0 = 4 * n
+    assert np.array_equal(y[e0:e0 + n + 1], r) and np.array_equal(y[e0 + n + 1:e0 + 2 * n + 2], z)
+    assert np.allclose(y[:n], normal_projection(model, q) @ a, rtol=1e-13, atol=1e-13)

@@ -162,14 +162,61 @@ def _band_mv(ab, x, out):
 @njit(cache=True)
 def force(q, v, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn,
           dof, out):
-    """``f(q, v, V, F)`` of Eq. 10 into ``out`` (the same sum as ``ConeDEA.generalized_force``)."""
+    """``f(q, v, V, F)`` of Eq. 10 into ``out``, without allocating (the per-stage residual).
+
+    The sum of ``ConeDEA.generalized_force`` (``-grad(U_m - V^2 C/2) - J^T D J v - B_zn zdot_n e_n
+    + F e_n``) written element by element with the formulas of :mod:`conedea_plant.kernels` (stretches
+    Eq. 1, Yeoh Eq. 16, capacitance Eq. 6, Kelvin-Voigt Eqs. 8-9), fused into one loop: the kernels
+    allocate their Hessian work arrays at every call, which costs more than the arithmetic at
+    n = 5. Tested against ``generalized_force`` to round-off.
+    """
     N = q.shape[0]
-    _, grad, _ = assemble_energy(q, 1.0, -0.5 * V * V, False, n, r_o, r_i, H, Sig, Omega, cap,
-                                 lam_p, C10, C20, C30, k_e, l_e, dof)
-    fv, _, _ = assemble_viscous(q, v, eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
+    a_cap = -0.5 * V * V
     for i in range(N):
-        out[i] = -grad[i] - fv[i]
-    out[N - 1] += F - B_zn * v[N - 1]
+        out[i] = 0.0
+    for e in range(n):
+        # local coordinates (r_a, z_a, r_b, z_b) and rates, fixed ones filled in
+        d0, d1, d2, d3 = dof[e, 0], dof[e, 1], dof[e, 2], dof[e, 3]
+        ra = q[d0] if d0 >= 0 else r_o
+        za = q[d1] if d1 >= 0 else 0.0
+        rb = q[d2] if d2 >= 0 else r_i
+        zb = q[d3] if d3 >= 0 else 0.0
+        vra = v[d0] if d0 >= 0 else 0.0
+        vza = v[d1] if d1 >= 0 else 0.0
+        vrb = v[d2] if d2 >= 0 else 0.0
+        vzb = v[d3] if d3 >= 0 else 0.0
+        dr = rb - ra
+        dz = zb - za
+        length = np.sqrt(dr * dr + dz * dz)
+        c1 = lam_p / H[e]
+        c2 = lam_p / Sig[e]
+        l1 = c1 * length
+        l2 = c2 * (ra + rb)
+        er = dr / length
+        ez = dz / length
+        # Yeoh (Eq. 16): dPsi/dl_i = Psi'(I) dI/dl_i
+        j = 1.0 / (l1 * l1 * l2 * l2)
+        x = l1 * l1 + l2 * l2 + j - 3.0
+        dpsi = C10 + 2.0 * C20 * x + 3.0 * C30 * x * x
+        w1 = Omega[e] * dpsi * (2.0 * l1 - 2.0 * j / l1) + a_cap * 2.0 * cap[e] * l1 * l2 * l2
+        w2 = Omega[e] * dpsi * (2.0 * l2 - 2.0 * j / l2) + a_cap * 2.0 * cap[e] * l1 * l1 * l2
+        # Kelvin-Voigt (Eqs. 8-9): eta Omega (ldot_i / l_i) g_i
+        ld1 = c1 * (er * (vrb - vra) + ez * (vzb - vza))
+        ld2 = c2 * (vra + vrb)
+        cv = eta * Omega[e]
+        s1 = w1 + cv * ld1 / l1  # coefficient of g1
+        s2 = w2 + cv * ld2 / l2  # coefficient of g2
+        fr = s1 * c1 * er
+        fz = s1 * c1 * ez
+        if d0 >= 0:
+            out[d0] += fr - s2 * c2
+        if d1 >= 0:
+            out[d1] += fz
+        if d2 >= 0:
+            out[d2] += -fr - s2 * c2
+        if d3 >= 0:
+            out[d3] += -fz
+    out[N - 1] += k_e * (l_e - q[N - 1]) + F - B_zn * v[N - 1]
 
 
 @njit(cache=True)
@@ -194,7 +241,8 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
 
     ``a`` is the acceleration at ``(q, v)`` on entry; ``h`` the internal step to try first. Returns
     ``(status, h_next, info)``: ``info`` is the element that folded (status FOLDED) or 0. ``stats``
-    (4,) accumulates accepted steps, rejected steps, Newton iterations and Jacobian evaluations.
+    (5,) accumulates accepted steps, rejected steps, Newton iterations and Jacobian evaluations, and
+    keeps the last Newton contraction estimate in ``stats[4]``.
     """
     N = q.shape[0]
     s = A.shape[0]
@@ -219,6 +267,9 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
     W = np.empty((N, 10))
     piv = np.empty(N, dtype=np.int64)
     newton_ab = np.empty((7, N))
+    # eta = theta / (1 - theta) of the last Newton iteration, kept across stages and intervals:
+    # a first correction that small times eta is converged (Hairer & Wanner IV.8)
+    eta_newton = stats[4] if stats[4] > 0.0 else 1e3
     t = 0.0
     steps = 0
     last_fold = 0
@@ -290,10 +341,11 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
                         rate = norm / prev
                         if rate >= 1.0:
                             break
-                        if rate / (1.0 - rate) * norm <= NEWTON_KAPPA:
+                        eta_newton = max(rate / (1.0 - rate), 1e-2)
+                        if eta_newton * norm <= NEWTON_KAPPA:
                             converged = True
                             break
-                    elif norm <= 1e-3 * NEWTON_KAPPA:
+                    elif eta_newton * norm <= NEWTON_KAPPA:
                         converged = True
                         break
                     prev = norm
@@ -369,6 +421,7 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
                 if last_status == OK:
                     last_status = NEWTON_FAILED
                 return last_status, h, last_fold
+    stats[4] = eta_newton
     # the acceleration at the end (the last stage solves M A = f up to the Newton tolerance)
     force(q, v, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn,
           dof, a)
@@ -411,6 +464,36 @@ def capacitance(q, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l
     c, _, _ = assemble_energy(q, 0.0, 1.0, False, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10,
                               C20, C30, k_e, l_e, dof)
     return c
+
+
+@njit(cache=True)
+def plant_outputs(q, v, a, n, r_o, r_i, H, Sig, Omega, cap, lam_p, y):
+    """Every output of the plant in one flat array ``y`` (one call per communication step).
+
+    Layout (``n`` elements, ``n + 1`` edges): ``a_n[0:n]``, ``S[n:2n]``, ``r_mid[2n:3n]``,
+    ``z_mid[3n:4n]`` (see :func:`element_outputs`), then the edges ``r``, ``z``, ``vr``, ``vz``
+    (``n + 1`` each), then the capacitance ``C = sum cap_k (lambda_1k lambda_2k)^2`` [F] (Eq. 6).
+    """
+    e0 = 4 * n
+    m = n + 1
+    element_outputs(q, v, a, n, r_o, r_i, y[0:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:4 * n],
+                    y[e0:e0 + m], y[e0 + m:e0 + 2 * m], y[e0 + 2 * m:e0 + 3 * m],
+                    y[e0 + 3 * m:e0 + 4 * m])
+    r = y[e0:e0 + m]
+    z = y[e0 + m:e0 + 2 * m]
+    C = 0.0
+    for k in range(n):
+        dr = r[k + 1] - r[k]
+        dz = z[k + 1] - z[k]
+        l1 = lam_p * np.sqrt(dr * dr + dz * dz) / H[k]
+        l2 = lam_p * (r[k] + r[k + 1]) / Sig[k]
+        C += cap[k] * (l1 * l2) ** 2
+    y[e0 + 4 * m] = C
+
+
+def output_size(n: int) -> int:
+    """Length of the array of :func:`plant_outputs`."""
+    return 4 * n + 4 * (n + 1) + 1
 
 
 # ----------------------------------------------------------------------------- Python wrapper
@@ -480,7 +563,7 @@ class DeaIntegrator:
         N = model.N
         v0 = np.zeros(N) if v0 is None else np.asarray(v0, dtype=float)
         self.state = IntegratorState(float(t0), np.array(q0, dtype=float), v0.copy(), np.zeros(N),
-                                     min(1e-6, self.h_max), np.zeros(4))
+                                     min(1e-6, self.h_max), np.zeros(5))
 
     def acceleration(self, q, v, V, F) -> np.ndarray:
         """``M^-1 f(q, v, V, F)`` [m/s^2]."""
@@ -498,14 +581,15 @@ class DeaIntegrator:
         st = self.state
         q, v, a = st.q.copy(), st.v.copy(), st.a.copy()
         stats = st.stats.copy()
-        status, h, info = advance(q, v, a, float(dt), float(V), float(F), st.h, self.rtol, self.h_max,
+        status, h, info = advance(q, v, a, dt, V, F, st.h, self.rtol, self.h_max,
                                   self._A, self._b, self._bhat, self._err_exp, *self._consts,
                                   self._mass_ab, self._mass_W, self._mass_piv, stats)
         if status != OK:
             raise IntegrationError(
                 f"at t = {st.t:.9g} s, V = {V:.6g} V, F_ext = {F:.6g} N: "
                 + STATUS_TEXT[status].format(info=info), status, int(info))
-        self.state = IntegratorState(st.t + dt, q, v, a, float(h), stats)
+        st.t += dt
+        st.q, st.v, st.a, st.h, st.stats = q, v, a, h, stats
 
     def outputs(self) -> dict[str, np.ndarray]:
         """Per-element radiator inputs and node motion at the current state (see :func:`element_outputs`)."""
@@ -518,6 +602,12 @@ class DeaIntegrator:
                         out["r_mid"], out["z_mid"], nodes["r"], nodes["z"], nodes["vr"], nodes["vz"])
         out.update(nodes)
         return out
+
+    def plant_outputs(self, y: np.ndarray) -> None:
+        """Fill ``y`` (length :func:`output_size`) with every output at the current state."""
+        c = self._consts
+        st = self.state
+        plant_outputs(st.q, st.v, st.a, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], y)
 
     def capacitance(self, q: np.ndarray | None = None) -> float:
         c = self._consts
