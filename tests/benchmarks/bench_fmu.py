@@ -8,8 +8,8 @@ For n = 5 and n = 50 elements it builds the FMUs into a temporary folder, then t
 - ``doStep``: the FMI call alone (fmpy ``FMU2Slave.doStep``), inputs set beforehand;
 - ``exchange``: one master cycle: setReal of every input, doStep, getReal of every output the
   next block needs;
-- ``in-process``: the core's own step for the same work (DEA: ``DeaIntegrator.step`` plus the output
-  kernel; radiator: ``StreamingRadiator.push``; driver: ``drives.sine``), and for the DEA the bare
+- ``in-process``: the core's own step for the same work (DEA: ``DeaIntegrator.step`` plus
+  ``plant_outputs``; radiator: ``StreamingRadiator.push``; driver: ``drives.sine``), and for the DEA the bare
   compiled ``advance`` kernel.
 The DEA is driven by a 1 kHz sine of 600 V about 1500 V (Eq. 21), rtol 1e-4 (the FMU's default).
 """
@@ -83,6 +83,8 @@ def bench_dea(path, n, steps, runs):
     model = ConeDEA(default_parameters().replace(n=n))
     eq = equilibrium(model, V0)
     it = DeaIntegrator(model, eq.q, rtol=1e-4, h_max=1e-3, method="esdirk3")
+    from conedea_plant.integrator import output_size
+    y = np.empty(output_size(n))
     kk = {"k": 0}
 
     def in_process(m):
@@ -90,7 +92,7 @@ def bench_dea(path, n, steps, runs):
         for _ in range(m):
             k = kk["k"]
             it.step(H, V0 + VA * math.sin(2 * math.pi * F * k * H))
-            it.outputs()
+            it.plant_outputs(y)
             kk["k"] = k + 1
         return time.perf_counter() - t0
 
