@@ -152,6 +152,31 @@ class ConedeaSlave(Fmi2Slave):
                                        description="number of membrane elements (fixed at build time)",
                                        getter=lambda: n))
 
+    # ---------------------------------------------------------------- fast Real access
+    # pythonfmu's get_real/set_real check every variable's type and convert every value; these look
+    # the accessor up by value reference (a wrong reference still raises, as before)
+    def _real_accessors(self):
+        self._real_get = {vr: v.getter for vr, v in self.vars.items() if isinstance(v, Real)}
+        self._real_set = {vr: v.setter for vr, v in self.vars.items()
+                          if isinstance(v, Real) and v.setter is not None}
+
+    def get_real(self, vrs):
+        try:
+            g = self._real_get
+        except AttributeError:
+            self._real_accessors()
+            g = self._real_get
+        return [g[vr]() for vr in vrs]
+
+    def set_real(self, vrs, values):
+        try:
+            s = self._real_set
+        except AttributeError:
+            self._real_accessors()
+            s = self._real_set
+        for vr, value in zip(vrs, values):
+            s[vr](value)
+
     # ---------------------------------------------------------------- errors
     def error(self, message: str, status=Fmi2Status.error) -> bool:
         """Log ``message`` and remember the failure; returns False (do_step's discard)."""

@@ -36,20 +36,21 @@ class ConeDEARadiator(ConedeaSlave):
             "disc_radiation", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
             description="add the rigid disc's own radiation (off by default: Eq. 11 sums the membrane only)",
             getter=lambda: self.disc_radiation, setter=lambda v: setattr(self, "disc_radiation", bool(v))))
-        self._u = np.zeros((4, n))  # a_n, S, r_mid, z_mid
-        self._disc = np.zeros(2)  # z_disc, v_disc
+        # the inputs in one plain list (cheap to set one by one): a_n, S, r_mid, z_mid (n each),
+        # then z_disc, v_disc
+        self._u = [0.0] * (4 * n + 2)
         names = (("a_n", "normal acceleration of element {k}, towards the listener [m/s2]"),
                  ("S", "lateral area of element {k} [m2]"), ("r_mid", "mid-point radius of element {k} [m]"),
                  ("z_mid", "mid-point axial position of element {k} [m]"))
         for row, (name, text) in enumerate(names):
             for k in range(1, n + 1):
-                self.real_input(f"{name}[{k}]", lambda row=row, k=k: self._u[row, k - 1],
-                                lambda v, row=row, k=k: self._u.__setitem__((row, k - 1), v),
-                                text.format(k=k))
-        self.real_input("z_disc", lambda: self._disc[0], lambda v: self._disc.__setitem__(0, v),
+                i = row * n + k - 1
+                self.real_input(f"{name}[{k}]", lambda i=i: self._u[i],
+                                lambda v, i=i: self._u.__setitem__(i, v), text.format(k=k))
+        self.real_input("z_disc", lambda: self._u[4 * n], lambda v: self._u.__setitem__(4 * n, v),
                         "disc position z_n [m]")
-        self.real_input("v_disc", lambda: self._disc[1], lambda v: self._disc.__setitem__(1, v),
-                        "disc velocity dz_n/dt [m/s]")
+        self.real_input("v_disc", lambda: self._u[4 * n + 1],
+                        lambda v: self._u.__setitem__(4 * n + 1, v), "disc velocity dz_n/dt [m/s]")
         self.p = 0.0
         self.real_output("p", lambda: self.p, "on-axis sound pressure at h_r [Pa]", initial=Fmi2Initial.exact)
         self._rad = None
@@ -63,7 +64,7 @@ class ConeDEARadiator(ConedeaSlave):
         if problems:
             self.fail(f"{self.instance_name}: initialisation failed: " + "; ".join(problems))
             return
-        streaming = submodule(self.core, "streaming")
+        self._streaming = streaming = submodule(self.core, "streaming")
         self._rad = streaming.StreamingRadiator(self.n_elements, self.h_r, self.rho0, self.c0,
                                                 bool(self.disc_radiation), self.r_i)
         self.p = 0.0
@@ -71,16 +72,17 @@ class ConeDEARadiator(ConedeaSlave):
     def do_step(self, current_time, step_size):
         if self.failed is not None or self._rad is None:
             return self.refuse_step()
-        u, d = self._u, self._disc
-        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(d))):
-            names = ("a_n", "S", "r_mid", "z_mid")
-            bad = [f"{names[r]}[{k + 1}] = {u[r, k]}" for r, k in zip(*np.nonzero(~np.isfinite(u)))]
-            bad += [f"{('z_disc', 'v_disc')[i]} = {d[i]}" for i in np.flatnonzero(~np.isfinite(d))]
+        n = self.n_elements
+        if not math.isfinite(math.fsum(self._u)):  # a NaN or an infinity anywhere
+            names = [f"{name}[{k}]" for name in ("a_n", "S", "r_mid", "z_mid") for k in range(1, n + 1)]
+            names += ["z_disc", "v_disc"]
+            bad = [f"{name} = {x}" for name, x in zip(names, self._u) if not math.isfinite(x)]
             return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
                               f"{', '.join(bad)} is not finite; step discarded")
-        streaming = submodule(self.core, "streaming")
-        status, p = self._rad.push(current_time, current_time + step_size, u[0], u[1], u[2], u[3],
-                                   d[0], d[1])
+        u = np.array(self._u)
+        streaming = self._streaming
+        status, p = self._rad.push(current_time, current_time + step_size, u[0:n], u[n:2 * n],
+                                   u[2 * n:3 * n], u[3 * n:4 * n], u[4 * n], u[4 * n + 1])
         if status == streaming.BEYOND_HISTORY:
             return self.error(f"{self.instance_name}: the communication step {step_size:.6g} s is longer "
                               f"than the shortest sound delay (about h_r/c0 = {self.h_r / self.c0:.6g} s); "
@@ -91,14 +93,13 @@ class ConeDEARadiator(ConedeaSlave):
         return True
 
     def _get_fmu_state(self):
-        return {"u": self._u.copy(), "disc": self._disc.copy(), "p": self.p, "failed": self.failed,
+        return {"u": list(self._u), "p": self.p, "failed": self.failed,
                 "rad": None if self._rad is None else self._rad.snapshot(),
                 "params": {s.name: getattr(self, s.name) for s in self._specs},
                 "disc_radiation": self.disc_radiation}
 
     def _set_fmu_state(self, state):
-        self._u = state["u"].copy()
-        self._disc = state["disc"].copy()
+        self._u = list(state["u"])
         self.p = state["p"]
         self.failed = state["failed"]
         for name, value in state["params"].items():
