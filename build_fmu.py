@@ -9,8 +9,10 @@ Python needs numpy, scipy and numba.
 
 The FMUs are made deterministic and ``fmpy validate``-clean by rewriting each archive after
 pythonfmu has built it: entries sorted with a fixed time stamp; in ``modelDescription.xml`` the
-generation date dropped, the GUID derived from the archive's content, and every output with
-``initial="calculated"`` listed under ``ModelStructure/InitialUnknowns``.
+generation date dropped, the GUID derived from the archive's content, every output with
+``initial="calculated"`` listed under ``ModelStructure/InitialUnknowns``, and the unit that each
+slave writes at the end of a variable's description (``"... [Pa]"``) declared as the variable's
+``unit`` and under ``UnitDefinitions``.
 """
 
 from __future__ import annotations
@@ -51,6 +53,23 @@ def _fix_model_description(xml: bytes, payload_digest: str) -> bytes:
     structure = root.find("ModelStructure")
     calculated = [i + 1 for i, v in enumerate(variables)
                   if v.get("causality") == "output" and v.get("initial") == "calculated"]
+    # units: pythonfmu cannot declare them; the slaves end each description with "[unit]"
+    units = set()
+    for v in variables:
+        real = v.find("Real")
+        text = v.get("description", "")
+        if real is not None and text.endswith("]") and " [" in text:
+            unit = text[text.rindex(" [") + 2:-1]
+            real.set("unit", unit)
+            units.add(unit)
+    for old in root.findall("UnitDefinitions"):
+        root.remove(old)
+    if units:
+        definitions = ET.Element("UnitDefinitions")
+        for unit in sorted(units):
+            ET.SubElement(definitions, "Unit", name=unit)
+        position = list(root).index(root.find("CoSimulation")) + 1
+        root.insert(position, definitions)
     for old in structure.findall("InitialUnknowns"):
         structure.remove(old)
     if calculated:

@@ -196,3 +196,51 @@ def test_folding_element_is_discarded_with_a_message(slave_factory, fmus):
             s.step(1e-4)
     assert info.value.status == DISCARD
     assert any("discarded" in m and "element" in m and "folded" in m for m in s.messages), s.messages[-3:]
+
+
+def test_model_descriptions_declare_names_units_and_table1_starts(fmus):
+    from fmpy import read_model_description
+
+    from conedea_plant.parameters import SPECS
+
+    md = read_model_description(str(fmus["ConeDEADynamics"]))
+    by_name = {v.name: v for v in md.modelVariables}
+    table1 = default_parameters()
+    for spec in SPECS:
+        if spec.name == "n":
+            assert int(by_name["n"].start) == 5 and by_name["n"].variability == "constant"
+            continue
+        v = by_name[spec.name]
+        assert v.causality == "parameter" and v.variability == "fixed"
+        assert v.unit == spec.unit and spec.description in v.description
+        assert float(v.start) == getattr(table1, spec.name)
+    assert by_name["a_n[1]"].unit == "m/s2" and by_name["i"].unit == "A"
+    rad = {v.name: v for v in read_model_description(str(fmus["ConeDEARadiator"])).modelVariables}
+    assert rad["p"].unit == "Pa" and rad["h_r"].unit == "m"
+
+
+def test_current_is_d_cv_dt(slave_factory, fmus):
+    """The mean current over a step against V dC/dt of an independent Radau solution."""
+    model = ConeDEA(default_parameters())
+    N = model.N
+    eq = equilibrium(model, 1500.0)
+    s = slave_factory(fmus["ConeDEADynamics"], {"V": 1500.0, "rtol": 1e-8})
+    s.set({"V": 2000.0})
+    s.step(H48)
+    i_jump, C1 = s.get(["i", "C"])
+    # the first step carries the jump of the charge: (C(t1) 2000 V - C(t0) 1500 V) / h
+    assert i_jump == pytest.approx((C1 * 2000.0 - eq.capacitance * 1500.0) / H48, rel=1e-9)
+    sol = solve_ivp(lambda t, x: model.rhs(t, x, (2000.0, 0.0)), (0.0, 40 * H48),
+                    np.concatenate([eq.q, np.zeros(N)]), method="Radau", rtol=1e-11, atol=1e-15,
+                    dense_output=True, jac=lambda t, x: model.rhs_jacobian(t, x, (2000.0, 0.0)).toarray())
+    worst, scale = 0.0, 0.0
+    for k in range(1, 40):
+        s.step(H48)
+        i_fmu = s.get(["i"])[0]
+        x = sol.sol((k + 0.5) * H48)  # the mean over a step is the mid-step value to O(h^2)
+        i_ref = 2000.0 * model.capacitance_gradient(x[:N]) @ x[N:]
+        worst, scale = max(worst, abs(i_fmu - i_ref)), max(scale, abs(i_ref))
+    # midpoint rule error h^2/24 |d^3(CV)/dt^3|: at most (w h)^2 / 24 ~ 1.5 % of the current for
+    # the ~5 kHz membrane modes (w h ~ 0.6), far less for the dominant slow motion; measured
+    # 2.7e-4, the bound 2e-3 keeps a margin of 7
+    assert worst <= 2e-3 * scale

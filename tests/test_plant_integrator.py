@@ -112,6 +112,7 @@ def test_energy_conserved_without_damping(model):
         K_max = max(K_max, m.kinetic_energy(it.state.v))
     # K + U_m - V^2 C/2 is conserved by the equations; the integrator's error (bounded by the
     # tolerance per step, ~100 steps) changes it by at most ~100 rtol of the energy exchanged
+    # (measured 9 rtol at rtol = 1e-8, 7 rtol at 1e-6)
     assert drift <= 100 * rtol * K_max
 
 
