@@ -27,12 +27,15 @@ class ConeDEADynamics(ConedeaSlave):
                             f"membrane elements (n = {n}; pair with the radiator FMU of the same build)")
         parameters = submodule(core, "parameters")
         integrator = submodule(core, "integrator")
-        table1 = tomllib.loads((self._core_dir() / "data" / "table1.toml").read_text(encoding="utf-8"))
-        flat, _ = parameters._flatten(table1, "Table 1")
+        # Table 1 read from the core in use (importlib.resources would name the package, which may
+        # be another copy when the bundled one runs under an alias)
+        table1 = parameters.parameters_from_mapping(
+            tomllib.loads((self._core_dir() / "data" / "table1.toml").read_text(encoding="utf-8")),
+            source="Table 1").as_dict()
         self._specs = [s for s in parameters.SPECS if s.name != "n"]
         self.constant_elements(n)
         for spec in self._specs:
-            self.parameter(spec.name, float(flat[spec.name]), f"{spec.description} ({spec.bound})",
+            self.parameter(spec.name, float(table1[spec.name]), f"{spec.description} ({spec.bound})",
                            spec.unit)
         self.method = 2
         self.register_variable(Integer(
