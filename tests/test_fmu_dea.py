@@ -244,3 +244,11 @@ def test_current_is_d_cv_dt(slave_factory, fmus):
     # the ~5 kHz membrane modes (w h ~ 0.6), far less for the dominant slow motion; measured
     # 2.7e-4, the bound 2e-3 keeps a margin of 7
     assert worst <= 2e-3 * scale
+
+
+def test_initial_voltage_beyond_the_instability_is_reported(slave_factory, fmus):
+    s = slave_factory(fmus["ConeDEADynamics"], {"V": 20000.0})
+    assert any("initialisation failed" in m and "no stable equilibrium" in m for m in s.messages), s.messages
+    with pytest.raises(FMICallException) as info:
+        s.step(H48)
+    assert info.value.status == DISCARD

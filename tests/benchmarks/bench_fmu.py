@@ -218,6 +218,58 @@ def bench_driver(path, steps, runs):
     return r_step, r_exch, median_us(in_process, steps, runs)
 
 
+def breakdown(n, steps=2000):
+    """Where the DEA step's time goes: each compiled piece timed in a compiled loop (no dispatch)."""
+    from numba import njit
+
+    from conedea_plant import ConeDEA, default_parameters, kernels
+    from conedea_plant.integrator import DeaIntegrator, band_lu, band_lu_solve, force
+    from conedea_plant.statics import equilibrium
+
+    model = ConeDEA(default_parameters().replace(n=n))
+    eq = equilibrium(model, V0)
+    it = DeaIntegrator(model, eq.q, rtol=1e-4, method="esdirk3")
+    c = it._consts
+    q, v, out = eq.q.copy(), np.zeros(model.N), np.empty(model.N)
+
+    @njit
+    def loop_force(k, q, v, c, out):
+        for _ in range(k):
+            force(q, v, V0, 0.0, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10],
+                  c[11], c[12], c[13], c[14], c[15], out)
+
+    @njit
+    def loop_jacobian(k, q, v, c):
+        s = 0.0
+        for _ in range(k):
+            _, _, hess = kernels.assemble_energy(q, 1.0, -0.5 * V0 * V0, True, c[0], c[1], c[2], c[3], c[4],
+                                                 c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12], c[15])
+            _, b, d = kernels.assemble_viscous(q, v, c[13], c[0], c[1], c[2], c[3], c[4], c[5], c[7], c[15])
+            s += hess[3, 0] + b[3, 0] + d[3, 0]
+        return s
+
+    @njit
+    def loop_lu(k, ab, W, piv, b):
+        for _ in range(k):
+            band_lu(ab, W, piv)
+            band_lu_solve(W, piv, b)
+
+    W, piv, b = np.empty((model.N, 10)), np.empty(model.N, dtype=np.int64), np.ones(model.N)
+    result = {}
+    for name, fn, args in (("residual f(q, v)", loop_force, (q, v, c, out)),
+                           ("Jacobian (energy Hessian + viscous)", loop_jacobian, (q, v, c)),
+                           ("band LU + solve", loop_lu, (it._mass_ab, W, piv, b))):
+        fn(1, *args)
+        t0 = time.perf_counter()
+        fn(steps * 10, *args)
+        result[name] = (time.perf_counter() - t0) / (steps * 10) * 1e6
+    s0 = it.state.stats.copy()
+    for k in range(steps):
+        it.step(H, V0 + VA * math.sin(2 * math.pi * F * k * H))
+    per = (it.state.stats - s0) / steps
+    return result, per
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description="us per doStep of the conedea FMUs at 48 kHz")
     parser.add_argument("--steps", type=int, default=2000)
@@ -239,6 +291,12 @@ def main(argv=None):
     print(f"{'FMU':<16}{'doStep us':>11}{'exchange us':>13}{'in-process us':>15}{'doStep/in-proc':>16}  notes")
     for name, st, ex, ip, note in rows:
         print(f"{name:<16}{st:>11.1f}{ex:>13.1f}{ip:>15.1f}{st / ip:>16.2f}  {note}")
+    print()
+    for n in args.elements:
+        pieces, per = breakdown(n)
+        text = ", ".join(f"{k} {v:.2f} us" for k, v in pieces.items())
+        print(f"DEA n={n} pieces: {text}; per 48 kHz step: {per[0]:.2f} internal steps, "
+              f"{per[2]:.2f} Newton iterations, {per[3]:.2f} Jacobians")
 
 
 if __name__ == "__main__":
