@@ -27,7 +27,7 @@ Error control: the local error estimate ``e = h sum (b_i - bhat_i) k_i`` is filt
 not force tiny steps; its weighted RMS norm with the weights ``atol_i + rtol max(|y_n|, |y_n+1|)``
 must be <= 1. ``atol`` is ``rtol`` times a vibration scale, ``1e-3 (r_o - r_i)`` for positions (20 um
 for Table 1) and that times ``2 pi * 1 kHz`` for velocities, so that ``rtol`` alone sets the accuracy
-(positions themselves are about 1000 times larger, so ``rtol |q|`` dominates there). New step ``h * min(5, max(0.2, 0.9 err^(-1/3)))`` (the estimate is
+(positions themselves are about 1000 times larger, so ``rtol |q|`` dominates there). New step ``h * min(2, max(0.2, 0.9 err^(-1/3)))`` (the estimate is
 O(h^3) for both tableaux), never larger than ``h_max`` nor past the end of the interval; a step
 within 1 % of the rest of the interval is stretched to land on it.
 
@@ -53,6 +53,7 @@ from .model import ConeDEA
 OK, NEWTON_FAILED, FOLDED, NOT_FINITE, TOO_MANY_STEPS = 0, 1, 2, 3, 4
 
 NEWTON_MAX = 8
+FAC_MAX = 2.0  # largest step growth per accepted step
 NEWTON_KAPPA = 0.05  # Newton stops at kappa times the error tolerance (Hairer & Wanner's choice)
 MAX_STEPS_PER_INTERVAL = 1_000_000
 ATOL_LENGTH_FRACTION = 1e-3  # atol of positions: rtol * 1e-3 (r_o - r_i), a 20 um vibration here
@@ -406,7 +407,7 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
                 v[j] = Yv[j]
                 a[j] = Ai[j]
             stats[0] += 1
-            fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-err_exp)))
+            fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(0.2, 0.9 * err ** (-err_exp)))
             h = min(h * fac, h_max)
             last_status = OK
         else:
