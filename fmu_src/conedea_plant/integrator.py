@@ -27,9 +27,13 @@ Error control: the local error estimate ``e = h sum (b_i - bhat_i) k_i`` is filt
 not force tiny steps; its weighted RMS norm with the weights ``atol_i + rtol max(|y_n|, |y_n+1|)``
 must be <= 1. ``atol`` is ``rtol`` times a vibration scale, ``1e-3 (r_o - r_i)`` for positions (20 um
 for Table 1) and that times ``2 pi * 1 kHz`` for velocities, so that ``rtol`` alone sets the accuracy
-(positions themselves are about 1000 times larger, so ``rtol |q|`` dominates there). New step ``h * min(2, max(0.2, 0.9 err^(-1/3)))`` (the estimate is
-O(h^3) for both tableaux), never larger than ``h_max`` nor past the end of the interval; a step
-within 1 % of the rest of the interval is stretched to land on it.
+(positions themselves are about 1000 times larger, so ``rtol |q|`` dominates there).
+New step ``h * min(2, max(0.2, 0.9 err^(-1/3)))`` (the estimate is O(h^3) for both tableaux),
+never larger than ``h_max`` nor past the end of the interval; a step within 1 % of the rest of the
+interval is stretched to land on it. Newton stops when the estimated distance to the solution,
+``theta/(1 - theta)`` times the last correction, is below ``NEWTON_KAPPA`` of the tolerance; the
+contraction ``theta`` is carried from stage to stage, so a converged-looking first correction is
+accepted without a second residual (Hairer & Wanner IV.8).
 
 A trial step is rejected (and halved) when Newton does not converge (rate >= 1 or more than
 ``NEWTON_MAX`` iterations), a value is not finite, or an element folds over (``r_k >= r_{k-1}``) or a
