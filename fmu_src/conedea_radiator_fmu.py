@@ -87,6 +87,10 @@ class ConeDEARadiator(ConedeaSlave):
             return self.error(f"{self.instance_name}: the communication step {step_size:.6g} s is longer "
                               f"than the shortest sound delay (about h_r/c0 = {self.h_r / self.c0:.6g} s); "
                               "the pressure at its end is not known yet; step discarded")
+        if status == streaming.NOT_AFTER_LAST:
+            return self.error(f"{self.instance_name}: communication point t = {current_time:.9g} s is not "
+                              f"after the last sample (t = {self._rad.last_time:.9g} s); to go back, "
+                              "restore a saved FMU state; step discarded")
         if status != streaming.OK:
             return self.error(f"{self.instance_name}: non-finite distance or contribution at t = {current_time:.9g} s")
         self.p = p

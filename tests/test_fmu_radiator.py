@@ -106,3 +106,13 @@ def test_non_finite_input_and_bad_parameter(fmus):
         s.step(H48)
     assert any("a_n[3] = nan" in m for m in s.messages)
     s.close()
+
+
+def test_going_back_without_restoring_state_is_discarded(fmus):
+    s = Slave(fmus["ConeDEARadiator"], {})
+    s.step(H48)
+    s.t = 0.0  # the master repeats the first step without restoring a state
+    with pytest.raises(FMICallException):
+        s.step(H48)
+    assert any("not after the last sample" in m for m in s.messages)
+    s.close()

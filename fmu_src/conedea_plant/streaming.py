@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
-OK, BEYOND_HISTORY, NOT_FINITE = 0, 1, 2
+OK, BEYOND_HISTORY, NOT_FINITE, NOT_AFTER_LAST = 0, 1, 2, 3
 
 
 @njit(cache=True)
@@ -116,6 +116,7 @@ class StreamingRadiator:
         self.value = np.zeros((capacity, self.n_sources))
         self.count = 0
         self.cursor = np.full(self.n_sources, -1, dtype=np.int64)
+        self.last_time = -np.inf
         self._dist = np.empty(self.n_sources)
         self._weight = np.empty(self.n_sources)
 
@@ -135,7 +136,13 @@ class StreamingRadiator:
 
     def push(self, t_sample: float, t_eval: float, a, S, r_mid, z_mid, z_disc: float = 0.0,
              v_disc: float = 0.0) -> tuple[int, float]:
-        """Add the sample at ``t_sample`` [s]; return ``(status, p(t_eval) [Pa])``."""
+        """Add the sample at ``t_sample`` [s]; return ``(status, p(t_eval) [Pa])``.
+
+        Samples must come in increasing time (status ``NOT_AFTER_LAST`` otherwise; a master that
+        goes back restores a saved state first).
+        """
+        if self.count > 0 and not t_sample > self.last_time:
+            return NOT_AFTER_LAST, 0.0
         if self.count >= self.arrival.shape[0]:
             self._make_room()
         source_samples(a, S, r_mid, z_mid, z_disc, v_disc, self.h_r, self.rho0, self.c0, self.disc,
@@ -144,14 +151,15 @@ class StreamingRadiator:
                                       self._dist, self._weight, self.c0, t_eval)
         if status == OK:
             self.count += 1
+            self.last_time = float(t_sample)
         return status, p
 
     def snapshot(self) -> tuple:
         return (self.arrival[: self.count].copy(), self.value[: self.count].copy(), self.count,
-                self.cursor.copy(), self.arrival.shape[0])
+                self.cursor.copy(), self.arrival.shape[0], self.last_time)
 
     def restore(self, snap: tuple) -> None:
-        arrival, value, count, cursor, capacity = snap
+        arrival, value, count, cursor, capacity, self.last_time = snap
         self.arrival = np.zeros((capacity, self.n_sources))
         self.value = np.zeros((capacity, self.n_sources))
         self.arrival[:count] = arrival
