@@ -177,3 +177,22 @@ def test_plant_outputs_layout_and_capacitance(model, eq1500):
     e0 = 4 * n
     assert np.array_equal(y[e0:e0 + n + 1], r) and np.array_equal(y[e0 + n + 1:e0 + 2 * n + 2], z)
     assert np.allclose(y[:n], normal_projection(model, q) @ a, rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_observed_order_of_convergence(model, eq1500, method):
+    """Fixed steps (h_max, a loose tolerance that rejects nothing): error ~ h^p."""
+    T = 2e-4
+    ref = reference(model, eq1500.q, 2000.0, T, [T]).y[:model.N, -1]
+    hs = np.array([T / 8, T / 16, T / 32, T / 64])
+    errors = []
+    for h in hs:
+        it = DeaIntegrator(model, eq1500.q, rtol=0.1, h_max=h, method=method)
+        it.state.h = h
+        it.step(T, 2000.0)
+        assert it.state.stats[0] == round(T / h) and it.state.stats[1] == 0  # fixed steps indeed
+        errors.append(np.max(np.abs(it.state.q - ref)))
+    order = np.polyfit(np.log(hs), np.log(errors), 1)[0]
+    # measured 2.005 (TR-BDF2) and 3.001 (ESDIRK3): the asymptotic range, the Radau reference
+    # (rtol 1e-11 of |q| ~ 1e-2 m: ~1e-13 m) some 30 times below the smallest error (3.7e-12 m)
+    assert order == pytest.approx(METHODS[method][3], abs=0.15)
