@@ -83,13 +83,18 @@ def test_error_decreases_with_the_tolerance(model, eq1500, method):
     assert errors[2] < errors[0] / 100  # tolerance proportionality over 4 decades (at least 2)
 
 
+@pytest.fixture(scope="module")
+def step_reference_4ms(model, eq1500):
+    return reference(model, eq1500.q, 2000.0, 4e-3, [4e-3]).y[:, -1]
+
+
 @pytest.mark.parametrize("h", [1e-6, 1.0 / 48000.0, 1e-3])
-def test_any_communication_step_is_stable(model, eq1500, h):
+def test_any_communication_step_is_stable(model, eq1500, step_reference_4ms, h):
     T = 4e-3
     it = DeaIntegrator(model, eq1500.q, rtol=1e-5)
     for _ in range(int(round(T / h))):
         it.step(h, 2000.0)
-    ref = reference(model, eq1500.q, 2000.0, T, [T]).y[:, -1]
+    ref = step_reference_4ms
     span = model.params.r_o - model.params.r_i
     assert np.max(np.abs(it.state.q - ref[:model.N])) <= 100 * 1e-5 * span
 
