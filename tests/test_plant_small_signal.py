@@ -1,0 +1,62 @@
+"""The nonlinear time response at a small amplitude against the linear frequency response (Eq. 18).
+
+This is MODEL_NOTES' check of misprint 3 (the small-signal forcing ``V0 dV dC/dq``) and an
+end-to-end check of the integrator, the element outputs and the streaming radiator: the chain
+driver -> DEA step -> radiator, in process, with the inputs held over each 48 kHz step as the FMUs do.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conedea_plant import ConeDEA, default_parameters, drives
+from conedea_plant.integrator import DeaIntegrator, output_size
+from conedea_plant.linear import linearize
+from conedea_plant.radiator import pressure_kernel
+from conedea_plant.streaming import StreamingRadiator
+
+H = 1.0 / 48000.0
+V0, VA = 1500.0, 5.0
+
+
+@pytest.fixture(scope="module")
+def lin():
+    return linearize(ConeDEA(default_parameters()), V0)
+
+
+@pytest.mark.parametrize("f", [400.0, 1000.0, 3000.0])
+def test_small_signal_pressure_matches_linear_response(lin, f):
+    model = lin.model
+    n = model.n
+    w = 2 * np.pi * f
+    dyn = lin.stiffness.toarray() - w**2 * lin.mass.toarray() + 1j * w * lin.damping.toarray()
+    p_lin = pressure_kernel(model, lin.equilibrium.q, np.array([w]))[0] @ np.linalg.solve(dyn, lin.d_voltage * VA)
+    it = DeaIntegrator(model, lin.equilibrium.q, rtol=1e-6, method="esdirk3")
+    radiator = StreamingRadiator(n, model.params.h_r, model.params.rho0, model.params.c0)
+    y = np.empty(output_size(n))
+    it.plant_outputs(y)
+    T = 0.15  # the slowest mode (pumping, decay ~ 65 1/s) has decayed to e^-10 of its transient
+    t_out, p = [], []
+    for k in range(int(round(T / H))):
+        t = k * H
+        _, pk = radiator.push(t, t + H, y[0:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:4 * n])
+        it.step(H, drives.sine(t, V0, VA, f))
+        it.plant_outputs(y)
+        t_out.append(t + H)
+        p.append(pk)
+    t_out, p = np.array(t_out), np.array(p)
+    last = t_out > T - 20 / f  # 20 periods of the steady state
+    X = np.column_stack([np.sin(w * t_out[last]), np.cos(w * t_out[last]), np.ones(last.sum())])
+    a, b, _ = np.linalg.lstsq(X, p[last], rcond=None)[0]
+    p_sim = a + 1j * b  # p = Im(p_hat e^{jwt}) for the drive Va sin(wt)
+    # amplitude: nonlinearity at Va/V0 = 1/300 and the hold's droop sinc(wH/2) (< 0.4 % at 3 kHz)
+    # keep it within 1 %; measured 0.05-0.8 %. A factor 2 (misprint 3) would fail by far.
+    assert abs(p_sim) == pytest.approx(abs(p_lin), rel=0.01)
+    # phase: the held input delays the motion by H/2, and the acceleration sampled at the end of a
+    # step carries the forcing of the input held over that step (a further H/2 for the part of the
+    # acceleration that follows the force at once). Above the first membrane mode (520 Hz) the
+    # motion is mass-controlled and the lag approaches one step, w H; below it the two parts nearly
+    # cancel and the lag is small. Measured lag / (w H): 0.08 (400 Hz), 0.89 (1 kHz), 0.97 (3 kHz).
+    lag = -np.angle(p_sim / p_lin)
+    assert -0.05 * w * H <= lag <= 1.1 * w * H
