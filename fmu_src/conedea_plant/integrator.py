@@ -543,7 +543,7 @@ class DeaIntegrator:
     """
 
     def __init__(self, model: ConeDEA, q0: np.ndarray, v0: np.ndarray | None = None,
-                 rtol: float = 1e-6, h_max: float = 1e-3, method: str = "trbdf2", t0: float = 0.0):
+                 rtol: float = 1e-6, h_max: float = 1e-3, method: str = "esdirk3", t0: float = 0.0):
         if method not in METHODS:
             raise ValueError(f"unknown integrator method '{method}' (valid: {', '.join(METHODS)})")
         if not (np.isfinite(rtol) and 1e-14 <= rtol <= 0.1):
