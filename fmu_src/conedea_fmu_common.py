@@ -28,6 +28,7 @@ import sys
 from pathlib import Path
 
 from pythonfmu import Fmi2Slave
+from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, String
 
@@ -122,6 +123,8 @@ class ConedeaSlave(Fmi2Slave):
         self.license = "MIT"
         self.version = self.config["core_version"]
         self.failed: str | None = None
+        # the audio rate the blocks are made for (a master may choose any other step)
+        self.default_experiment = DefaultExperiment(start_time=0.0, step_size=1.0 / 48000.0)
         self.log(f"{self.instance_name}: physics core {self.version} from {self.core_origin}")
 
     # ---------------------------------------------------------------- variables
