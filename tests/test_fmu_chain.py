@@ -76,6 +76,7 @@ def test_fmu_runs_with_a_different_core_imported(fmus, tmp_path):
         s.step(1 / 48000)
         print(s.get(['z_disc'])[0])
         print([m for m in s.messages if 'physics core' in m][0])
+        s.close()  # the FMI life cycle ends with fmi2FreeInstance (pythonfmu may abort at exit otherwise)
     """)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env,

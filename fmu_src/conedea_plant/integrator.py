@@ -464,14 +464,6 @@ def element_outputs(q, v, a, n, r_o, r_i, normal_acc, area, r_mid, z_mid, r_node
 
 
 @njit(cache=True)
-def capacitance(q, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, dof):
-    """``C(q)`` [F] (Eq. 6)."""
-    c, _, _ = assemble_energy(q, 0.0, 1.0, False, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10,
-                              C20, C30, k_e, l_e, dof)
-    return c
-
-
-@njit(cache=True)
 def plant_outputs(q, v, a, n, r_o, r_i, H, Sig, Omega, cap, lam_p, y):
     """Every output of the plant in one flat array ``y`` (one call per communication step).
 
@@ -613,9 +605,3 @@ class DeaIntegrator:
         c = self._consts
         st = self.state
         plant_outputs(st.q, st.v, st.a, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], y)
-
-    def capacitance(self, q: np.ndarray | None = None) -> float:
-        c = self._consts
-        q = self.state.q if q is None else q
-        return float(capacitance(q, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10],
-                                 c[11], c[12], c[15]))
