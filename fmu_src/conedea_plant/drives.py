@@ -105,20 +105,21 @@ class AudioSignal:
         if not (math.isfinite(sample_rate) and sample_rate > 0):
             raise DriveError(f"{source}: sample rate {sample_rate} Hz is not positive")
         self.samples = samples
-        self._list = samples.tolist()  # plain floats: per-sample access without NumPy overhead
+        self._last = samples.size - 1
         self.sample_rate = float(sample_rate)
         self.duration = samples.size / self.sample_rate
 
     def __call__(self, tau: float) -> float:
         """``s`` at ``tau`` [s] after the start: linear interpolation, 0 outside the samples."""
         x = tau * self.sample_rate
-        if x < 0.0 or x > len(self._list) - 1:
+        last = self._last
+        if x < 0.0 or x > last:
             return 0.0
         j = int(x)
-        if j >= len(self._list) - 1:
-            return self._list[-1]
+        if j >= last:
+            return float(self.samples[last])
         w = x - j
-        return (1.0 - w) * self._list[j] + w * self._list[j + 1]
+        return (1.0 - w) * float(self.samples[j]) + w * float(self.samples[j + 1])
 
 
 def read_wav(path: str | Path) -> AudioSignal:
