@@ -55,8 +55,14 @@ def read_config(resources: str | Path) -> dict:
     return json.loads((Path(resources) / CONFIG).read_text(encoding="utf-8"))
 
 
-def _package_dir(module) -> Path:
-    return Path(module.__file__).resolve().parent
+def _package_dir(module) -> Path | None:
+    file = getattr(module, "__file__", None)
+    return Path(file).resolve().parent if file else None
+
+
+def _matches(module, expected: str) -> bool:
+    folder = _package_dir(module)
+    return folder is not None and core_hash(folder) == expected
 
 
 def _import_alias(bundled: Path, alias: str):
@@ -81,7 +87,7 @@ def load_core(resources: str | Path):
     result = None
     if CORE in sys.modules:
         module = sys.modules[CORE]
-        if core_hash(_package_dir(module)) == expected:
+        if _matches(module, expected):
             result = (module, f"the imported {_package_dir(module)}")
         else:
             result = (_import_alias(bundled, f"{CORE}_{expected[:12]}"),
@@ -91,7 +97,7 @@ def load_core(resources: str | Path):
         sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != resources]
         try:
             module = importlib.import_module(CORE)
-            if core_hash(_package_dir(module)) == expected:
+            if _matches(module, expected):
                 result = (module, f"the installed {_package_dir(module)}")
         except ImportError:
             pass
