@@ -99,7 +99,7 @@ def load_core(resources: str | Path):
             module = importlib.import_module(CORE)
             if _matches(module, expected):
                 result = (module, f"the installed {_package_dir(module)}")
-        except ImportError:
+        except Exception:  # absent or broken: the bundled copy it is
             pass
         finally:
             sys.path[:] = saved
