@@ -11,10 +11,13 @@ the slope ``k_i = (Yv_i, A_i)``; writing it with the stage acceleration ``A_i`` 
     R(A_i) = M A_i - f(Yq_i, Yv_i, V, F) = 0,   dR/dA = M - h g df/dv - (h g)^2 df/dq
 
 (the banded Newton matrix of :meth:`conedea_plant.model.FirstOrderJacobian.solve_shifted`). The
-Newton matrix is formed once per step from the analytic Jacobians of the existing kernels
-(``assemble_energy`` with its Hessian and ``assemble_viscous``) at the step's start, factored once by
-a banded LU with partial pivoting (bandwidth 3 below, 6 above after pivoting) and reused by every
-stage and iteration (simplified Newton; every ESDIRK stage has the same diagonal ``g``).
+Newton matrix is formed from the analytic Jacobians of the existing kernels (``assemble_energy``
+with its Hessian and ``assemble_viscous``) at a step's start, factored by a banded LU with partial
+pivoting (bandwidth 3 below, 6 above after pivoting) and used by every stage and iteration
+(simplified Newton; every ESDIRK stage has the same diagonal ``g``). The factor is kept for the
+next steps while the step size is the same and Newton contracts faster than ``REUSE_THETA`` (the
+usual case at a fixed audio-rate communication step); it is refreshed otherwise, and at once when
+Newton fails with an old factor.
 
 Tableaux (``METHODS``):
 - ``"trbdf2"``: TR-BDF2 (Bank et al. 1985; Hosea & Shampine 1996), 3 stages, order 2, with the
@@ -58,6 +61,7 @@ OK, NEWTON_FAILED, FOLDED, NOT_FINITE, TOO_MANY_STEPS = 0, 1, 2, 3, 4
 
 NEWTON_MAX = 8
 FAC_MAX = 2.0  # largest step growth per accepted step
+REUSE_THETA = 0.1  # the Newton factor is reused while the iteration contracts faster than this
 NEWTON_KAPPA = 0.05  # Newton stops at kappa times the error tolerance (Hairer & Wanner's choice)
 MAX_STEPS_PER_INTERVAL = 1_000_000
 ATOL_LENGTH_FRACTION = 1e-3  # atol of positions: rtol * 1e-3 (r_o - r_i), a 20 um vibration here
@@ -241,10 +245,14 @@ def geometry_code(q, n, r_o, r_i):
 @njit(cache=True)
 def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, r_i, H, Sig,
             Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn, dof, mass_ab, mass_W, mass_piv,
-            stats):
+            stats, W, piv, dfdq, jac_info):
     """Integrate over ``t_span`` [s] at constant ``V``, ``F``; ``q``, ``v``, ``a`` are updated in place.
 
-    ``a`` is the acceleration at ``(q, v)`` on entry; ``h`` the internal step to try first. Returns
+    ``a`` is the acceleration at ``(q, v)`` on entry; ``h`` the internal step to try first.
+    ``W``, ``piv`` (the factored Newton matrix), ``dfdq`` (its df/dq band, for the error filter) and
+    ``jac_info`` = (valid, h g of the factor) persist between calls: the factor is reused while the
+    step is the same and Newton contracts fast (``theta < REUSE_THETA``), and refreshed otherwise
+    or when Newton fails with it (before the step is shortened). Returns
     ``(status, h_next, info)``: ``info`` is the element that folded (status FOLDED) or 0. ``stats``
     (5,) accumulates accepted steps, rejected steps, Newton iterations and Jacobian evaluations, and
     keeps the last Newton contraction estimate in ``stats[4]``.
@@ -269,8 +277,6 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
     ev = np.empty(N)
     qn = np.empty(N)
     vn = np.empty(N)
-    W = np.empty((N, 10))
-    piv = np.empty(N, dtype=np.int64)
     newton_ab = np.empty((7, N))
     # eta = theta / (1 - theta) of the last Newton iteration, kept across stages and intervals:
     # a first correction that small times eta is converged (Hairer & Wanner IV.8)
@@ -291,17 +297,25 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
         rest = t_span - t
         if h >= 0.99 * rest:
             h = rest
-        # Newton matrix at the start of the step
-        _, _, hess = assemble_energy(q, 1.0, -0.5 * V * V, True, n, r_o, r_i, H, Sig, Omega, cap,
-                                     lam_p, C10, C20, C30, k_e, l_e, dof)
-        _, b_ab, dq_ab = assemble_viscous(q, v, eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
-        stats[3] += 1
         hg = h * g
-        for r in range(7):
-            for j in range(N):
-                newton_ab[r, j] = mass_ab[r, j] + hg * b_ab[r, j] + hg * hg * (hess[r, j] + dq_ab[r, j])
-        newton_ab[3, N - 1] += hg * B_zn
-        ok = band_lu(newton_ab, W, piv)
+        reused = (jac_info[0] == 1.0 and jac_info[1] == hg
+                  and eta_newton <= REUSE_THETA / (1.0 - REUSE_THETA))
+        if reused:
+            ok = True
+        else:
+            # Newton matrix at the start of the step: M - h g df/dv - (h g)^2 df/dq
+            _, _, hess = assemble_energy(q, 1.0, -0.5 * V * V, True, n, r_o, r_i, H, Sig, Omega,
+                                         cap, lam_p, C10, C20, C30, k_e, l_e, dof)
+            _, b_ab, dq_ab = assemble_viscous(q, v, eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
+            stats[3] += 1
+            for r in range(7):
+                for j in range(N):
+                    dfdq[r, j] = -(hess[r, j] + dq_ab[r, j])
+                    newton_ab[r, j] = mass_ab[r, j] + hg * b_ab[r, j] - hg * hg * dfdq[r, j]
+            newton_ab[3, N - 1] += hg * B_zn
+            ok = band_lu(newton_ab, W, piv)
+            jac_info[0] = 1.0 if ok else 0.0
+            jac_info[1] = hg
         status = OK
         if ok:
             for j in range(N):
@@ -387,10 +401,7 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
                 ev[j] = h * sv
             # filter (I - h g J)^-1 e: ev' = LU^-1 (M ev + h g df/dq eq), eq' = eq + h g ev'
             _band_mv(mass_ab, ev, tmp)
-            for r in range(7):
-                for j in range(N):
-                    newton_ab[r, j] = -(hess[r, j] + dq_ab[r, j])  # df/dq
-            _band_mv(newton_ab, eq, res)
+            _band_mv(dfdq, eq, res)
             for j in range(N):
                 tmp[j] += hg * res[j]
             band_lu_solve(W, piv, tmp)
@@ -414,6 +425,9 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
             fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(0.2, 0.9 * err ** (-err_exp)))
             h = min(h * fac, h_max)
             last_status = OK
+        elif status == NEWTON_FAILED and reused:
+            jac_info[0] = 0.0  # an old factor: refresh it and try the same step again
+            eta_newton = 1e3
         else:
             stats[1] += 1
             if status == OK:
@@ -521,10 +535,16 @@ class IntegratorState:
     a: np.ndarray
     h: float
     stats: np.ndarray
+    #: the factored Newton matrix reused from step to step: LU rows, pivots, df/dq, (valid, h g)
+    W: np.ndarray
+    piv: np.ndarray
+    dfdq: np.ndarray
+    jac_info: np.ndarray
 
     def copy(self) -> "IntegratorState":
         return IntegratorState(self.t, self.q.copy(), self.v.copy(), self.a.copy(), self.h,
-                               self.stats.copy())
+                               self.stats.copy(), self.W.copy(), self.piv.copy(), self.dfdq.copy(),
+                               self.jac_info.copy())
 
 
 class DeaIntegrator:
@@ -560,7 +580,8 @@ class DeaIntegrator:
         N = model.N
         v0 = np.zeros(N) if v0 is None else np.asarray(v0, dtype=float)
         self.state = IntegratorState(float(t0), np.array(q0, dtype=float), v0.copy(), np.zeros(N),
-                                     min(1e-6, self.h_max), np.zeros(5))
+                                     min(1e-6, self.h_max), np.zeros(5), np.zeros((N, 10)),
+                                     np.zeros(N, dtype=np.int64), np.zeros((7, N)), np.zeros(2))
 
     def acceleration(self, q, v, V, F) -> np.ndarray:
         """``M^-1 f(q, v, V, F)`` [m/s^2]."""
@@ -578,9 +599,11 @@ class DeaIntegrator:
         st = self.state
         q, v, a = st.q.copy(), st.v.copy(), st.a.copy()
         stats = st.stats.copy()
+        # the reused factor may change even in a failed call; a stale one is only slower
         status, h, info = advance(q, v, a, dt, V, F, st.h, self.rtol, self.h_max,
                                   self._A, self._b, self._bhat, self._err_exp, *self._consts,
-                                  self._mass_ab, self._mass_W, self._mass_piv, stats)
+                                  self._mass_ab, self._mass_W, self._mass_piv, stats, st.W, st.piv,
+                                  st.dfdq, st.jac_info)
         if status != OK:
             raise IntegrationError(
                 f"at t = {st.t:.9g} s, V = {V:.6g} V, F_ext = {F:.6g} N: "

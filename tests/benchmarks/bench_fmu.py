@@ -106,7 +106,8 @@ def bench_dea(path, n, steps, runs):
             k = hh["k"]
             _, hh["h"], _ = advance(q, v, a, H, V0 + VA * math.sin(2 * math.pi * F * k * H), 0.0,
                                     hh["h"], it.rtol, it.h_max, it._A, it._b, it._bhat, it._err_exp,
-                                    *it._consts, it._mass_ab, it._mass_W, it._mass_piv, stats)
+                                    *it._consts, it._mass_ab, it._mass_W, it._mass_piv, stats,
+                                    st.W, st.piv, st.dfdq, st.jac_info)
             hh["k"] = k + 1
         return time.perf_counter() - t0
 
