@@ -17,7 +17,8 @@ pivoting (bandwidth 3 below, 6 above after pivoting) and used by every stage and
 (simplified Newton; every ESDIRK stage has the same diagonal ``g``). The factor is kept for the
 next steps while the step size is the same and Newton contracts faster than ``REUSE_THETA`` (the
 usual case at a fixed audio-rate communication step); it is refreshed otherwise, and at once when
-Newton fails with an old factor.
+Newton fails with an old factor. The stage residuals use :func:`force`, an allocation-free fusion of
+the sums of ``ConeDEA.generalized_force`` (tested equal to round-off).
 
 Tableaux (``METHODS``):
 - ``"trbdf2"``: TR-BDF2 (Bank et al. 1985; Hosea & Shampine 1996), 3 stages, order 2, with the
