@@ -28,6 +28,7 @@ import sys
 from pathlib import Path
 
 from pythonfmu import Fmi2Slave
+from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, String
 
@@ -54,8 +55,14 @@ def read_config(resources: str | Path) -> dict:
     return json.loads((Path(resources) / CONFIG).read_text(encoding="utf-8"))
 
 
-def _package_dir(module) -> Path:
-    return Path(module.__file__).resolve().parent
+def _package_dir(module) -> Path | None:
+    file = getattr(module, "__file__", None)
+    return Path(file).resolve().parent if file else None
+
+
+def _matches(module, expected: str) -> bool:
+    folder = _package_dir(module)
+    return folder is not None and core_hash(folder) == expected
 
 
 def _import_alias(bundled: Path, alias: str):
@@ -80,7 +87,7 @@ def load_core(resources: str | Path):
     result = None
     if CORE in sys.modules:
         module = sys.modules[CORE]
-        if core_hash(_package_dir(module)) == expected:
+        if _matches(module, expected):
             result = (module, f"the imported {_package_dir(module)}")
         else:
             result = (_import_alias(bundled, f"{CORE}_{expected[:12]}"),
@@ -90,9 +97,9 @@ def load_core(resources: str | Path):
         sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != resources]
         try:
             module = importlib.import_module(CORE)
-            if core_hash(_package_dir(module)) == expected:
+            if _matches(module, expected):
                 result = (module, f"the installed {_package_dir(module)}")
-        except ImportError:
+        except Exception:  # absent or broken: the bundled copy it is
             pass
         finally:
             sys.path[:] = saved
@@ -122,6 +129,9 @@ class ConedeaSlave(Fmi2Slave):
         self.license = "MIT"
         self.version = self.config["core_version"]
         self.failed: str | None = None
+        # the audio rate the blocks are made for (a master may choose any other step)
+        self.default_experiment = DefaultExperiment(start_time=0.0, step_size=1.0 / 48000.0)
+        self.log(f"{self.instance_name}: physics core {self.version} from {self.core_origin}")
 
     # ---------------------------------------------------------------- variables
     def parameter(self, name: str, start, description: str, unit: str | None = None,
@@ -150,6 +160,31 @@ class ConedeaSlave(Fmi2Slave):
                                        variability=Fmi2Variability.constant, initial=Fmi2Initial.exact,
                                        description="number of membrane elements (fixed at build time)",
                                        getter=lambda: n))
+
+    # ---------------------------------------------------------------- fast Real access
+    # pythonfmu's get_real/set_real check every variable's type and convert every value; these look
+    # the accessor up by value reference (a wrong reference still raises, as before)
+    def _real_accessors(self):
+        self._real_get = {vr: v.getter for vr, v in self.vars.items() if isinstance(v, Real)}
+        self._real_set = {vr: v.setter for vr, v in self.vars.items()
+                          if isinstance(v, Real) and v.setter is not None}
+
+    def get_real(self, vrs):
+        try:
+            g = self._real_get
+        except AttributeError:
+            self._real_accessors()
+            g = self._real_get
+        return [g[vr]() for vr in vrs]
+
+    def set_real(self, vrs, values):
+        try:
+            s = self._real_set
+        except AttributeError:
+            self._real_accessors()
+            s = self._real_set
+        for vr, value in zip(vrs, values):
+            s[vr](value)
 
     # ---------------------------------------------------------------- errors
     def error(self, message: str, status=Fmi2Status.error) -> bool:

@@ -83,13 +83,18 @@ def test_error_decreases_with_the_tolerance(model, eq1500, method):
     assert errors[2] < errors[0] / 100  # tolerance proportionality over 4 decades (at least 2)
 
 
+@pytest.fixture(scope="module")
+def step_reference_4ms(model, eq1500):
+    return reference(model, eq1500.q, 2000.0, 4e-3, [4e-3]).y[:, -1]
+
+
 @pytest.mark.parametrize("h", [1e-6, 1.0 / 48000.0, 1e-3])
-def test_any_communication_step_is_stable(model, eq1500, h):
+def test_any_communication_step_is_stable(model, eq1500, step_reference_4ms, h):
     T = 4e-3
     it = DeaIntegrator(model, eq1500.q, rtol=1e-5)
     for _ in range(int(round(T / h))):
         it.step(h, 2000.0)
-    ref = reference(model, eq1500.q, 2000.0, T, [T]).y[:, -1]
+    ref = step_reference_4ms
     span = model.params.r_o - model.params.r_i
     assert np.max(np.abs(it.state.q - ref[:model.N])) <= 100 * 1e-5 * span
 
@@ -112,6 +117,7 @@ def test_energy_conserved_without_damping(model):
         K_max = max(K_max, m.kinetic_energy(it.state.v))
     # K + U_m - V^2 C/2 is conserved by the equations; the integrator's error (bounded by the
     # tolerance per step, ~100 steps) changes it by at most ~100 rtol of the energy exchanged
+    # (measured 9 rtol at rtol = 1e-8, 7 rtol at 1e-6)
     assert drift <= 100 * rtol * K_max
 
 
@@ -143,3 +149,55 @@ def test_bad_settings_are_refused(model, eq1500):
     for kwargs, word in (({"rtol": 0.0}, "rtol"), ({"h_max": -1.0}, "h_max"), ({"method": "rk4"}, "rk4")):
         with pytest.raises(ValueError, match=word):
             DeaIntegrator(model, eq1500.q, **kwargs)
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 12])
+def test_fused_force_equals_generalized_force(n):
+    from conedea_plant.integrator import force
+
+    m = ConeDEA(default_parameters().replace(n=n))
+    rng = np.random.default_rng(n)
+    q = m.cone_state(8e-3) + 2e-4 * rng.normal(size=m.N)
+    v = rng.normal(size=m.N)
+    p = m.params
+    out = np.empty(m.N)
+    force(q, v, 1700.0, 0.3, m.n, p.r_o, p.r_i, m.H, m.Sig, m.Omega, m.cap, p.lambda_p, p.C10, p.C20,
+          p.C30, p.k_e, p.l_e, p.eta, p.B_zn, m.dof, out)
+    ref = m.generalized_force(q, v, 1700.0, 0.3)
+    # the same sums in another order: round-off relative to the largest term
+    assert np.max(np.abs(out - ref)) <= 1e-12 * np.max(np.abs(ref))
+
+
+def test_plant_outputs_layout_and_capacitance(model, eq1500):
+    from conedea_plant.integrator import output_size, plant_outputs
+
+    rng = np.random.default_rng(3)
+    q = eq1500.q + 1e-4 * rng.normal(size=model.N)
+    v, a = rng.normal(size=model.N), rng.normal(size=model.N)
+    p, n = model.params, model.n
+    y = np.empty(output_size(n))
+    plant_outputs(q, v, a, n, p.r_o, p.r_i, model.H, model.Sig, model.Omega, model.cap, p.lambda_p, y)
+    assert y[-1] == pytest.approx(model.capacitance(q), rel=1e-13)  # Eq. 6 both ways: round-off
+    r, z = model.nodes(q)
+    e0 = 4 * n
+    assert np.array_equal(y[e0:e0 + n + 1], r) and np.array_equal(y[e0 + n + 1:e0 + 2 * n + 2], z)
+    assert np.allclose(y[:n], normal_projection(model, q) @ a, rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_observed_order_of_convergence(model, eq1500, method):
+    """Fixed steps (h_max, a loose tolerance that rejects nothing): error ~ h^p."""
+    T = 2e-4
+    ref = reference(model, eq1500.q, 2000.0, T, [T]).y[:model.N, -1]
+    hs = np.array([T / 8, T / 16, T / 32, T / 64])
+    errors = []
+    for h in hs:
+        it = DeaIntegrator(model, eq1500.q, rtol=0.1, h_max=h, method=method)
+        it.state.h = h
+        it.step(T, 2000.0)
+        assert it.state.stats[0] == round(T / h) and it.state.stats[1] == 0  # fixed steps indeed
+        errors.append(np.max(np.abs(it.state.q - ref)))
+    order = np.polyfit(np.log(hs), np.log(errors), 1)[0]
+    # measured 2.005 (TR-BDF2) and 3.001 (ESDIRK3): the asymptotic range, the Radau reference
+    # (rtol 1e-11 of |q| ~ 1e-2 m: ~1e-13 m) some 30 times below the smallest error (3.7e-12 m)
+    assert order == pytest.approx(METHODS[method][3], abs=0.15)

@@ -11,10 +11,14 @@ the slope ``k_i = (Yv_i, A_i)``; writing it with the stage acceleration ``A_i`` 
     R(A_i) = M A_i - f(Yq_i, Yv_i, V, F) = 0,   dR/dA = M - h g df/dv - (h g)^2 df/dq
 
 (the banded Newton matrix of :meth:`conedea_plant.model.FirstOrderJacobian.solve_shifted`). The
-Newton matrix is formed once per step from the analytic Jacobians of the existing kernels
-(``assemble_energy`` with its Hessian and ``assemble_viscous``) at the step's start, factored once by
-a banded LU with partial pivoting (bandwidth 3 below, 6 above after pivoting) and reused by every
-stage and iteration (simplified Newton; every ESDIRK stage has the same diagonal ``g``).
+Newton matrix is formed from the analytic Jacobians of the existing kernels (``assemble_energy``
+with its Hessian and ``assemble_viscous``) at a step's start, factored by a banded LU with partial
+pivoting (bandwidth 3 below, 6 above after pivoting) and used by every stage and iteration
+(simplified Newton; every ESDIRK stage has the same diagonal ``g``). The factor is kept for the
+next steps while the step size is the same and Newton contracts faster than ``REUSE_THETA`` (the
+usual case at a fixed audio-rate communication step); it is refreshed otherwise, and at once when
+Newton fails with an old factor. The stage residuals use :func:`force`, an allocation-free fusion of
+the sums of ``ConeDEA.generalized_force`` (tested equal to round-off).
 
 Tableaux (``METHODS``):
 - ``"trbdf2"``: TR-BDF2 (Bank et al. 1985; Hosea & Shampine 1996), 3 stages, order 2, with the
@@ -27,9 +31,13 @@ Error control: the local error estimate ``e = h sum (b_i - bhat_i) k_i`` is filt
 not force tiny steps; its weighted RMS norm with the weights ``atol_i + rtol max(|y_n|, |y_n+1|)``
 must be <= 1. ``atol`` is ``rtol`` times a vibration scale, ``1e-3 (r_o - r_i)`` for positions (20 um
 for Table 1) and that times ``2 pi * 1 kHz`` for velocities, so that ``rtol`` alone sets the accuracy
-(positions themselves are about 1000 times larger, so ``rtol |q|`` dominates there). New step ``h * min(5, max(0.2, 0.9 err^(-1/3)))`` (the estimate is
-O(h^3) for both tableaux), never larger than ``h_max`` nor past the end of the interval; a step
-within 1 % of the rest of the interval is stretched to land on it.
+(positions themselves are about 1000 times larger, so ``rtol |q|`` dominates there).
+New step ``h * min(2, max(0.2, 0.9 err^(-1/3)))`` (the estimate is O(h^3) for both tableaux),
+never larger than ``h_max`` nor past the end of the interval; a step within 1 % of the rest of the
+interval is stretched to land on it. Newton stops when the estimated distance to the solution,
+``theta/(1 - theta)`` times the last correction, is below ``NEWTON_KAPPA`` of the tolerance; the
+contraction ``theta`` is carried from stage to stage, so a converged-looking first correction is
+accepted without a second residual (Hairer & Wanner IV.8).
 
 A trial step is rejected (and halved) when Newton does not converge (rate >= 1 or more than
 ``NEWTON_MAX`` iterations), a value is not finite, or an element folds over (``r_k >= r_{k-1}``) or a
@@ -53,6 +61,8 @@ from .model import ConeDEA
 OK, NEWTON_FAILED, FOLDED, NOT_FINITE, TOO_MANY_STEPS = 0, 1, 2, 3, 4
 
 NEWTON_MAX = 8
+FAC_MAX = 2.0  # largest step growth per accepted step
+REUSE_THETA = 0.1  # the Newton factor is reused while the iteration contracts faster than this
 NEWTON_KAPPA = 0.05  # Newton stops at kappa times the error tolerance (Hairer & Wanner's choice)
 MAX_STEPS_PER_INTERVAL = 1_000_000
 ATOL_LENGTH_FRACTION = 1e-3  # atol of positions: rtol * 1e-3 (r_o - r_i), a 20 um vibration here
@@ -162,14 +172,61 @@ def _band_mv(ab, x, out):
 @njit(cache=True)
 def force(q, v, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn,
           dof, out):
-    """``f(q, v, V, F)`` of Eq. 10 into ``out`` (the same sum as ``ConeDEA.generalized_force``)."""
+    """``f(q, v, V, F)`` of Eq. 10 into ``out``, without allocating (the per-stage residual).
+
+    The sum of ``ConeDEA.generalized_force`` (``-grad(U_m - V^2 C/2) - J^T D J v - B_zn zdot_n e_n
+    + F e_n``) written element by element with the formulas of :mod:`conedea_plant.kernels` (stretches
+    Eq. 1, Yeoh Eq. 16, capacitance Eq. 6, Kelvin-Voigt Eqs. 8-9), fused into one loop: the kernels
+    allocate their Hessian work arrays at every call, which costs more than the arithmetic at
+    n = 5. Tested against ``generalized_force`` to round-off.
+    """
     N = q.shape[0]
-    _, grad, _ = assemble_energy(q, 1.0, -0.5 * V * V, False, n, r_o, r_i, H, Sig, Omega, cap,
-                                 lam_p, C10, C20, C30, k_e, l_e, dof)
-    fv, _, _ = assemble_viscous(q, v, eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
+    a_cap = -0.5 * V * V
     for i in range(N):
-        out[i] = -grad[i] - fv[i]
-    out[N - 1] += F - B_zn * v[N - 1]
+        out[i] = 0.0
+    for e in range(n):
+        # local coordinates (r_a, z_a, r_b, z_b) and rates, fixed ones filled in
+        d0, d1, d2, d3 = dof[e, 0], dof[e, 1], dof[e, 2], dof[e, 3]
+        ra = q[d0] if d0 >= 0 else r_o
+        za = q[d1] if d1 >= 0 else 0.0
+        rb = q[d2] if d2 >= 0 else r_i
+        zb = q[d3] if d3 >= 0 else 0.0
+        vra = v[d0] if d0 >= 0 else 0.0
+        vza = v[d1] if d1 >= 0 else 0.0
+        vrb = v[d2] if d2 >= 0 else 0.0
+        vzb = v[d3] if d3 >= 0 else 0.0
+        dr = rb - ra
+        dz = zb - za
+        length = np.sqrt(dr * dr + dz * dz)
+        c1 = lam_p / H[e]
+        c2 = lam_p / Sig[e]
+        l1 = c1 * length
+        l2 = c2 * (ra + rb)
+        er = dr / length
+        ez = dz / length
+        # Yeoh (Eq. 16): dPsi/dl_i = Psi'(I) dI/dl_i
+        j = 1.0 / (l1 * l1 * l2 * l2)
+        x = l1 * l1 + l2 * l2 + j - 3.0
+        dpsi = C10 + 2.0 * C20 * x + 3.0 * C30 * x * x
+        w1 = Omega[e] * dpsi * (2.0 * l1 - 2.0 * j / l1) + a_cap * 2.0 * cap[e] * l1 * l2 * l2
+        w2 = Omega[e] * dpsi * (2.0 * l2 - 2.0 * j / l2) + a_cap * 2.0 * cap[e] * l1 * l1 * l2
+        # Kelvin-Voigt (Eqs. 8-9): eta Omega (ldot_i / l_i) g_i
+        ld1 = c1 * (er * (vrb - vra) + ez * (vzb - vza))
+        ld2 = c2 * (vra + vrb)
+        cv = eta * Omega[e]
+        s1 = w1 + cv * ld1 / l1  # coefficient of g1
+        s2 = w2 + cv * ld2 / l2  # coefficient of g2
+        fr = s1 * c1 * er
+        fz = s1 * c1 * ez
+        if d0 >= 0:
+            out[d0] += fr - s2 * c2
+        if d1 >= 0:
+            out[d1] += fz
+        if d2 >= 0:
+            out[d2] += -fr - s2 * c2
+        if d3 >= 0:
+            out[d3] += -fz
+    out[N - 1] += k_e * (l_e - q[N - 1]) + F - B_zn * v[N - 1]
 
 
 @njit(cache=True)
@@ -189,12 +246,17 @@ def geometry_code(q, n, r_o, r_i):
 @njit(cache=True)
 def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, r_i, H, Sig,
             Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn, dof, mass_ab, mass_W, mass_piv,
-            stats):
+            stats, W, piv, dfdq, jac_info):
     """Integrate over ``t_span`` [s] at constant ``V``, ``F``; ``q``, ``v``, ``a`` are updated in place.
 
-    ``a`` is the acceleration at ``(q, v)`` on entry; ``h`` the internal step to try first. Returns
+    ``a`` is the acceleration at ``(q, v)`` on entry; ``h`` the internal step to try first.
+    ``W``, ``piv`` (the factored Newton matrix), ``dfdq`` (its df/dq band, for the error filter) and
+    ``jac_info`` = (valid, h g of the factor) persist between calls: the factor is reused while the
+    step is the same and Newton contracts fast (``theta < REUSE_THETA``), and refreshed otherwise
+    or when Newton fails with it (before the step is shortened). Returns
     ``(status, h_next, info)``: ``info`` is the element that folded (status FOLDED) or 0. ``stats``
-    (4,) accumulates accepted steps, rejected steps, Newton iterations and Jacobian evaluations.
+    (5,) accumulates accepted steps, rejected steps, Newton iterations and Jacobian evaluations, and
+    keeps the last Newton contraction estimate in ``stats[4]``.
     """
     N = q.shape[0]
     s = A.shape[0]
@@ -216,9 +278,10 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
     ev = np.empty(N)
     qn = np.empty(N)
     vn = np.empty(N)
-    W = np.empty((N, 10))
-    piv = np.empty(N, dtype=np.int64)
     newton_ab = np.empty((7, N))
+    # eta = theta / (1 - theta) of the last Newton iteration, kept across stages and intervals:
+    # a first correction that small times eta is converged (Hairer & Wanner IV.8)
+    eta_newton = stats[4] if stats[4] > 0.0 else 1e3
     t = 0.0
     steps = 0
     last_fold = 0
@@ -235,17 +298,25 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
         rest = t_span - t
         if h >= 0.99 * rest:
             h = rest
-        # Newton matrix at the start of the step
-        _, _, hess = assemble_energy(q, 1.0, -0.5 * V * V, True, n, r_o, r_i, H, Sig, Omega, cap,
-                                     lam_p, C10, C20, C30, k_e, l_e, dof)
-        _, b_ab, dq_ab = assemble_viscous(q, v, eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
-        stats[3] += 1
         hg = h * g
-        for r in range(7):
-            for j in range(N):
-                newton_ab[r, j] = mass_ab[r, j] + hg * b_ab[r, j] + hg * hg * (hess[r, j] + dq_ab[r, j])
-        newton_ab[3, N - 1] += hg * B_zn
-        ok = band_lu(newton_ab, W, piv)
+        reused = (jac_info[0] == 1.0 and jac_info[1] == hg
+                  and eta_newton <= REUSE_THETA / (1.0 - REUSE_THETA))
+        if reused:
+            ok = True
+        else:
+            # Newton matrix at the start of the step: M - h g df/dv - (h g)^2 df/dq
+            _, _, hess = assemble_energy(q, 1.0, -0.5 * V * V, True, n, r_o, r_i, H, Sig, Omega,
+                                         cap, lam_p, C10, C20, C30, k_e, l_e, dof)
+            _, b_ab, dq_ab = assemble_viscous(q, v, eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
+            stats[3] += 1
+            for r in range(7):
+                for j in range(N):
+                    dfdq[r, j] = -(hess[r, j] + dq_ab[r, j])
+                    newton_ab[r, j] = mass_ab[r, j] + hg * b_ab[r, j] - hg * hg * dfdq[r, j]
+            newton_ab[3, N - 1] += hg * B_zn
+            ok = band_lu(newton_ab, W, piv)
+            jac_info[0] = 1.0 if ok else 0.0
+            jac_info[1] = hg
         status = OK
         if ok:
             for j in range(N):
@@ -290,10 +361,11 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
                         rate = norm / prev
                         if rate >= 1.0:
                             break
-                        if rate / (1.0 - rate) * norm <= NEWTON_KAPPA:
+                        eta_newton = max(rate / (1.0 - rate), 1e-2)
+                        if eta_newton * norm <= NEWTON_KAPPA:
                             converged = True
                             break
-                    elif norm <= 1e-3 * NEWTON_KAPPA:
+                    elif eta_newton * norm <= NEWTON_KAPPA:
                         converged = True
                         break
                     prev = norm
@@ -330,10 +402,7 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
                 ev[j] = h * sv
             # filter (I - h g J)^-1 e: ev' = LU^-1 (M ev + h g df/dq eq), eq' = eq + h g ev'
             _band_mv(mass_ab, ev, tmp)
-            for r in range(7):
-                for j in range(N):
-                    newton_ab[r, j] = -(hess[r, j] + dq_ab[r, j])  # df/dq
-            _band_mv(newton_ab, eq, res)
+            _band_mv(dfdq, eq, res)
             for j in range(N):
                 tmp[j] += hg * res[j]
             band_lu_solve(W, piv, tmp)
@@ -354,9 +423,12 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
                 v[j] = Yv[j]
                 a[j] = Ai[j]
             stats[0] += 1
-            fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-err_exp)))
+            fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(0.2, 0.9 * err ** (-err_exp)))
             h = min(h * fac, h_max)
             last_status = OK
+        elif status == NEWTON_FAILED and reused:
+            jac_info[0] = 0.0  # an old factor: refresh it and try the same step again
+            eta_newton = 1e3
         else:
             stats[1] += 1
             if status == OK:
@@ -369,6 +441,7 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
                 if last_status == OK:
                     last_status = NEWTON_FAILED
                 return last_status, h, last_fold
+    stats[4] = eta_newton
     # the acceleration at the end (the last stage solves M A = f up to the Newton tolerance)
     force(q, v, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn,
           dof, a)
@@ -406,11 +479,33 @@ def element_outputs(q, v, a, n, r_o, r_i, normal_acc, area, r_mid, z_mid, r_node
 
 
 @njit(cache=True)
-def capacitance(q, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, dof):
-    """``C(q)`` [F] (Eq. 6)."""
-    c, _, _ = assemble_energy(q, 0.0, 1.0, False, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10,
-                              C20, C30, k_e, l_e, dof)
-    return c
+def plant_outputs(q, v, a, n, r_o, r_i, H, Sig, Omega, cap, lam_p, y):
+    """Every output of the plant in one flat array ``y`` (one call per communication step).
+
+    Layout (``n`` elements, ``n + 1`` edges): ``a_n[0:n]``, ``S[n:2n]``, ``r_mid[2n:3n]``,
+    ``z_mid[3n:4n]`` (see :func:`element_outputs`), then the edges ``r``, ``z``, ``vr``, ``vz``
+    (``n + 1`` each), then the capacitance ``C = sum cap_k (lambda_1k lambda_2k)^2`` [F] (Eq. 6).
+    """
+    e0 = 4 * n
+    m = n + 1
+    element_outputs(q, v, a, n, r_o, r_i, y[0:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:4 * n],
+                    y[e0:e0 + m], y[e0 + m:e0 + 2 * m], y[e0 + 2 * m:e0 + 3 * m],
+                    y[e0 + 3 * m:e0 + 4 * m])
+    r = y[e0:e0 + m]
+    z = y[e0 + m:e0 + 2 * m]
+    C = 0.0
+    for k in range(n):
+        dr = r[k + 1] - r[k]
+        dz = z[k + 1] - z[k]
+        l1 = lam_p * np.sqrt(dr * dr + dz * dz) / H[k]
+        l2 = lam_p * (r[k] + r[k + 1]) / Sig[k]
+        C += cap[k] * (l1 * l2) ** 2
+    y[e0 + 4 * m] = C
+
+
+def output_size(n: int) -> int:
+    """Length of the array of :func:`plant_outputs`."""
+    return 4 * n + 4 * (n + 1) + 1
 
 
 # ----------------------------------------------------------------------------- Python wrapper
@@ -441,10 +536,16 @@ class IntegratorState:
     a: np.ndarray
     h: float
     stats: np.ndarray
+    #: the factored Newton matrix reused from step to step: LU rows, pivots, df/dq, (valid, h g)
+    W: np.ndarray
+    piv: np.ndarray
+    dfdq: np.ndarray
+    jac_info: np.ndarray
 
     def copy(self) -> "IntegratorState":
         return IntegratorState(self.t, self.q.copy(), self.v.copy(), self.a.copy(), self.h,
-                               self.stats.copy())
+                               self.stats.copy(), self.W.copy(), self.piv.copy(), self.dfdq.copy(),
+                               self.jac_info.copy())
 
 
 class DeaIntegrator:
@@ -455,7 +556,7 @@ class DeaIntegrator:
     """
 
     def __init__(self, model: ConeDEA, q0: np.ndarray, v0: np.ndarray | None = None,
-                 rtol: float = 1e-6, h_max: float = 1e-3, method: str = "trbdf2", t0: float = 0.0):
+                 rtol: float = 1e-6, h_max: float = 1e-3, method: str = "esdirk3", t0: float = 0.0):
         if method not in METHODS:
             raise ValueError(f"unknown integrator method '{method}' (valid: {', '.join(METHODS)})")
         if not (np.isfinite(rtol) and 1e-14 <= rtol <= 0.1):
@@ -480,7 +581,8 @@ class DeaIntegrator:
         N = model.N
         v0 = np.zeros(N) if v0 is None else np.asarray(v0, dtype=float)
         self.state = IntegratorState(float(t0), np.array(q0, dtype=float), v0.copy(), np.zeros(N),
-                                     min(1e-6, self.h_max), np.zeros(4))
+                                     min(1e-6, self.h_max), np.zeros(5), np.zeros((N, 10)),
+                                     np.zeros(N, dtype=np.int64), np.zeros((7, N)), np.zeros(2))
 
     def acceleration(self, q, v, V, F) -> np.ndarray:
         """``M^-1 f(q, v, V, F)`` [m/s^2]."""
@@ -498,14 +600,17 @@ class DeaIntegrator:
         st = self.state
         q, v, a = st.q.copy(), st.v.copy(), st.a.copy()
         stats = st.stats.copy()
-        status, h, info = advance(q, v, a, float(dt), float(V), float(F), st.h, self.rtol, self.h_max,
+        # the reused factor may change even in a failed call; a stale one is only slower
+        status, h, info = advance(q, v, a, dt, V, F, st.h, self.rtol, self.h_max,
                                   self._A, self._b, self._bhat, self._err_exp, *self._consts,
-                                  self._mass_ab, self._mass_W, self._mass_piv, stats)
+                                  self._mass_ab, self._mass_W, self._mass_piv, stats, st.W, st.piv,
+                                  st.dfdq, st.jac_info)
         if status != OK:
             raise IntegrationError(
                 f"at t = {st.t:.9g} s, V = {V:.6g} V, F_ext = {F:.6g} N: "
                 + STATUS_TEXT[status].format(info=info), status, int(info))
-        self.state = IntegratorState(st.t + dt, q, v, a, float(h), stats)
+        st.t += dt
+        st.q, st.v, st.a, st.h, st.stats = q, v, a, h, stats
 
     def outputs(self) -> dict[str, np.ndarray]:
         """Per-element radiator inputs and node motion at the current state (see :func:`element_outputs`)."""
@@ -519,8 +624,8 @@ class DeaIntegrator:
         out.update(nodes)
         return out
 
-    def capacitance(self, q: np.ndarray | None = None) -> float:
+    def plant_outputs(self, y: np.ndarray) -> None:
+        """Fill ``y`` (length :func:`output_size`) with every output at the current state."""
         c = self._consts
-        q = self.state.q if q is None else q
-        return float(capacitance(q, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10],
-                                 c[11], c[12], c[15]))
+        st = self.state
+        plant_outputs(st.q, st.v, st.a, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], y)
