@@ -10,8 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conedea_plant import ConeDEA, default_parameters
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -48,11 +46,15 @@ def rng():
 
 @pytest.fixture(scope="session")
 def table1():
+    from conedea_plant import default_parameters  # imported here: subprocess tests import Slave alone
+
     return default_parameters()
 
 
 @pytest.fixture(scope="session")
 def model5(table1):
+    from conedea_plant import ConeDEA
+
     return ConeDEA(table1)
 
 

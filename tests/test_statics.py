@@ -149,3 +149,32 @@ def test_few_and_many_elements(table1, n):
     assert eq.relative_residual <= 1e-10
     assert eq.stiffness().is_positive_definite()
     assert abs(eq.z_disc - 11.9e-3) < 0.5e-3
+
+
+def test_limit_point_of_the_zero_bias_membrane_is_the_analytic_loss_of_tension(table1):
+    from conedea_plant.statics import limit_point
+
+    p = table1.replace(k_e=0.0)
+    lam = p.lambda_p
+    x = 2 * lam**2 + lam**-4 - 3
+    psi_1 = (p.C10 + 2 * p.C20 * x + 3 * p.C30 * x**2) * (2 * lam - 2 * lam**-5)
+    v_star = p.t0 / lam**2 * np.sqrt(lam * psi_1 / p.epsilon)
+    lp = limit_point(ConeDEA(p), tolerance=0.1)
+    assert lp.voltage == pytest.approx(v_star, abs=2.0)  # the limit is where K or the tension gives out
+    assert lp.tolerance <= 0.1
+    with pytest.raises(EquilibriumError, match="no stable equilibrium beyond"):
+        equilibrium(ConeDEA(p), lp.voltage + 5.0)
+
+
+def test_limits_command(capsys):
+    from conedea.cli import main
+
+    code = main(["limits", "--json"])
+    import json
+
+    res = json.loads(capsys.readouterr().out)
+    assert code == 0 and 3000 < res["limit_voltage_V"] < 6000 and res["reason"]
+    # just beyond the limit the static command refuses with the voltage reached
+    code = main(["static", "--voltage", str(res["limit_voltage_V"] * 1.01)])
+    err = capsys.readouterr().err
+    assert code == 2 and "no stable equilibrium beyond V =" in err

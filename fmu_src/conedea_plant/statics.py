@@ -253,3 +253,47 @@ def force_displacement(model: ConeDEA, V: float, z_disc: np.ndarray, start: Equi
             g = model.potential(q, V, 0.0, want_hessian=False)[1]
             forces[i] = g[model.disc]
     return forces
+
+
+@dataclass(frozen=True)
+class LimitPoint:
+    """The largest voltage with a stable static equilibrium, and what ends the path there."""
+
+    voltage: float  # [V], to within ``tolerance``
+    tolerance: float  # [V]
+    reason: str
+    last: Equilibrium  # the stable equilibrium at ``voltage``
+
+
+def limit_point(model: ConeDEA, F: float = 0.0, v_max: float = 1e6, tolerance: float = 0.5) -> LimitPoint:
+    """Find the end of the stable branch of static equilibria in the voltage (Sect. 4.1).
+
+    The continuation in V (:func:`equilibrium`) stops where the branch ends and names the voltage it
+    reached; bisection between that voltage and the first one refused then pins the limit to
+    ``tolerance`` [V].
+    """
+    try:
+        eq = equilibrium(model, v_max, F)
+        raise EquilibriumError(f"no limit point below {v_max:g} V (the equilibrium at {v_max:g} V is stable)",
+                               eq.voltage)
+    except EquilibriumError as exc:
+        if exc.voltage_reached is None or exc.voltage_reached >= v_max:
+            raise
+        reason = str(exc).split(": ", 1)[-1]
+        lo = equilibrium(model, exc.voltage_reached, F)
+    hi = lo.voltage + max(1.0, 0.02 * lo.voltage)
+    while True:  # a first refused voltage above the last stable one
+        try:
+            lo = equilibrium(model, hi, F, start=lo)
+            hi = lo.voltage + max(1.0, 0.02 * lo.voltage)
+        except EquilibriumError as exc:
+            reason = str(exc).split(": ", 1)[-1]
+            break
+    while hi - lo.voltage > tolerance:
+        mid = 0.5 * (lo.voltage + hi)
+        try:
+            lo = equilibrium(model, mid, F, start=lo)
+        except EquilibriumError as exc:
+            reason = str(exc).split(": ", 1)[-1]
+            hi = mid
+    return LimitPoint(lo.voltage, hi - lo.voltage, reason, lo)

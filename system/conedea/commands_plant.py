@@ -105,3 +105,28 @@ def run_modes(args, params):
                           params.r_i, title=f"Mode shapes at V0 = {args.bias:g} V, n = {params.n} (Fig. 3)")
     return {"frequencies_hz": md.frequencies_hz[keep], "kinds": [md.kinds[i] for i in keep],
             "shapes": md.shapes[:, keep].T, "coordinates": model.state_names()}
+
+
+def _limits_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--force", type=finite_float, default=0.0, help="external axial force on the disc F [N]")
+    p.add_argument("--tolerance", type=finite_float, default=0.5, help="accuracy of the limit voltage [V]")
+
+
+def _limits_text(res) -> str:
+    return (f"stable static equilibria up to V = {res['limit_voltage_V']:.1f} V (+- {res['tolerance_V']:.2g} V): "
+            f"{res['reason']}\n"
+            f"at the limit: z_disc = {res['z_disc_m'] * 1e3:.4f} mm, largest field {res['max_field_V_per_m'] / 1e6:.1f} kV/mm")
+
+
+@command("limits", "the largest voltage with a stable static equilibrium, and why the branch ends there",
+         _limits_args, _limits_text)
+def run_limits(args, params):
+    from conedea_plant.statics import limit_point
+
+    if not args.tolerance > 0:
+        raise UsageError(f"--tolerance {args.tolerance} must be > 0")
+    lp = limit_point(ConeDEA(params), args.force, tolerance=args.tolerance)
+    lam1, lam2 = lp.last.stretches
+    return {"limit_voltage_V": lp.voltage, "tolerance_V": lp.tolerance, "reason": lp.reason,
+            "z_disc_m": lp.last.z_disc, "max_field_V_per_m": float(lp.voltage * max(lam1 * lam2) / params.t0),
+            "force_N": args.force}
