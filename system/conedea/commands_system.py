@@ -84,3 +84,20 @@ def run_play(args, params):
             "pascal_per_full_scale": written.pascal_per_full_scale,
             "spl_db": 20 * np.log10(max(rms, 1e-30) / 20e-6), "drive": args.drive, "bias_V": args.bias,
             "amplitude_V": args.amplitude, "elements": params.n}
+
+
+def _build_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default="build/fmu", help="output folder (default build/fmu)")
+
+
+@command("build-fmus", "build the driver, DEA and radiator FMUs for the speaker's number of elements",
+         _build_args, lambda res: "\n".join(res["fmus"]))
+def run_build(args, params):
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-m", "conedea.fmu_build", "--elements", str(params.n), "--out", args.out],
+                         capture_output=True, text=True)
+    if run.returncode != 0:
+        raise ConedeaError(f"building the FMUs failed: {run.stderr.strip()[-500:]}")
+    return {"fmus": run.stdout.split(), "elements": params.n}

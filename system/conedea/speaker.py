@@ -48,25 +48,15 @@ class FmuUnavailable(ConedeaError, RuntimeError):
     """The FMUs could not be found or built."""
 
 
-def _repo_root() -> Path | None:
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        if (parent / "build_fmu.py").is_file() and (parent / "fmu_src").is_dir():
-            return parent
-    return None
-
-
 def _core_hash() -> str:
-    import conedea_plant
+    from . import fmu_build
 
-    root = _repo_root()
-    sys.path.insert(0, str(root / "fmu_src")) if root else None
+    sys.path.insert(0, str(fmu_build.FMU_SRC))
     try:
         from conedea_fmu_common import core_hash
     finally:
-        if root:
-            sys.path.remove(str(root / "fmu_src"))
-    return core_hash(Path(conedea_plant.__file__).resolve().parent)
+        sys.path.remove(str(fmu_build.FMU_SRC))
+    return core_hash(fmu_build.CORE_DIR)
 
 
 def _build_config(fmu: Path) -> dict:
@@ -85,15 +75,12 @@ def fmu_directory(elements: int) -> Path:
     wanted = [folder / f"{m}.fmu" for m in (DEA, RADIATOR, *DRIVERS.values())]
     if all(p.is_file() for p in wanted) and _build_config(folder / f"{DEA}.fmu")["elements"] == elements:
         return folder
-    root = _repo_root()
-    if root is None:
-        raise FmuUnavailable(f"no FMUs for n = {elements} in {folder}, and no build_fmu.py to build them "
-                             "(set CONEDEA_FMU_DIR to a folder with n{N}/ builds)")
     folder.mkdir(parents=True, exist_ok=True)
-    run = subprocess.run([sys.executable, str(root / "build_fmu.py"), "--elements", str(elements), "--out", str(folder)],
+    # a separate process: building imports the slave scripts, which must not linger in this one
+    run = subprocess.run([sys.executable, "-m", "conedea.fmu_build", "--elements", str(elements), "--out", str(folder)],
                          capture_output=True, text=True)
     if run.returncode != 0 or not all(p.is_file() for p in wanted):
-        raise FmuUnavailable(f"building the FMUs for n = {elements} failed: {run.stderr.strip()[-500:]}")
+        raise FmuUnavailable(f"building the FMUs for n = {elements} into {folder} failed: {run.stderr.strip()[-500:]}")
     return folder
 
 
