@@ -67,3 +67,21 @@ def test_cosimulation_and_periodic_solver_agree_on_thd(table1, fmu_dir, f, drive
     assert cosim.thd == pytest.approx(periodic.thd, rel=0.01)
     assert cosim.spl_db == pytest.approx(periodic.spl_db, abs=0.1)
     assert cosim.settings["periods"] > 10
+
+
+def test_the_build_packs_a_speaker_ssp_that_the_master_runs(table1, fmu_dir, tmp_path):
+    """The SSP of the build (SSP 1.0, validated by fmpy's schema reader) runs to the same pressure as
+    the system made in Python: the bindings in the SSD carry every parameter."""
+    from conedea.fmu_build import pack_speaker_ssp
+    from conedea.ssp import read_ssp
+
+    archive = pack_speaker_ssp(fmu_dir)
+    system = read_ssp(archive, tmp_path / "ssp")
+    assert [c.name for c in system.components] == ["radiator", "driver", "dea"]
+    assert system.components[2].start_values["rho_e"] == 1230.0
+    h = 1 / 48000
+    a = CoSimulation(system).run(0.005, h, record=[("radiator", "p")])
+    b = CoSimulation(speaker_system(table1, "sine", {"V0": 1500.0, "Va": 600.0, "f": 400.0},
+                                    fmu_dir=fmu_dir)).run(0.005, h, record=[("radiator", "p")])
+    np.testing.assert_array_equal(a["radiator.p"], b["radiator.p"])
+    assert np.max(np.abs(a["radiator.p"])) > 0.01

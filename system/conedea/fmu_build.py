@@ -159,6 +159,21 @@ def _core_version() -> str:
     raise SystemExit("no __version__ in conedea_plant/__init__.py")
 
 
+def pack_speaker_ssp(folder: Path | str) -> Path:
+    """``ConeDEASpeaker.ssp`` in ``folder``: the sine driver, DEA and radiator FMUs of the build,
+    wired and parametrised (Table 1, V0 = 1.5 kV, Va = 600 V, 400 Hz) in an SSP 1.0 archive."""
+    from conedea_plant import default_parameters
+
+    from .speaker import speaker_system
+    from .ssp import pack_ssp
+
+    folder = Path(folder)
+    n = json.loads(zipfile.ZipFile(folder / "ConeDEADynamics.fmu").read("resources/conedea_fmu_build.json"))["elements"]
+    system = speaker_system(default_parameters().replace(n=n), "sine", {"V0": 1500.0, "Va": 600.0, "f": 400.0},
+                            fmu_dir=folder)
+    return pack_ssp(system, folder / "ConeDEASpeaker.ssp", stop_time=0.1)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--elements", type=int, default=5, help="number of membrane elements (default 5)")
@@ -166,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     for path in build(args.elements, args.out):
         print(path)
+    print(pack_speaker_ssp(args.out))
     return 0
 
 

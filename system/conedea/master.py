@@ -183,6 +183,7 @@ class _Component:
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
         self.instantiated = True
         self.initialized = False
+        self.seconds = 0.0  # wall time in this component's set/doStep/get calls
 
     def set_start_values(self) -> None:
         for name, value in self.spec.start_values.items():
@@ -367,8 +368,17 @@ class Session:
                 feeds[conn.target[0]].append((conn.source[0], needed[conn.source[0]].index(conn.source[1])))
             for comp in comps:
                 comp.bind([c.target[1] for c in system.connections if c.target[0] == comp.name], needed[comp.name])
-            self._wiring = [(comp, [by_name[s].outputs for s, _ in feeds[comp.name]], [i for _, i in feeds[comp.name]])
-                            for comp in comps]
+            # per target: one (source outputs, source indices, input indices) group per source, so
+            # that a step copies each group with one NumPy take instead of a loop over the links
+            self._wiring = []
+            for comp in comps:
+                groups = {}
+                for j, (src, i) in enumerate(feeds[comp.name]):
+                    groups.setdefault(src, ([], []))
+                    groups[src][0].append(i)
+                    groups[src][1].append(j)
+                self._wiring.append((comp, [(by_name[src].outputs, np.array(si), np.array(dj))
+                                            for src, (si, dj) in groups.items()]))
             # recorded non-output variables (inputs, parameters) are read through fmpy per row
             self._rec_plan = []
             for comp_name, var in record:
@@ -383,10 +393,10 @@ class Session:
                 comp.fmu.setupExperiment(startTime=self.start_time, stopTime=self.stop_time)
                 comp.set_start_values()
                 comp.fmu.enterInitializationMode()
-            for comp, sources, index in self._wiring:  # one pass of the connections in initialisation
+            for comp, groups in self._wiring:  # one pass of the connections in initialisation
                 self._current = comp.name
-                for j, (src, i) in enumerate(zip(sources, index)):
-                    comp.inputs[j] = src[i]
+                for src, si, dj in groups:
+                    comp.inputs[dj] = src[si]
                 _check(comp, comp.push_inputs(), "fmi2SetReal", t)
                 _check(comp, comp.pull_outputs(), "fmi2GetReal", t)
             for comp in comps:
@@ -417,19 +427,21 @@ class Session:
         filled = 0
         h, t0 = self.step_size, self.start_time
         wiring, gauss_seidel = self._wiring, self.gauss_seidel
+        perf_counter = _time.perf_counter
         last_report = _time.perf_counter()
         try:
             for s in range(steps):
                 t = t0 + self.k * h
                 if not gauss_seidel:
-                    for comp, sources, index in wiring:
-                        for j, (src, i) in enumerate(zip(sources, index)):
-                            comp.inputs[j] = src[i]
-                for comp, sources, index in wiring:
+                    for comp, groups in wiring:
+                        for src, si, dj in groups:
+                            comp.inputs[dj] = src[si]
+                for comp, groups in wiring:
                     self._current = comp.name
                     if gauss_seidel:
-                        for j, (src, i) in enumerate(zip(sources, index)):
-                            comp.inputs[j] = src[i]
+                        for src, si, dj in groups:
+                            comp.inputs[dj] = src[si]
+                    t_in = perf_counter()
                     status = comp.push_inputs()
                     if status > 1:
                         _check(comp, status, "fmi2SetReal", t)
@@ -439,6 +451,7 @@ class Session:
                     status = comp.pull_outputs()
                     if status > 1:
                         _check(comp, status, "fmi2GetReal", t)
+                    comp.seconds += perf_counter() - t_in
                 self.k += 1
                 self._record_row(block[s], t0 + self.k * h)
                 filled = s + 1
@@ -461,6 +474,10 @@ class Session:
         for j, name in enumerate(self.names):
             out[name] = block[:filled, j]
         return out
+
+    def component_seconds(self) -> dict[str, float]:
+        """Wall time spent in each component's FMI calls (inputs, doStep, outputs) so far [s]."""
+        return {c.name: c.seconds for c in self._comps}
 
     def close(self) -> None:
         if self._stream is not None:
