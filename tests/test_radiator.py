@@ -143,3 +143,17 @@ def test_spl_definitions():
     assert spl(np.array([2 * np.sqrt(2)]))[0] == pytest.approx(20 * np.log10(2 / 20e-6))
     t = np.linspace(0, 1, 48000, endpoint=False)
     assert spl_of_signal(np.sqrt(2) * np.sin(2 * np.pi * 100 * t)) == pytest.approx(20 * np.log10(1 / 20e-6), abs=1e-9)
+
+
+def test_far_field_level_is_the_low_frequency_limit_of_the_retarded_kernel(model5):
+    """The common-delay level differs from per-element retarded times by O(k a) in phase and
+    O(zm / h_r) in amplitude: tiny at 100 Hz, larger at 3 kHz (where k r_o ~ 2)."""
+    eq = equilibrium(model5, 1500.0)
+    w = 2 * np.pi * np.array([100.0, 3000.0])
+    dq = np.ones(model5.N)
+    exact = pressure_kernel(model5, eq.q, w) @ dq
+    far = pressure_kernel(model5, eq.q, w, level="far-field") @ dq
+    err = np.abs(far - exact) / np.abs(exact)
+    assert err[0] < 0.02 and err[1] > err[0]
+    with pytest.raises(ValueError, match="unknown radiator level"):
+        pressure_kernel(model5, eq.q, w, level="none")

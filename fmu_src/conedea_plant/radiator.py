@@ -112,22 +112,34 @@ def disc_kernel(omega: np.ndarray, h: float, radius: float, c0: float) -> np.nda
     return out
 
 
-def element_transfer(geo: RadiatorGeometry, omega: np.ndarray, h_r: float, rho0: float, c0: float) -> np.ndarray:
+#: radiator levels, cheapest last: per-element retarded times (Eqs. 11-14), or one common far-field
+#: delay for every source, ``p = rho0 e^{-j w h_r/c0} / (2 pi h_r) sum_k S_k a_k`` (a baffled point
+#: source at the origin: what an engineer uses when the speaker is small against h_r and lambda)
+LEVELS = ("retarded", "far-field")
+
+
+def element_transfer(geo: RadiatorGeometry, omega: np.ndarray, h_r: float, rho0: float, c0: float,
+                     level: str = "retarded") -> np.ndarray:
     """``T`` (len(omega) x n): pressure [Pa] per unit harmonic normal acceleration [m/s^2] of each
     element, ``rho0 S_k G_k(w)`` with the direct and image retarded Green functions (Eqs. 11, 13)."""
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    if level == "far-field":
+        return rho0 * np.outer(np.exp(-1j * omega * h_r / c0) / (2 * np.pi * h_r), geo.area)
+    if level != "retarded":
+        raise ValueError(f"unknown radiator level '{level}' (choose {', '.join(LEVELS)})")
     d, d_img = distances(geo, h_r)
     G = (np.exp(-1j * np.outer(omega, d) / c0) / (4 * np.pi * d)
          + np.exp(-1j * np.outer(omega, d_img) / c0) / (4 * np.pi * d_img))
     return rho0 * G * geo.area
 
 
-def pressure_kernel(model: ConeDEA, q: np.ndarray, omega: np.ndarray, disc: bool = False) -> np.ndarray:
+def pressure_kernel(model: ConeDEA, q: np.ndarray, omega: np.ndarray, disc: bool = False,
+                    level: str = "retarded") -> np.ndarray:
     """``P`` (len(omega) x N) with ``p_hat(w) = P(w) @ dq_hat(w)`` [Pa/m] about the geometry ``q``."""
     p = model.params
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
     geo = radiator_geometry(model, q)
-    P = element_transfer(geo, omega, p.h_r, p.rho0, p.c0) @ normal_projection(model, q)
+    P = element_transfer(geo, omega, p.h_r, p.rho0, p.c0, level) @ normal_projection(model, q)
     if disc:
         Gd = (disc_kernel(omega, p.h_r + geo.z_disc, p.r_i, p.c0)
               + disc_kernel(omega, p.h_r - geo.z_disc, p.r_i, p.c0))

@@ -20,6 +20,11 @@ from typing import Any, Callable
 from conedea_plant import ConedeaError, Parameters, default_parameters, load_parameters
 from conedea_plant.parameters import apply_overrides
 
+#: commands that take --accuracy: the accuracy table's quantity and the result fields that a finer
+#: run is compared with for the error estimate
+ACCURACY = {"static": ("z_disc", "z_disc_m"), "modes": ("eigenfrequencies", "frequencies_hz"),
+            "spl": ("spl", "spl_db"), "thd": ("thd", "thd")}
+
 #: modules whose import registers commands (one per domain of results)
 COMMAND_MODULES = ["conedea.commands_plant", "conedea.commands_linear", "conedea.commands_thd", "conedea.commands_system", "conedea.commands_paper"]
 
@@ -85,6 +90,9 @@ def _speaker_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--set", metavar="NAME=VALUE", action="append", default=[], dest="overrides",
                        help="override one parameter, SI units (repeatable)")
     group.add_argument("--elements", metavar="N", type=positive_int, help="number of membrane elements n")
+    group.add_argument("--accuracy", metavar="REL", type=finite_float, default=None,
+                       help="relative accuracy wanted (e.g. 1e-2): picks the cheapest measured settings and "
+                            "adds an error estimate (static, modes, spl, thd)")
     out = parser.add_argument_group("output")
     out.add_argument("--json", action="store_true", help="print the result as JSON on stdout (nothing else)")
     out.add_argument("--plot", metavar="FILE.png", help="draw the result into a PNG file")
@@ -110,6 +118,42 @@ def speaker_parameters(args: argparse.Namespace) -> Parameters:
     return apply_overrides(params, overrides) if overrides else params
 
 
+def _run_to_accuracy(cmd: Command, args: argparse.Namespace, params: Parameters) -> dict[str, Any]:
+    """Run ``cmd`` with the cheapest settings the accuracy table says meet ``--accuracy``, then once
+    more with twice the elements; their difference is the error estimate reported."""
+    import copy
+
+    import numpy as np
+
+    from .accuracy import choose, threshold
+
+    if cmd.name not in ACCURACY:
+        raise UsageError(f"--accuracy is not available for '{cmd.name}' (only {', '.join(ACCURACY)})")
+    if args.elements is not None:
+        raise UsageError("--accuracy chooses the number of elements: give --accuracy or --elements, not both")
+    quantity, field = ACCURACY[cmd.name]
+    row = choose(quantity, args.accuracy)
+    n = int(row["elements"])
+    if "harmonics" in row and hasattr(args, "harmonics"):
+        args.harmonics = int(row["harmonics"])
+    result = cmd.run(args, params.replace(n=n))
+    finer_args = copy.copy(args)
+    finer_args.plot = None
+    finer = cmd.run(finer_args, params.replace(n=2 * n))
+    a, b = np.atleast_1d(np.asarray(result[field], dtype=float)), np.atleast_1d(np.asarray(finer[field], dtype=float))
+    m = min(a.size, b.size, 8 if quantity == "eigenfrequencies" else a.size)
+    if quantity == "spl":
+        estimate = float(np.max(np.abs(a[:m] - b[:m])))  # dB
+    else:
+        estimate = float(np.max(np.abs(a[:m] / b[:m] - 1.0)))
+    key = "error_db" if quantity == "spl" else "error"
+    result["accuracy"] = {"target": args.accuracy, "target_in_table_units": threshold(quantity, args.accuracy),
+                          "elements": n, "settings": row, "measured_error": row[key],
+                          "estimate": estimate, "estimate_from": f"n = {n} against n = {2 * n}",
+                          "units": "dB" if quantity == "spl" else "relative"}
+    return result
+
+
 def _jsonable(value: Any) -> Any:
     if hasattr(value, "tolist"):
         return value.tolist()
@@ -129,7 +173,10 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         cmd = _COMMANDS[args.command]
         params = speaker_parameters(args)
-        result = cmd.run(args, params)
+        if args.accuracy is not None:
+            result = _run_to_accuracy(cmd, args, params)
+        else:
+            result = cmd.run(args, params)
     except ConedeaError as exc:
         print(f"conedea: error: {exc}", file=sys.stderr)
         return 2
@@ -142,6 +189,11 @@ def main(argv: list[str] | None = None) -> int:
             sys.stdout.write("\n")
         else:
             print(cmd.text(result))
+            if "accuracy" in result:
+                acc = result["accuracy"]
+                print(f"accuracy: target {acc['target']:g} -> n = {acc['elements']} (measured error "
+                      f"{acc['measured_error']:.3g}, estimate {acc['estimate']:.3g} {acc['units']} from "
+                      f"{acc['estimate_from']})")
             if args.plot:
                 print(f"figure written to {args.plot}")
         sys.stdout.flush()

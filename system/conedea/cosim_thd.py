@@ -31,14 +31,18 @@ class SteadyStateNotReached(ConedeaError, RuntimeError):
 
 def thd_cosim(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
               disc: bool = False, tol: float = 1e-4, max_periods: int = 2000, rtol: float = 1e-7,
-              sample_rate: float = 48000.0, waveform: bool = False, fmu_dir=None) -> ThdPoint:
+              sample_rate: float = 48000.0, waveform: bool = False, fmu_dir=None,
+              method: str = "esdirk3") -> ThdPoint:
     check_drive_settings(bias, amplitude, frequency, drive)
     if drive not in COSIM_DRIVERS:
         raise ConedeaError(f"the co-simulation has driver FMUs for {', '.join(COSIM_DRIVERS)}, not '{drive}'")
-    m = max(16, int(round(sample_rate / frequency)))
+    m = int(round(sample_rate / frequency))
+    if m < 2 * HARMONICS + 1:
+        raise ConedeaError(f"a sample rate of {sample_rate:g} Hz gives {m} samples per period of {frequency:g} Hz; "
+                           f"{HARMONICS} harmonics need at least {2 * HARMONICS + 1} (>= {(2 * HARMONICS + 1) * frequency:g} Hz)")
     h = 1.0 / (frequency * m)
     system = speaker_system(params, COSIM_DRIVERS[drive], {"V0": bias, "Va": amplitude, "f": frequency},
-                            disc_radiation=disc, rtol=rtol, fmu_dir=fmu_dir)
+                            disc_radiation=disc, rtol=rtol, fmu_dir=fmu_dir, method=method)
     delay = math.hypot(params.r_o, params.h_r + abs(params.l_e)) / params.c0 + 2 * h
     previous = None
     calm = 0
@@ -64,6 +68,7 @@ def thd_cosim(params: Parameters, bias: float, amplitude: float, frequency: floa
     return ThdPoint(drive, bias, amplitude, frequency, hm.thd, hm.amplitudes.tolist(),
                     float(20 * np.log10(hm.amplitudes[0] / math.sqrt(2) / P_REF)), "cosim",
                     {"elements": params.n, "communication_step_s": h, "periods": periods, "rtol": rtol,
+                     "integrator": method,
                      "steady_state_tol": tol, "disc_radiation": disc},
                     {"time_s": (rows["time"] - rows["time"][0]).tolist(), "pressure_pa": rows["radiator.p"].tolist()}
                     if waveform else None)

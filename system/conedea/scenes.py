@@ -31,6 +31,9 @@ A scene is a TOML file::
     [thd]
     method = "periodic"        # or "cosim"
 
+    [accuracy]                 # optional: a relative error; picks the cheapest measured settings
+    target = 1e-2              # (elements; for the co-simulation also the rate and the tolerance)
+
 Paths (:data:`RESULT_PATHS`): ``static`` and ``modes`` need the static and linear analysis only;
 ``spl`` the linear state-space path (no time simulation); ``thd`` the periodic steady-state solver
 (or the co-simulation when asked); ``disc_motion``, ``node_motion`` and ``current`` the co-simulation
@@ -72,7 +75,9 @@ DRIVER_KEYS = {
 }
 SECTIONS = {"speaker": {"params", "elements", "set"}, "driver": None, "results": {"want"},
             "simulation": {"duration", "sample_rate", "scheme", "rtol", "disc_radiation"},
-            "spl": {"fmin", "fmax", "points"}, "thd": {"method"}}
+            "spl": {"fmin", "fmax", "points"}, "thd": {"method"}, "accuracy": {"target"}}
+#: results -> their quantity in the accuracy table (docs/accuracy.md)
+ACCURACY_QUANTITY = {"static": "z_disc", "modes": "eigenfrequencies", "spl": "spl", "thd": "thd"}
 
 
 class SceneError(ConedeaError, ValueError):
@@ -97,6 +102,7 @@ class Scene:
     spl: dict[str, Any] = field(default_factory=dict)
     thd: dict[str, Any] = field(default_factory=dict)
     source: str = "the scene"
+    accuracy: dict[str, Any] | None = None  # the target and the settings it chose
 
     def plan(self) -> dict[str, list[str]]:
         """Which path computes which result (only the paths needed)."""
@@ -191,9 +197,29 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
         problems.append(f"[thd] method = {thd['method']!r} must be 'periodic' or 'cosim'")
     if "thd" in want and kind not in ("sine", "sqrt"):
         problems.append(f"result 'thd' needs a sine or sqrt driver (the scene has '{kind}')")
+    chosen: dict[str, Any] = {}
+    target = data.get("accuracy", {}).get("target")
+    if target is not None and not problems:
+        from .accuracy import choose
+
+        try:
+            rows = [choose(ACCURACY_QUANTITY[w], float(target)) for w in want if w in ACCURACY_QUANTITY]
+            if rows and "elements" not in speaker:
+                n = max(int(r["elements"]) for r in rows)
+                params = params.replace(n=n)
+                chosen["elements"] = n
+            if any(RESULT_PATHS[w][0] == COSIM for w in want) or thd["method"] == "cosim":
+                row = choose("thd_cosim", float(target))
+                for key in ("sample_rate", "rtol"):
+                    if key not in data.get("simulation", {}):
+                        sim[key] = row[key]
+                        chosen[key] = row[key]
+        except ConedeaError as exc:
+            problems.append(f"[accuracy] {exc}")
     if problems:
         raise SceneError(problems)
-    return Scene(params, driver, tuple(want), sim, spl, thd, source)
+    return Scene(params, driver, tuple(want), sim, spl, thd, source,
+                 {"target": target, "chosen": chosen} if target is not None else None)
 
 
 def driver_start_values(driver: dict[str, Any]) -> tuple[str, dict[str, Any]]:
@@ -222,7 +248,8 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
     out.mkdir(parents=True, exist_ok=True)
     p = scene.params
     plan = scene.plan()
-    summary: dict[str, Any] = {"scene": scene.source, "elements": p.n, "plan": plan, "results": {}, "files": []}
+    summary: dict[str, Any] = {"scene": scene.source, "elements": p.n, "plan": plan, "results": {}, "files": [],
+                               "accuracy": scene.accuracy}
     model = ConeDEA(p)
     bias = float(scene.driver["bias"])
     results = summary["results"]
