@@ -85,3 +85,13 @@ def test_the_build_packs_a_speaker_ssp_that_the_master_runs(table1, fmu_dir, tmp
                                     fmu_dir=fmu_dir)).run(0.005, h, record=[("radiator", "p")])
     np.testing.assert_array_equal(a["radiator.p"], b["radiator.p"])
     assert np.max(np.abs(a["radiator.p"])) > 0.01
+
+
+def test_cosimulated_thd_does_not_move_when_its_tolerances_are_halved(table1, fmu_dir):
+    """Issue 6: halving the integrator's rtol and the steady-state tolerance changes the THD by less
+    than the tolerance budget (1e-3 relative: the co-simulation's own accuracy floor at 48 kHz, see
+    docs/accuracy.md)."""
+    a = thd_cosim(table1, 1500.0, 600.0, 400.0, "sine", rtol=2e-6, tol=2e-5, fmu_dir=fmu_dir)
+    b = thd_cosim(table1, 1500.0, 600.0, 400.0, "sine", rtol=1e-6, tol=1e-5, fmu_dir=fmu_dir)
+    assert b.thd == pytest.approx(a.thd, rel=1e-3)
+    assert b.spl_db == pytest.approx(a.spl_db, abs=0.01)

@@ -108,3 +108,10 @@ def test_bad_drive_is_refused(model5):
         periodic_steady_state(model5, sine(10.0, 400.0), -1.0)
     with pytest.raises(PeriodicError, match="finite"):
         periodic_steady_state(model5, lambda t: np.full_like(t, np.nan), 400.0)
+
+
+def test_thd_does_not_move_when_the_newton_tolerance_is_halved(model5):
+    f = 2000.0
+    a = periodic_steady_state(model5, sine(600.0, f), f, 12, tol=2e-9).pressure_harmonics().thd
+    b = periodic_steady_state(model5, sine(600.0, f), f, 12, tol=1e-9).pressure_harmonics().thd
+    assert b == pytest.approx(a, rel=1e-6)

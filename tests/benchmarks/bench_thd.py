@@ -1,0 +1,55 @@
+"""Benchmark of distortion: one THD point (n = 5) by the periodic solver against the co-simulation
+run to a detected steady state (same point, side by side), and the Fig. 7 sweep (60 frequencies,
+both drives) on every core.
+
+Run:  python tests/benchmarks/bench_thd.py [--repeats 5]
+Targets (issue 6): a point within 0.2 s by the periodic solver; the sweep within 30 s on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import statistics
+import tempfile
+import time
+
+import numpy as np
+
+from conedea.cosim_thd import thd_cosim
+from conedea.speaker import fmu_directory
+from conedea.thd import run_sweep, thd_periodic
+from conedea_plant import default_parameters
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+    p = default_parameters()
+    folder = fmu_directory(p.n)
+    thd_periodic(p, 1500, 600, 400, "sine")  # warm-up: numba caches
+    for f, drive in ((400.0, "sine"), (2000.0, "sqrt")):
+        per, co = [], []
+        for _ in range(args.repeats):
+            t = time.perf_counter()
+            a = thd_periodic(p, 1500, 600, f, drive)
+            per.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            b = thd_cosim(p, 1500, 600, f, drive, fmu_dir=folder)
+            co.append(time.perf_counter() - t)
+        mp, mc = statistics.median(per), statistics.median(co)
+        print(f"{drive:4s} {f:6.0f} Hz: periodic {mp * 1e3:7.1f} ms (THD {a.thd:.5f}), co-simulation {mc:6.2f} s "
+              f"({b.settings['periods']} periods, THD {b.thd:.5f}); speed-up {mc / mp:5.0f}x")
+    sweeps = []
+    for _ in range(max(1, args.repeats // 2)):
+        out = tempfile.mkdtemp(prefix="conedea-bench-sweep-")
+        t = time.perf_counter()
+        run_sweep(p, 1500, 600, np.geomspace(100, 3000, 60), ["sine", "sqrt"], out)
+        sweeps.append(time.perf_counter() - t)
+        shutil.rmtree(out)
+    print(f"Fig. 7 sweep, 60 frequencies x 2 drives: {statistics.median(sweeps):.1f} s (median of {len(sweeps)})")
+
+
+if __name__ == "__main__":
+    main()
