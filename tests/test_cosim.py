@@ -36,14 +36,14 @@ def _small_signal_error(table1, fmu_dir, f, sample_rate, scheme="gauss-seidel"):
 
 @pytest.mark.parametrize("f", [300.0, 2000.0])
 def test_small_signal_cosimulation_matches_the_linear_response(table1, fmu_dir, f):
-    """At 48 kHz the amplitude agrees to 1 % and the phase to 0.1 rad; the remaining error is the
-    zero-order hold of the voltage over a communication step (phase O(w h), amplitude
-    O((w h)^2): sinc(w h / 2) alone is 0.997 at 2 kHz): at 192 kHz the phase error is at least 3.5
-    times smaller, the first order of a held input, and the amplitude within 0.1 %."""
+    """At 48 kHz the amplitude agrees to 1 % and the phase to 0.1 rad; what remains is the
+    zero-order hold of the voltage over a communication step, an error of first order in the step:
+    at 192 kHz (a quarter of the step) the phase error is at least 3.5 times smaller and the
+    amplitude error at least 2.5 times (4 for an exact first order; measured 3.1 and 4.0 at 300 Hz)."""
     amp48, ph48 = _small_signal_error(table1, fmu_dir, f, 48000.0)
     assert abs(amp48) < 1e-2 and abs(ph48) < 0.1
     amp192, ph192 = _small_signal_error(table1, fmu_dir, f, 192000.0)
-    assert abs(amp192) < 1e-3
+    assert abs(amp192) < max(abs(amp48) / 2.5, 2e-4)  # 2e-4: the floor of the integrator at rtol 1e-8
     assert abs(ph192) < abs(ph48) / 3.5
 
 

@@ -189,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
             sys.stdout.write("\n")
         else:
             print(cmd.text(result))
-            if "accuracy" in result:
+            if args.accuracy is not None:
                 acc = result["accuracy"]
                 print(f"accuracy: target {acc['target']:g} -> n = {acc['elements']} (measured error "
                       f"{acc['measured_error']:.3g}, estimate {acc['estimate']:.3g} {acc['units']} from "

@@ -11,8 +11,8 @@ Stepping (:meth:`CoSimulation.run`):
   outputs already updated in this step (so a driver's ``V(t_{k+1})`` drives the plant over
   ``[t_k, t_{k+1}]`` when the driver comes first); Jacobi: every input is read from the outputs at
   ``t_k`` before any component steps;
-- the FMI life cycle (instantiate, setup, initialisation with one pass of the connections, steps,
-  terminate, free) runs inside ``try/finally``;
+- the FMI life cycle (instantiate, setup, initialisation in the stepping order with the inputs
+  from the components already initialised, steps, terminate, free) runs inside ``try/finally``;
 - recorded variables go into a NumPy structured array with ``time`` first (the layout of fmpy's own
   results, readable by ``fmpy.util.write_csv`` and ``plot_result``) and are streamed to a CSV file
   while the run goes on, so that a failure half-way keeps every row computed until then;
@@ -393,14 +393,14 @@ class Session:
                 comp.fmu.setupExperiment(startTime=self.start_time, stopTime=self.stop_time)
                 comp.set_start_values()
                 comp.fmu.enterInitializationMode()
-            for comp, groups in self._wiring:  # one pass of the connections in initialisation
+            # Initialisation in the stepping order: each component gets its inputs from the
+            # components before it, which have already left initialisation and so computed their
+            # outputs at t0 (a driver's V(t0) reaches the DEA before it solves its equilibrium).
+            for comp, groups in self._wiring:
                 self._current = comp.name
                 for src, si, dj in groups:
                     comp.inputs[dj] = src[si]
                 _check(comp, comp.push_inputs(), "fmi2SetReal", t)
-                _check(comp, comp.pull_outputs(), "fmi2GetReal", t)
-            for comp in comps:
-                self._current = comp.name
                 comp.fmu.exitInitializationMode()
                 comp.initialized = True
                 _check(comp, comp.pull_outputs(), "fmi2GetReal", t)
