@@ -27,6 +27,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 from pythonfmu import Fmi2Slave
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
@@ -205,9 +206,157 @@ class ConedeaSlave(Fmi2Slave):
         return ", ".join(bad) if bad else None
 
 
+# ---------------------------------------------------------------------------- shared declarations
+# The DEA dynamics, the radiator and the fused speaker declare the same variables: each declaration
+# exists once, here.
+
+def core_dir(core) -> Path:
+    """The folder of the core in use (importlib.resources would name the package, which may be
+    another copy when the bundled one runs under an alias)."""
+    return Path(core.__file__).resolve().parent
+
+
+def table1(core) -> dict:
+    """Table 1 (the default parameter set) as read by the core in use."""
+    import tomllib
+
+    parameters = submodule(core, "parameters")
+    data = tomllib.loads((core_dir(core) / "data" / "table1.toml").read_text(encoding="utf-8"))
+    return parameters.parameters_from_mapping(data, source="Table 1").as_dict()
+
+
+def declare_plant_parameters(slave: ConedeaSlave, names=None) -> list:
+    """The parameters of the parameter set (every entry but ``n``, fixed at build time, or those in
+    ``names``) with the spec's unit, description and bound and the Table 1 start; returns the specs."""
+    parameters = submodule(slave.core, "parameters")
+    start = table1(slave.core)
+    specs = [s for s in parameters.SPECS if s.name != "n" and (names is None or s.name in names)]
+    for spec in specs:
+        slave.parameter(spec.name, float(start[spec.name]), f"{spec.description} ({spec.bound})", spec.unit)
+    return specs
+
+
+def declare_integrator_parameters(slave: ConedeaSlave) -> None:
+    """``method`` (1-based index into the core's integrator methods), ``rtol``, ``h_max``."""
+    names = submodule(slave.core, "integrator").METHOD_NAMES
+    slave.method = 2
+    slave.register_variable(Integer(
+        "method", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+        description="integrator: " + ", ".join(f"{i + 1} = {m}" for i, m in enumerate(names)),
+        getter=lambda: slave.method, setter=lambda v: setattr(slave, "method", v)))
+    slave.parameter("rtol", 1e-4, "relative tolerance of the integrator (1e-14 .. 0.1)", "1")
+    slave.parameter("h_max", 1e-3, "largest internal step of the integrator", "s")
+
+
+def declare_disc_radiation(slave: ConedeaSlave) -> None:
+    """The Boolean parameter ``disc_radiation`` of the radiator (off by default)."""
+    slave.disc_radiation = False
+    slave.register_variable(Boolean(
+        "disc_radiation", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+        description="add the rigid disc's own radiation (off by default: Eq. 11 sums the membrane only)",
+        getter=lambda: slave.disc_radiation, setter=lambda v: setattr(slave, "disc_radiation", bool(v))))
+
+
+def declare_plant_inputs(slave: ConedeaSlave) -> None:
+    """The inputs ``V`` [V] and ``F_ext`` [N] (attributes of the same names)."""
+    slave.V = 0.0
+    slave.F_ext = 0.0
+    slave.real_input("V", lambda: slave.V, lambda v: setattr(slave, "V", v), "voltage across the DEA [V]")
+    slave.real_input("F_ext", lambda: slave.F_ext, lambda v: setattr(slave, "F_ext", v),
+                     "external axial force on the disc, > 0 away from the listener [N]")
+
+
+def declare_plant_outputs(slave: ConedeaSlave, n: int) -> int:
+    """The outputs of the DEA: every one reads ``slave._y`` (the layout of the core's
+    ``integrator.plant_outputs`` followed by ``Q`` and ``i``), a zero array until initialisation.
+    Returns the index of ``C`` in it."""
+    integrator = submodule(slave.core, "integrator")
+    slave._y = np.zeros(integrator.output_size(n) + 2)
+    e0, m = 4 * n, n + 1
+    iC = e0 + 4 * m
+    y = lambda i: (lambda: slave._y[i])  # noqa: E731  (the getter reads the current array)
+    out = slave.real_output
+    out("z_disc", y(e0 + m + n), "disc position z_n, > 0 away from the listener [m]")
+    out("v_disc", y(e0 + 3 * m + n), "disc velocity dz_n/dt [m/s]")
+    for j in range(m):
+        out(f"r[{j}]", y(e0 + j), f"radius of edge {j} [m]")
+        out(f"z[{j}]", y(e0 + m + j), f"axial position of edge {j} [m]")
+        out(f"vr[{j}]", y(e0 + 2 * m + j), f"radial velocity of edge {j} [m/s]")
+        out(f"vz[{j}]", y(e0 + 3 * m + j), f"axial velocity of edge {j} [m/s]")
+    for k in range(n):
+        out(f"a_n[{k + 1}]", y(k), f"normal acceleration of element {k + 1}, towards the listener [m/s2]")
+        out(f"S[{k + 1}]", y(n + k), f"lateral area of element {k + 1} [m2]")
+        out(f"r_mid[{k + 1}]", y(2 * n + k), f"mid-point radius of element {k + 1} [m]")
+        out(f"z_mid[{k + 1}]", y(3 * n + k), f"mid-point axial position of element {k + 1} [m]")
+    out("C", y(iC), "capacitance [F]")
+    out("Q", y(iC + 1), "charge C V [C]")
+    out("i", y(iC + 2), "current d(CV)/dt drawn from the driver, mean over the last communication step [A]")
+    return iC
+
+
+def declare_pressure_output(slave: ConedeaSlave) -> None:
+    slave.p = 0.0
+    slave.real_output("p", lambda: slave.p, "on-axis sound pressure at h_r [Pa]", initial=Fmi2Initial.exact)
+
+
+def plant_setup(slave: ConedeaSlave, specs, n: int):
+    """The parameter set, the integrator method's name and the initial static equilibrium from the
+    slave's parameters and inputs; raises the core's ParameterError (or another ConedeaError)."""
+    core = slave.core
+    parameters = submodule(core, "parameters")
+    integrator = submodule(core, "integrator")
+    statics = submodule(core, "statics")
+    values = {s.name: float(getattr(slave, s.name)) for s in specs}
+    values["n"] = n
+    params = parameters.parameters_from_mapping(values, source=f"the parameters of {slave.instance_name}")
+    methods = integrator.METHOD_NAMES
+    if not 1 <= int(slave.method) <= len(methods):
+        raise parameters.ParameterError(
+            f"method = {slave.method} is not one of " + ", ".join(f"{i + 1} ({m})" for i, m in enumerate(methods)))
+    bad = slave.non_finite_inputs((("V", slave.V), ("F_ext", slave.F_ext)))
+    if bad:
+        raise parameters.ParameterError(f"input {bad} at initialisation is not finite")
+    model = core.ConeDEA(params)
+    eq = statics.equilibrium(model, float(slave.V), float(slave.F_ext))
+    integ = integrator.DeaIntegrator(model, eq.q, rtol=float(slave.rtol), h_max=float(slave.h_max),
+                                     method=methods[int(slave.method) - 1], t0=slave._t)
+    integ.state.a[:] = integ.acceleration(eq.q, np.zeros(model.N), slave.V, slave.F_ext)
+    return model, integ
+
+
+def radiator_problems(slave: ConedeaSlave, specs) -> list[str]:
+    """Bounds of the radiator's parameters (``h_r``, ``rho0``, ``c0``, ``r_i``)."""
+    problems = []
+    for spec in specs:
+        x = float(getattr(slave, spec.name))
+        if not (math.isfinite(x) and spec.check(x)):
+            problems.append(f"{spec.name} = {x:g} {spec.unit} violates {spec.bound}")
+    return problems
+
+
+def radiator_failure(slave: ConedeaSlave, code: int, current_time: float, step_size: float,
+                     last_time: float) -> bool:
+    """Log the radiator's failure ``code`` (``conedea_plant.streaming``) and discard the step."""
+    streaming = submodule(slave.core, "streaming")
+    if code == streaming.BEYOND_HISTORY:
+        return slave.error(f"{slave.instance_name}: the communication step {step_size:.6g} s is longer "
+                           f"than the shortest sound delay (about h_r/c0 = {slave.h_r / slave.c0:.6g} s); "
+                           "the pressure at its end is not known yet; step discarded")
+    if code == streaming.NOT_AFTER_LAST:
+        return slave.error(f"{slave.instance_name}: communication point t = {current_time:.9g} s is not "
+                           f"after the last sample (t = {last_time:.9g} s); to go back, "
+                           "restore a saved FMU state; step discarded")
+    return slave.error(f"{slave.instance_name}: non-finite distance or contribution at t = {current_time:.9g} s")
+
+
+RADIATOR_PARAMETERS = ("h_r", "rho0", "c0", "r_i")
+
 __all__ = ["Boolean", "ConedeaSlave", "Fmi2Causality", "Fmi2Initial", "Fmi2Status",
-           "Fmi2Variability", "Integer", "Real", "String", "core_hash", "load_core", "read_config",
-           "submodule"]
+           "Fmi2Variability", "Integer", "RADIATOR_PARAMETERS", "Real", "String", "core_hash",
+           "declare_disc_radiation", "declare_integrator_parameters", "declare_plant_inputs",
+           "declare_plant_outputs", "declare_plant_parameters", "declare_pressure_output",
+           "load_core", "plant_setup", "radiator_failure", "radiator_problems", "read_config",
+           "submodule", "table1"]
 
 
 class DriverSlave(ConedeaSlave):

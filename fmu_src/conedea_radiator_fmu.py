@@ -13,7 +13,9 @@ import math
 
 import numpy as np
 
-from conedea_fmu_common import Boolean, ConedeaSlave, Fmi2Causality, Fmi2Initial, Fmi2Variability, submodule
+from conedea_fmu_common import (RADIATOR_PARAMETERS, ConedeaSlave, declare_disc_radiation,
+                                declare_plant_parameters, declare_pressure_output, radiator_failure,
+                                radiator_problems, submodule)
 
 
 class ConeDEARadiator(ConedeaSlave):
@@ -24,18 +26,9 @@ class ConeDEARadiator(ConedeaSlave):
         n = self.n_elements = int(self.config["elements"])
         self.description = (f"Cone DEA loudspeaker, on-axis radiated pressure of {n} membrane elements "
                             f"(n = {n}; pair with the DEA dynamics FMU of the same build)")
-        specs = submodule(self.core, "parameters").SPEC_BY_NAME
-        self._specs = [specs[name] for name in ("h_r", "rho0", "c0", "r_i")]
         self.constant_elements(n)
-        starts = {"h_r": 1.0, "rho0": 1.2, "c0": 343.0, "r_i": 16.5e-3}  # MODEL_NOTES, Table 1
-        for spec in self._specs:
-            what = "radius of the disc (for its radiation)" if spec.name == "r_i" else spec.description
-            self.parameter(spec.name, starts[spec.name], f"{what} ({spec.bound})", spec.unit)
-        self.disc_radiation = False
-        self.register_variable(Boolean(
-            "disc_radiation", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-            description="add the rigid disc's own radiation (off by default: Eq. 11 sums the membrane only)",
-            getter=lambda: self.disc_radiation, setter=lambda v: setattr(self, "disc_radiation", bool(v))))
+        self._specs = declare_plant_parameters(self, RADIATOR_PARAMETERS)
+        declare_disc_radiation(self)
         # the inputs in one plain list (cheap to set one by one): a_n, S, r_mid, z_mid (n each),
         # then z_disc, v_disc
         self._u = [0.0] * (4 * n + 2)
@@ -51,16 +44,11 @@ class ConeDEARadiator(ConedeaSlave):
                         "disc position z_n [m]")
         self.real_input("v_disc", lambda: self._u[4 * n + 1],
                         lambda v: self._u.__setitem__(4 * n + 1, v), "disc velocity dz_n/dt [m/s]")
-        self.p = 0.0
-        self.real_output("p", lambda: self.p, "on-axis sound pressure at h_r [Pa]", initial=Fmi2Initial.exact)
+        declare_pressure_output(self)
         self._rad = None
 
     def exit_initialization_mode(self):
-        problems = []
-        for spec in self._specs:
-            x = float(getattr(self, spec.name))
-            if not (math.isfinite(x) and spec.check(x)):
-                problems.append(f"{spec.name} = {x:g} {spec.unit} violates {spec.bound}")
+        problems = radiator_problems(self, self._specs)
         if problems:
             self.fail(f"{self.instance_name}: initialisation failed: " + "; ".join(problems))
             return
@@ -80,19 +68,10 @@ class ConeDEARadiator(ConedeaSlave):
             return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
                               f"{', '.join(bad)} is not finite; step discarded")
         u = np.array(self._u)
-        streaming = self._streaming
         status, p = self._rad.push(current_time, current_time + step_size, u[0:n], u[n:2 * n],
                                    u[2 * n:3 * n], u[3 * n:4 * n], u[4 * n], u[4 * n + 1])
-        if status == streaming.BEYOND_HISTORY:
-            return self.error(f"{self.instance_name}: the communication step {step_size:.6g} s is longer "
-                              f"than the shortest sound delay (about h_r/c0 = {self.h_r / self.c0:.6g} s); "
-                              "the pressure at its end is not known yet; step discarded")
-        if status == streaming.NOT_AFTER_LAST:
-            return self.error(f"{self.instance_name}: communication point t = {current_time:.9g} s is not "
-                              f"after the last sample (t = {self._rad.last_time:.9g} s); to go back, "
-                              "restore a saved FMU state; step discarded")
-        if status != streaming.OK:
-            return self.error(f"{self.instance_name}: non-finite distance or contribution at t = {current_time:.9g} s")
+        if status != self._streaming.OK:
+            return radiator_failure(self, status, current_time, step_size, self._rad.last_time)
         self.p = p
         return True
 

@@ -17,7 +17,7 @@ DISCARD = 2
 
 
 def test_every_fmu_validates_clean(fmus):
-    assert set(fmus) == {"ConeDEADynamics", "ConeDEARadiator", "ConeDEADriverSine",
+    assert set(fmus) == {"ConeDEADynamics", "ConeDEARadiator", "ConeDEASpeaker", "ConeDEADriverSine",
                          "ConeDEADriverSqrtSine", "ConeDEADriverSweep", "ConeDEADriverWav"}
     for name, path in fmus.items():
         assert validate_fmu(str(path)) == [], name
@@ -36,7 +36,7 @@ def test_elements_fixed_at_build_time(tmp_path):
     from fmpy import read_model_description
 
     paths = {p.stem: p for p in build_fmu.build(elements=3, out=tmp_path)}
-    for name in ("ConeDEADynamics", "ConeDEARadiator"):
+    for name in ("ConeDEADynamics", "ConeDEARadiator", "ConeDEASpeaker"):
         md = read_model_description(str(paths[name]))
         names = {v.name for v in md.modelVariables}
         assert "a_n[3]" in names and "a_n[4]" not in names

@@ -102,6 +102,23 @@ def push_and_evaluate(arrival, value, count, cursor, t_sample, dist, weight, c0,
     return OK, p
 
 
+def make_room(arrival, value, count, cursor):
+    """Room for one more sample in a full history: drop the samples no longer needed (``cursor`` is
+    shifted in place) or, if that frees too little, double the capacity. Returns
+    ``(arrival, value, count)``."""
+    # keep from one sample before the oldest cursor (the cubic stencil reaches c - 1)
+    drop = int(max(0, cursor.min() - 1))
+    if drop > arrival.shape[0] // 4:
+        keep = count - drop
+        arrival[:keep] = arrival[drop:count]
+        value[:keep] = value[drop:count]
+        cursor -= drop
+        return arrival, value, keep
+    grow = arrival.shape[0]
+    return (np.concatenate([arrival, np.zeros_like(arrival[:grow])]),
+            np.concatenate([value, np.zeros_like(value[:grow])]), count)
+
+
 class StreamingRadiator:
     """The radiator of ``n`` elements (and optionally the disc), fed one sample per call."""
 
@@ -121,18 +138,7 @@ class StreamingRadiator:
         self._weight = np.empty(self.n_sources)
 
     def _make_room(self) -> None:
-        # keep from one sample before the oldest cursor (the cubic stencil reaches c - 1)
-        drop = int(max(0, self.cursor.min() - 1))
-        if drop > self.arrival.shape[0] // 4:
-            keep = self.count - drop
-            self.arrival[:keep] = self.arrival[drop:self.count]
-            self.value[:keep] = self.value[drop:self.count]
-            self.count = keep
-            self.cursor -= drop
-        else:
-            grow = self.arrival.shape[0]
-            self.arrival = np.concatenate([self.arrival, np.zeros_like(self.arrival[:grow])])
-            self.value = np.concatenate([self.value, np.zeros_like(self.value[:grow])])
+        self.arrival, self.value, self.count = make_room(self.arrival, self.value, self.count, self.cursor)
 
     def push(self, t_sample: float, t_eval: float, a, S, r_mid, z_mid, z_disc: float = 0.0,
              v_disc: float = 0.0) -> tuple[int, float]:

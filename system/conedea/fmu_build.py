@@ -1,7 +1,7 @@
 """Build every conedea FMU into one folder: ``python build_fmu.py [--elements N] [--out DIR]`` in a
 clone, or ``conedea build-fmus`` / ``python -m conedea.fmu_build`` where the package is installed.
 
-The DEA dynamics and radiator FMUs of one build share the number of elements ``N`` (it fixes their
+The DEA dynamics, radiator and fused speaker FMUs of one build share the number of elements ``N`` (it fixes their
 variable lists); the driver FMUs do not depend on it. Each FMU bundles the physics core
 (``fmu_src/conedea_plant``), the shared slave support (``fmu_src/conedea_fmu_common.py``) and a build
 configuration (``conedea_fmu_build.json``: N, the core's version and content hash). The importing
@@ -53,6 +53,7 @@ DEFAULT_OUT = Path("build") / "fmu"
 SLAVES = {
     "conedea_dea_fmu.py": True,
     "conedea_radiator_fmu.py": True,
+    "conedea_speaker_fmu.py": True,
     "conedea_driver_sine_fmu.py": False,
     "conedea_driver_sqrtsine_fmu.py": False,
     "conedea_driver_sweep_fmu.py": False,

@@ -1,5 +1,6 @@
 """The loudspeaker as a system of FMUs: a driver, the DEA dynamics and (if the pressure is wanted)
-the radiator, wired for the generic master; and where the FMUs of a given ``n`` come from.
+the radiator, wired for the generic master, or the driver and the fused speaker FMU (DEA and radiator
+in one block, ``fused=True``); and where the FMUs of a given ``n`` come from.
 
 Wiring (every name is an FMU variable of the build):
 
@@ -38,7 +39,9 @@ DRIVERS = {
     "sweep": "ConeDEADriverSweep",
     "wav": "ConeDEADriverWav",
 }
-DEA, RADIATOR = "ConeDEADynamics", "ConeDEARadiator"
+DEA, RADIATOR, SPEAKER = "ConeDEADynamics", "ConeDEARadiator", "ConeDEASpeaker"
+#: every FMU model a build makes (``fmu_build.SLAVES``), as ``fmu_directory`` expects them
+FMU_MODELS = (DEA, RADIATOR, SPEAKER, *DRIVERS.values())
 ELEMENT_SIGNALS = ("a_n", "S", "r_mid", "z_mid")
 #: integrator name -> the DEA FMU's Integer parameter "method" (1 + its index in the core's list)
 INTEGRATOR_METHODS = {name: i + 1 for i, name in enumerate(METHOD_NAMES)}
@@ -72,7 +75,7 @@ def fmu_directory(elements: int) -> Path:
     else:
         cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "conedea" / "fmu"
         folder = cache / f"n{elements}-{_core_hash()[:12]}"
-    wanted = [folder / f"{m}.fmu" for m in (DEA, RADIATOR, *DRIVERS.values())]
+    wanted = [folder / f"{m}.fmu" for m in FMU_MODELS]
     if all(p.is_file() for p in wanted) and _build_config(folder / f"{DEA}.fmu")["elements"] == elements:
         return folder
     folder.mkdir(parents=True, exist_ok=True)
@@ -86,8 +89,13 @@ def fmu_directory(elements: int) -> Path:
 
 def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, Any], radiator: bool = True,
                    disc_radiation: bool = False, method: str = "esdirk3", rtol: float = 1e-4,
-                   h_max: float = 1e-3, fmu_dir: Path | None = None) -> SystemSpec:
-    """The system driver -> DEA (-> radiator) for the speaker ``params``."""
+                   h_max: float = 1e-3, fmu_dir: Path | None = None, fused: bool = False) -> SystemSpec:
+    """The system driver -> DEA (-> radiator) for the speaker ``params``.
+
+    ``fused``: driver -> speaker instead, the fused FMU (DEA and radiator in one block, component
+    ``"speaker"``; its ``p`` and DEA outputs equal the separate chain's). ``radiator=False`` with
+    ``fused`` is refused (the fused block always computes the pressure; use the DEA alone).
+    """
     if driver not in DRIVERS:
         raise ConedeaError(f"unknown driver '{driver}' (choose {', '.join(DRIVERS)})")
     if method not in INTEGRATOR_METHODS:
@@ -95,6 +103,15 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
     folder = Path(fmu_dir) if fmu_dir is not None else fmu_directory(params.n)
     values = {k: float(v) for k, v in params.as_dict().items() if k != "n"}
     dea_start = {**values, "method": INTEGRATOR_METHODS[method], "rtol": float(rtol), "h_max": float(h_max)}
+    if fused:
+        if not radiator:
+            raise ConedeaError("fused=True always includes the radiator; use fused=False for the DEA alone")
+        # one block: the driver first, so that V(t_{k+1}) drives [t_k, t_{k+1}] as in the separate chain
+        components = (ComponentSpec("driver", folder / f"{DRIVERS[driver]}.fmu", dict(driver_settings)),
+                      ComponentSpec("speaker", folder / f"{SPEAKER}.fmu",
+                                    {**dea_start, "disc_radiation": bool(disc_radiation)}))
+        return SystemSpec(f"cone_dea_speaker_fused_n{params.n}", components,
+                          (Connection(("driver", "V"), ("speaker", "V")),))
     components = [
         ComponentSpec("driver", folder / f"{DRIVERS[driver]}.fmu", dict(driver_settings)),
         ComponentSpec("dea", folder / f"{DEA}.fmu", dea_start),

@@ -1,0 +1,98 @@
+"""FMU slave: the whole cone DEA loudspeaker in one block, the electro-elastic dynamics (Eq. 10) and the
+on-axis pressure with retarded times (Eqs. 11-14), stepped by one compiled call
+(:class:`conedea_plant.fused.FusedSpeaker`).
+
+Inputs ``V`` [V], ``F_ext`` [N]; parameters: those of the DEA dynamics FMU and of the radiator FMU
+(the same declarations); outputs: the DEA's (disc and node motion, per-element radiator quantities,
+``C``, ``Q``, ``i``) and the radiator's ``p``. Per communication step it does what the separate
+chain does with the radiator stepped before the DEA: the pressure at ``t_k + h`` comes from the
+samples of the motion at ``t_k`` and before, then the DEA advances to ``t_k + h``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from conedea_fmu_common import (RADIATOR_PARAMETERS, ConedeaSlave, Fmi2Causality,
+                                declare_disc_radiation, declare_integrator_parameters,
+                                declare_plant_inputs, declare_plant_outputs, declare_plant_parameters,
+                                declare_pressure_output, plant_setup, radiator_failure,
+                                radiator_problems, submodule)
+
+
+class ConeDEASpeaker(ConedeaSlave):
+    """Cone DEA loudspeaker: dynamics and radiated pressure in one block (conedea, Eqs. 10-14)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        n = self.n_elements = int(self.config["elements"])
+        self.description = (f"Cone DEA loudspeaker, nonlinear electro-elastic dynamics with {n} membrane "
+                            f"elements and the on-axis radiated pressure in one block (n = {n})")
+        self.constant_elements(n)
+        self._specs = declare_plant_parameters(self)
+        self._radiator_specs = [s for s in self._specs if s.name in RADIATOR_PARAMETERS]
+        declare_disc_radiation(self)
+        declare_integrator_parameters(self)
+        declare_plant_inputs(self)
+        self._iC = declare_plant_outputs(self, n)
+        declare_pressure_output(self)
+        self._speaker = None
+        self._t = 0.0
+
+    # ------------------------------------------------------------------ life cycle
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._t = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            problems = radiator_problems(self, self._radiator_specs)
+            if problems:
+                raise submodule(self.core, "parameters").ParameterError("; ".join(problems))
+            _, integ = plant_setup(self, self._specs, self.n_elements)
+            fused = submodule(self.core, "fused")
+            self._integrator = submodule(self.core, "integrator")
+            self._speaker = fused.FusedSpeaker(integ, float(self.h_r), float(self.rho0), float(self.c0),
+                                               bool(self.disc_radiation), float(self.r_i), V=float(self.V))
+        except (self.core.ConedeaError, ValueError) as exc:
+            self.fail(f"{self.instance_name}: initialisation failed: {exc}")
+            return
+        self._y = self._speaker.outputs  # a view: the output getters read the block's own array
+        self.p = 0.0
+
+    def do_step(self, current_time, step_size):
+        speaker = self._speaker
+        if speaker is None or self.failed is not None:
+            return self.refuse_step()
+        V, F = self.V, self.F_ext
+        if not (math.isfinite(V) and math.isfinite(F)):
+            return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
+                              f"{self.non_finite_inputs((('V', V), ('F_ext', F)))} is not finite; step discarded")
+        if not step_size > 0.0:
+            return self.error(f"{self.instance_name}: communication step {step_size} s must be > 0")
+        part, code, info = speaker.step(current_time, step_size, V, F)
+        if part is None:
+            self.p = speaker.p
+            self._t = current_time + step_size
+            return True
+        if part == "radiator":
+            return radiator_failure(self, code, current_time, step_size, speaker.last_time)
+        integrator = self._integrator
+        return self.error(f"{self.instance_name}: step of {step_size:.6g} s discarded: at t = "
+                          f"{current_time:.9g} s, V = {V:.6g} V, F_ext = {F:.6g} N: "
+                          + integrator.STATUS_TEXT[code].format(info=info))
+
+    # ------------------------------------------------------------------ FMU state
+    def _get_fmu_state(self):
+        values = {v.name: v.getter() for v in self.vars.values()
+                  if v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)}
+        return {"values": values, "speaker": None if self._speaker is None else self._speaker.snapshot(),
+                "p": self.p, "t": self._t, "failed": self.failed}
+
+    def _set_fmu_state(self, state):
+        by_name = {v.name: v for v in self.vars.values()}
+        for name, value in state["values"].items():
+            if by_name[name].setter is not None:
+                by_name[name].setter(value)
+        if state["speaker"] is not None and self._speaker is not None:
+            self._speaker.restore(state["speaker"])
+        self.p, self._t, self.failed = state["p"], state["t"], state["failed"]
