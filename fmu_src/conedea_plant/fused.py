@@ -46,20 +46,28 @@ def float_sizes(n, s, ns):
             N_SCALARS, N, N, N, 5)
 
 
+#: the integer array's header: n, stages, sources, disc flag, then the offsets of the float segments
+#: (25) and of the integer segments (7)
+_HEADER = 4 + 25 + 7
+
+
 @njit(cache=True)
 def int_sizes(n, ns):
     N = 2 * n - 1
-    return (4, N, N, 4 * n, ns, ns)
+    return (_HEADER, N, N, 4 * n, ns, ns)
+
+
+def _header(n, s, ns, disc):
+    fo = np.concatenate([[0], np.cumsum(float_sizes(n, s, ns))])
+    io = np.concatenate([[0], np.cumsum(int_sizes(n, ns))])
+    return np.concatenate([[n, s, ns, 1 if disc else 0], fo, io]).astype(np.int64)
 
 
 @njit(cache=True)
 def _views(fb, ib):
-    n, s, ns = ib[0], ib[1], ib[2]
+    n, s = ib[0], ib[1]
     N = 2 * n - 1
-    fs = float_sizes(n, s, ns)
-    o = np.zeros(len(fs) + 1, dtype=np.int64)
-    for i in range(len(fs)):
-        o[i + 1] = o[i] + fs[i]
+    o = ib[4:29]  # offsets written once by _header: no allocation per step
     q, v, a, stats = fb[o[0]:o[1]], fb[o[1]:o[2]], fb[o[2]:o[3]], fb[o[3]:o[4]]
     W = fb[o[4]:o[5]].reshape((N, 10))
     dfdq = fb[o[5]:o[6]].reshape((7, N))
@@ -71,10 +79,7 @@ def _views(fb, ib):
     H, Sig, Omega, cap = fb[o[12]:o[13]], fb[o[13]:o[14]], fb[o[14]:o[15]], fb[o[15]:o[16]]
     y, dist, weight, sc = fb[o[16]:o[17]], fb[o[17]:o[18]], fb[o[18]:o[19]], fb[o[19]:o[20]]
     q2, v2, a2, stats2 = fb[o[20]:o[21]], fb[o[21]:o[22]], fb[o[22]:o[23]], fb[o[23]:o[24]]
-    si = int_sizes(n, ns)
-    p = np.zeros(len(si) + 1, dtype=np.int64)
-    for i in range(len(si)):
-        p[i + 1] = p[i] + si[i]
+    p = ib[29:36]
     piv, mass_piv = ib[p[1]:p[2]], ib[p[2]:p[3]]
     dof = ib[p[3]:p[4]].reshape((n, 4))
     cursor, cursor2 = ib[p[4]:p[5]], ib[p[5]:p[6]]
@@ -157,7 +162,7 @@ class FusedSpeaker:
         self.n, self.n_sources = n, ns
         self.fb = np.zeros(sum(float_sizes(n, s, ns)))
         self.ib = np.zeros(sum(int_sizes(n, ns)), dtype=np.int64)
-        self.ib[:4] = (n, s, ns, 1 if disc else 0)
+        self.ib[:_HEADER] = _header(n, s, ns, disc)
         views = _views(self.fb, self.ib)
         (q, v, a, stats, W, dfdq, jac_info, mass_ab, mass_W, A_, b_, bhat_, H, Sig, Omega, cap, y,
          dist, weight, sc, q2, v2, a2, stats2, piv, mass_piv, dof, cursor, cursor2) = views

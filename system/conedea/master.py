@@ -20,12 +20,14 @@ Stepping (:meth:`CoSimulation.run`):
   naming the component, the time, the FMI function and status, and the component's log.
 
 The hot loop calls the FMUs' C functions with preallocated ctypes buffers (one ``fmi2SetReal``, one
-``fmi2DoStep`` and one ``fmi2GetReal`` per component and step).
+``fmi2DoStep`` and one ``fmi2GetReal`` per component and step, each bound once to its arguments) and
+copies the links between those buffers without Python-level allocation.
 """
 
 from __future__ import annotations
 
 import ctypes
+import functools
 import shutil
 import tempfile
 import time as _time
@@ -43,6 +45,8 @@ from fmpy import calloc, free
 from conedea_plant import ConedeaError
 
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+#: links from one source to one target up to this many are copied one by one (see Session._step_plan)
+SCALAR_COPY_LIMIT = 8
 _PY_TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,), "String": (str,)}
 
 
@@ -377,8 +381,9 @@ class Session:
                     groups.setdefault(src, ([], []))
                     groups[src][0].append(i)
                     groups[src][1].append(j)
-                self._wiring.append((comp, [(by_name[src].outputs, np.array(si), np.array(dj))
+                self._wiring.append((comp, [(by_name[src], np.array(si), np.array(dj))
                                             for src, (si, dj) in groups.items()]))
+            self._plan = [self._step_plan(comp, groups) for comp, groups in self._wiring]
             # recorded non-output variables (inputs, parameters) are read through fmpy per row
             self._rec_plan = []
             for comp_name, var in record:
@@ -396,7 +401,7 @@ class Session:
             for comp, groups in self._wiring:  # one pass of the connections in initialisation
                 self._current = comp.name
                 for src, si, dj in groups:
-                    comp.inputs[dj] = src[si]
+                    comp.inputs[dj] = src.outputs[si]
                 _check(comp, comp.push_inputs(), "fmi2SetReal", t)
                 _check(comp, comp.pull_outputs(), "fmi2GetReal", t)
             for comp in comps:
@@ -409,6 +414,28 @@ class Session:
             self._keep(row)
         except Exception as exc:
             raise self._fail(exc) from None
+
+    @staticmethod
+    def _step_plan(comp: _Component, groups) -> tuple:
+        """What the hot loop does for ``comp``, prepared once: the link copies and the bound C calls.
+
+        A group of few links is copied element by element between the ctypes buffers (tens of
+        nanoseconds each; NumPy's fancy indexing costs about a microsecond whatever the size), a
+        larger one with one ``numpy.take`` into the (usually contiguous) slice of the inputs.
+        """
+        scalar, vector = [], []
+        for src, si, dj in groups:
+            if len(si) <= SCALAR_COPY_LIMIT:
+                scalar += [(comp.in_buf, int(j), src.out_buf, int(i)) for i, j in zip(si, dj)]
+            elif np.array_equal(dj, np.arange(dj[0], dj[0] + len(dj))):
+                vector.append((src.outputs, si, comp.inputs[dj[0]:dj[0] + len(dj)], None))
+            else:
+                vector.append((src.outputs, si, comp.inputs, dj))
+        set_real = (functools.partial(comp._set, comp._c, comp.in_vr, len(comp.in_names), comp.in_buf)
+                    if comp.in_names else None)
+        get_real = (functools.partial(comp._get, comp._c, comp.out_vr, len(comp.out_names), comp.out_buf)
+                    if comp.out_names else None)
+        return comp, scalar, vector, set_real, functools.partial(comp._step, comp._c), get_real
 
     def _record_row(self, row: np.ndarray, t: float) -> None:
         row[0] = t
@@ -426,31 +453,44 @@ class Session:
         block = np.empty((steps, len(self.names)))
         filled = 0
         h, t0 = self.step_size, self.start_time
-        wiring, gauss_seidel = self._wiring, self.gauss_seidel
+        gauss_seidel = self.gauss_seidel
         perf_counter = _time.perf_counter
         last_report = _time.perf_counter()
+        plan = self._plan
         try:
             for s in range(steps):
                 t = t0 + self.k * h
                 if not gauss_seidel:
-                    for comp, groups in wiring:
-                        for src, si, dj in groups:
-                            comp.inputs[dj] = src[si]
-                for comp, groups in wiring:
+                    for _, scalar, vector, _, _, _ in plan:
+                        for dst, j, src, i in scalar:
+                            dst[j] = src[i]
+                        for src, si, dst, dj in vector:
+                            if dj is None:
+                                np.take(src, si, out=dst)
+                            else:
+                                dst[dj] = src[si]
+                for comp, scalar, vector, set_real, do_step, get_real in plan:
                     self._current = comp.name
                     if gauss_seidel:
-                        for src, si, dj in groups:
-                            comp.inputs[dj] = src[si]
+                        for dst, j, src, i in scalar:
+                            dst[j] = src[i]
+                        for src, si, dst, dj in vector:
+                            if dj is None:
+                                np.take(src, si, out=dst)
+                            else:
+                                dst[dj] = src[si]
                     t_in = perf_counter()
-                    status = comp.push_inputs()
-                    if status > 1:
-                        _check(comp, status, "fmi2SetReal", t)
-                    status = comp.step(t, h)
+                    if set_real is not None:
+                        status = set_real()
+                        if status > 1:
+                            _check(comp, status, "fmi2SetReal", t)
+                    status = do_step(t, h, 1)
                     if status > 1:
                         _check(comp, status, "fmi2DoStep", t)
-                    status = comp.pull_outputs()
-                    if status > 1:
-                        _check(comp, status, "fmi2GetReal", t)
+                    if get_real is not None:
+                        status = get_real()
+                        if status > 1:
+                            _check(comp, status, "fmi2GetReal", t)
                     comp.seconds += perf_counter() - t_in
                 self.k += 1
                 self._record_row(block[s], t0 + self.k * h)
