@@ -392,6 +392,12 @@ class Session:
                     self._rec_plan.append((comp.outputs, comp.out_names.index(var), None))
                 else:
                     self._rec_plan.append((None, 0, (comp, comp.vars[var].valueReference)))
+            # the usual case, outputs only: the hot loop copies them from the ctypes buffers
+            self._rec_fast = None
+            if all(slow is None for _, _, slow in self._rec_plan):
+                out_bufs = {id(c.outputs): c.out_buf for c in comps}
+                self._rec_fast = [(j, out_bufs[id(buf)], i)
+                                  for j, (buf, i, _) in enumerate(self._rec_plan, start=1)]
             t = self.start_time
             for comp in comps:
                 self._current = comp.name
@@ -456,7 +462,7 @@ class Session:
         gauss_seidel = self.gauss_seidel
         perf_counter = _time.perf_counter
         last_report = _time.perf_counter()
-        plan = self._plan
+        plan, rec_fast = self._plan, self._rec_fast
         try:
             for s in range(steps):
                 t = t0 + self.k * h
@@ -493,7 +499,12 @@ class Session:
                             _check(comp, status, "fmi2GetReal", t)
                     comp.seconds += perf_counter() - t_in
                 self.k += 1
-                self._record_row(block[s], t0 + self.k * h)
+                if rec_fast is None:
+                    self._record_row(block[s], t0 + self.k * h)
+                else:
+                    block[s, 0] = t0 + self.k * h
+                    for j, buf, i in rec_fast:
+                        block[s, j] = buf[i]
                 filled = s + 1
                 if filled % self.chunk == 0:
                     self._keep(block[filled - self.chunk:filled])
