@@ -129,3 +129,9 @@ def test_going_back_without_restoring_state_is_discarded(slave_factory, fmus):
     with pytest.raises(FMICallException):
         s.step(H48)
     assert any("not after the last sample" in m for m in s.messages)
+
+
+def test_fmu_directory_expects_exactly_what_the_build_makes(fmus):
+    from conedea.speaker import FMU_MODELS
+
+    assert sorted(fmus) == sorted(FMU_MODELS)
