@@ -426,15 +426,13 @@ class Session:
         """What the hot loop does for ``comp``, prepared once: the link copies and the bound C calls.
 
         A group of few links is copied element by element between the ctypes buffers (tens of
-        nanoseconds each; NumPy's fancy indexing costs about a microsecond whatever the size), a
-        larger one with one ``numpy.take`` into the (usually contiguous) slice of the inputs.
+        nanoseconds each), a larger one by NumPy fancy indexing (about 0.3 us whatever the size;
+        ``numpy.take`` with ``out`` is four times slower).
         """
         scalar, vector = [], []
         for src, si, dj in groups:
             if len(si) <= SCALAR_COPY_LIMIT:
                 scalar += [(comp.in_buf, int(j), src.out_buf, int(i)) for i, j in zip(si, dj)]
-            elif np.array_equal(dj, np.arange(dj[0], dj[0] + len(dj))):
-                vector.append((src.outputs, si, comp.inputs[dj[0]:dj[0] + len(dj)], None))
             else:
                 vector.append((src.outputs, si, comp.inputs, dj))
         set_real = (functools.partial(comp._set, comp._c, comp.in_vr, len(comp.in_names), comp.in_buf)
@@ -471,20 +469,14 @@ class Session:
                         for dst, j, src, i in scalar:
                             dst[j] = src[i]
                         for src, si, dst, dj in vector:
-                            if dj is None:
-                                np.take(src, si, out=dst)
-                            else:
-                                dst[dj] = src[si]
+                            dst[dj] = src[si]
                 for comp, scalar, vector, set_real, do_step, get_real in plan:
                     self._current = comp.name
                     if gauss_seidel:
                         for dst, j, src, i in scalar:
                             dst[j] = src[i]
                         for src, si, dst, dj in vector:
-                            if dj is None:
-                                np.take(src, si, out=dst)
-                            else:
-                                dst[dj] = src[si]
+                            dst[dj] = src[si]
                     t_in = perf_counter()
                     if set_real is not None:
                         status = set_real()
