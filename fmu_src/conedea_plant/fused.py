@@ -15,8 +15,8 @@ The same kernels on the same doubles: the results equal the separate chain's bit
 round-off). If either part fails nothing is committed: the state stays as it was before the call.
 
 Why one packed state: numba's dispatcher unboxes every argument of a compiled call (tens of
-nanoseconds each); ``advance`` takes 37 of them, which costs about as much as the radiator's
-arithmetic. Here the whole fixed-size state (integrator state, Newton factor, mass factor, model
+nanoseconds each); ``advance`` takes 37 of them (about 1.8 us a call measured, more than the
+radiator's arithmetic). Here the whole fixed-size state (integrator state, Newton factor, mass factor, model
 constants, tableau, outputs, radiator scratch) lives in one float array and one integer array, the
 radiator's growing history in two more; :func:`speaker_step` slices them into views
 (:func:`_views`) and calls the kernels directly, without dispatch.
@@ -28,10 +28,9 @@ import numpy as np
 from numba import njit
 
 from .integrator import OK, DeaIntegrator, advance, output_size, plant_outputs
-from .streaming import OK as RAD_OK, make_room, push_and_evaluate, source_samples
+from .streaming import NOT_AFTER_LAST, OK as RAD_OK, make_room, push_and_evaluate, source_samples
 
-#: status of :meth:`FusedSpeaker.step`: the radiator's codes (``conedea_plant.streaming``) come back
-#: as ``("radiator", code)``, the integrator's (``conedea_plant.integrator``) as ``("dea", code)``
+#: length of the scalar segment (18 used: the indices below)
 N_SCALARS = 20
 _R_O, _R_I, _LAM_P, _C10, _C20, _C30, _K_E, _L_E, _ETA, _B_ZN = range(10)
 _RTOL, _H_MAX, _ERR_EXP, _H_NEXT, _H_R, _RHO0, _C0, _R_DISC = range(10, 18)
@@ -196,7 +195,6 @@ class FusedSpeaker:
         ``"radiator"`` (a code of :mod:`conedea_plant.streaming`) or ``"dea"`` (a code of
         :mod:`conedea_plant.integrator`, ``info`` the element that folded); nothing is committed then."""
         if self.count > 0 and not t > self.last_time:
-            from .streaming import NOT_AFTER_LAST
             return "radiator", NOT_AFTER_LAST, 0
         if self.count >= self.arrival.shape[0]:
             self.arrival, self.value, self.count = make_room(self.arrival, self.value, self.count,
