@@ -16,6 +16,9 @@ and projected back onto the basis (``P = (E^T E)^-1 E^T``, the discrete Fourier 
 The voltage enters Eq. 10 only through ``V^2``, so the path from a static state is a homotopy in
 ``V^2``: ``V_s^2(t) = (1 - s) mean(V^2) + s V(t)^2``, ``s: 0 -> 1``, starting from the static
 equilibrium at ``sqrt(mean V^2)`` (a constant series), with halved steps where Newton fails.
+A converged series is checked for membrane tension over the period (the membrane carries no
+compression; the static branch ends where a stress vanishes, :mod:`conedea_plant.statics`) and
+refused with the element, time and voltage where a stress is not positive.
 
 The pressure of the steady state uses the same radiator as the time-domain co-simulation (Eqs.
 11-14 with the geometry of each instant and exact retarded times, :func:`radiator.retarded_pressure`),
@@ -216,4 +219,33 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
         if attempt[2] <= 3:
             ds *= 2.0
     C, res, it = result
+    problem = _tension_problem(model, C, voltage, frequency, 4 * m)
+    if problem is not None:
+        raise PeriodicError(f"the periodic steady state at {frequency:g} Hz leaves the model's domain: {problem}")
     return PeriodicSolution(model, float(frequency), C, voltage, float(res), int(it))
+
+
+def _tension_problem(model: ConeDEA, C: np.ndarray, voltage: VoltageFunction, frequency: float,
+                     samples: int) -> str | None:
+    """Where the steady state ``E(t) C`` loses membrane tension over one period, or None.
+
+    The membrane model carries no compression (like the static branch, which ends where a stress
+    vanishes): a series that solves Eq. 10 through compressed states is no valid steady state.
+    Checked on ``samples`` uniform times (finer than the collocation grid).
+    """
+    H = (C.shape[0] - 1) // 2
+    t = np.arange(samples) / (samples * frequency)
+    Q = basis(t, H, 2 * np.pi * frequency) @ C
+    V = np.asarray(voltage(t), dtype=float)
+    worst = None
+    for j in range(samples):
+        s1, s2 = model.element_stresses(Q[j], V[j])
+        for name, s in (("meridian", s1), ("circumferential", s2)):
+            k = int(np.argmin(s))
+            if s[k] <= 0.0 and (worst is None or s[k] < worst[0]):
+                worst = (s[k], name, k, t[j], V[j])
+    if worst is None:
+        return None
+    s, name, k, tj, Vj = worst
+    return (f"loss of tension: the {name} stress of element {k + 1} falls to {s:.3g} Pa at t = {tj:.4g} s "
+            f"(V = {Vj:.6g} V; a membrane needs > 0): the drive is too strong")
