@@ -37,3 +37,8 @@ class EquilibriumError(ConedeaError, RuntimeError):
     def __init__(self, message: str, voltage_reached: float | None = None):
         self.voltage_reached = voltage_reached
         super().__init__(message)
+
+
+class ConedeaWarning(UserWarning):
+    """Base class of the warnings conedea issues on purpose (a result computed, but to be read with
+    care); the command line prints each as one line on stderr."""

@@ -4,7 +4,9 @@ Every command takes the same speaker options (``--params FILE``, ``--set NAME=VA
 ``--elements N``) and output options (``--json`` for a machine-readable result on stdout and
 nothing else there, ``--plot FILE.png``). Commands live in the modules of ``COMMAND_MODULES``; each
 registers itself with :func:`command`. A bad input exits with status 2 and one line on stderr
-naming the problem; an unexpected failure exits with status 1.
+naming the problem; an unexpected failure exits with status 1. A warning of conedea's own
+(:class:`~conedea_plant.errors.ConedeaWarning`, e.g. frequencies beyond what the elements resolve)
+is printed as one line ``conedea: warning: ...`` on stderr, never on stdout.
 """
 
 from __future__ import annotations
@@ -14,10 +16,11 @@ import importlib
 import json
 import math
 import sys
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from conedea_plant import ConedeaError, Parameters, default_parameters, load_parameters
+from conedea_plant import ConedeaError, ConedeaWarning, Parameters, default_parameters, load_parameters
 from conedea_plant.parameters import apply_overrides
 
 #: modules whose import registers commands (one per domain of results)
@@ -120,6 +123,19 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
+    """conedea's own warnings as one line each on stderr (repeats once); others as Python shows them."""
+    seen = set()
+    for w in caught:
+        if issubclass(w.category, ConedeaWarning):
+            text = " ".join(str(w.message).split())
+            if text not in seen:
+                seen.add(text)
+                print(f"conedea: warning: {text}", file=sys.stderr)
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         parser = build_parser()
@@ -129,7 +145,12 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         cmd = _COMMANDS[args.command]
         params = speaker_parameters(args)
-        result = cmd.run(args, params)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ConedeaWarning)
+            try:
+                result = cmd.run(args, params)
+            finally:
+                _print_warnings(caught)
     except ConedeaError as exc:
         print(f"conedea: error: {exc}", file=sys.stderr)
         return 2

@@ -67,6 +67,8 @@ Frequency inside: rad/s. Hz only for display and for the ``*_hz`` arguments.
 
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Callable
@@ -76,7 +78,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal
 
-from conedea_plant import ConeDEA, ConedeaError
+from conedea_plant import ConeDEA, ConedeaError, ConedeaWarning
 from conedea_plant.linear import LinearModel, Modes, linearize, modes
 from conedea_plant.radiator import (distances, normal_projection, pressure_kernel, radiator_geometry,
                                     spl)
@@ -97,6 +99,11 @@ AUTO_MODAL_MAX_COORDINATES = 40
 
 class AnalysisInputError(ConedeaError, ValueError):
     """A bad argument of the linear analysis (frequency grid, amplitude, signal name)."""
+
+
+class UnresolvedFrequencyWarning(ConedeaWarning):
+    """Frequencies above the highest eigenfrequency of the n-element model: the discretisation has
+    no mode there, so the response beyond it is not the membrane's (refine with more elements)."""
 
 
 # ---------------------------------------------------------------------------- frequency grids
@@ -387,12 +394,53 @@ class LinearPlant:
         return control.frd(data, omega, inputs=["dV", "dF"], outputs=["p"],
                            name=f"pressure_V0_{self.bias_voltage:g}V")
 
+    @cached_property
+    def highest_mode_hz(self) -> float:
+        """The highest eigenfrequency of the n-element model [Hz]: the discretisation has no mode
+        above it (and the modes just below it are coarse: the top ones of n = 5 are 20-50 % above
+        their converged values)."""
+        if "undamped_modes" in self.__dict__:
+            return float(self.undamped_modes.frequencies_hz[-1])
+        N = self.model.N
+        w2 = sla.eigh(self.lin.stiffness.toarray(), self.lin.mass.toarray(), subset_by_index=[N - 1, N - 1],
+                      eigvals_only=True)[0]
+        return float(math.sqrt(max(w2, 0.0)) / (2.0 * math.pi))
+
+    def resolution_problem(self, frequency_hz) -> str | None:
+        """Why some of ``frequency_hz`` lie beyond what the elements resolve, or None (see
+        :class:`UnresolvedFrequencyWarning`)."""
+        f_max = float(np.max(frequency_hz))
+        # cheap test first: the largest eigenvalue of K phi = w^2 M phi is at least the Rayleigh
+        # quotient K_ii / M_ii of every unit vector, so below that no eigensolve is needed
+        if (2.0 * math.pi * f_max) ** 2 <= float(np.max(self.lin.stiffness.ab[3] / self.lin.mass.ab[3])):
+            return None
+        f_top = self.highest_mode_hz
+        if f_max <= f_top:
+            return None
+        n = self.model.n
+        # the highest eigenfrequency grows about linearly with n (756 n Hz at n = 5, 926 n Hz at n = 200)
+        n_needed = math.ceil(n * f_max / f_top)
+        return (f"frequencies up to {f_max:.6g} Hz exceed the highest resolved frequency {f_top:.6g} Hz "
+                f"(the highest eigenfrequency of the n = {n} element model): the response above it is not "
+                f"the membrane's; refine with --elements {n_needed} or more")
+
+    def warn_if_unresolved(self, frequency_hz) -> None:
+        """Issue an :class:`UnresolvedFrequencyWarning` if :meth:`resolution_problem` finds one."""
+        problem = self.resolution_problem(frequency_hz)
+        if problem is not None:
+            warnings.warn(problem, UnresolvedFrequencyWarning, stacklevel=3)
+
     def spl_curve(self, frequency_hz, amplitude: float, disc: bool = False, method: str = "auto") -> SplCurve:
-        """SPL [dB] and its pumping-mode part for ``V = V0 + amplitude sin(w t)`` (Fig. 4a)."""
+        """SPL [dB] and its pumping-mode part for ``V = V0 + amplitude sin(w t)`` (Fig. 4a).
+
+        Warns (:class:`UnresolvedFrequencyWarning`) where ``frequency_hz`` exceeds the highest
+        eigenfrequency of the n-element model.
+        """
         if not (np.isfinite(amplitude) and amplitude > 0.0):
             raise AnalysisInputError(f"the voltage amplitude Va = {amplitude} V must be finite and > 0")
         f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
         omega = _omega(f)
+        self.warn_if_unresolved(f)
         dq = self.node_response(omega, method)[:, :, 0]
         P = pressure_kernel(self.model, self.q0, omega, disc=disc)
         p = np.einsum("fi,fi->f", P, dq)
@@ -628,6 +676,7 @@ def bode_data(plant: LinearPlant, output: str, frequency_hz, disc: bool = False,
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
     kwargs = {"disc": disc} if output == "pressure" else {}
     H = getattr(plant, name)(f, method=method, **kwargs).frdata[0, 0]
+    plant.warn_if_unresolved(f)
     p = plant.model.params
     delay = p.h_r / p.c0 if output == "pressure" else 0.0
     phase = np.angle(H * np.exp(2j * np.pi * f * delay))
