@@ -13,7 +13,7 @@ class ConeDEADriverSqrtSine(DriverSlave):
         self.parameter("f", 400.0, "frequency (> 0)", "Hz")
 
     def check(self):
-        self.drives.check_drive(self.V0, self.Va, f=self.f)
+        self.drives.check_drive(self.V0, self.Va, self.drives.SQUARE_ROOTED, f=self.f)
 
     def voltage(self, t):
         return self.drives.square_rooted_sine(t, self.V0, self.Va, self.f, self.t_start)

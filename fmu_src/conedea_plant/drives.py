@@ -32,6 +32,12 @@ SINE, SQUARE_ROOTED = 1, 2
 MAPPINGS = {SINE: "sine (Eq. 21)", SQUARE_ROOTED: "square-rooted sine (Eq. 22)"}
 
 
+#: the square-rooted drive stands in for the sine drive of the same V0 and Va: it keeps its range
+#: of V^2, [(V0 - Va)^2, (V0 + Va)^2], only for Va <= V0 (beyond, V no longer reaches V0 - Va < 0)
+SQUARE_ROOT_RANGE = ("Va = {Va:g} V exceeds V0 = {V0:g} V: the square-rooted drive (Eq. 22) needs Va <= V0 "
+                     "(only then does it span the sine drive's range of V^2, from (V0 - Va)^2 to (V0 + Va)^2)")
+
+
 class DriveError(ConedeaError, ValueError):
     """A drive that cannot produce a voltage: bad parameter, missing or unreadable audio file."""
 
@@ -44,6 +50,8 @@ def check_drive(V0: float, Va: float, mapping: int = SINE, **frequencies: float)
             problems.append(f"{name} = {x} V violates {name} >= 0 (finite)")
     if mapping not in MAPPINGS:
         problems.append(f"mapping = {mapping} is not one of {', '.join(f'{k} ({v})' for k, v in MAPPINGS.items())}")
+    elif mapping == SQUARE_ROOTED and not problems and Va > V0:
+        problems.append(SQUARE_ROOT_RANGE.format(Va=Va, V0=V0))
     for name, x in frequencies.items():
         if not (math.isfinite(x) and x > 0.0):
             problems.append(f"{name} = {x} violates {name} > 0 (finite)")
@@ -126,9 +134,11 @@ def read_wav(path: str | Path) -> AudioSignal:
     """Read a WAV file into a normalised :class:`AudioSignal`, with errors naming the file."""
     from scipy.io import wavfile
 
-    path = Path(path)
-    if str(path) in ("", "."):
+    if not str(path).strip():
         raise DriveError("no audio file given (the parameter 'file' is empty)")
+    path = Path(path)
+    if path.is_dir():
+        raise DriveError(f"audio file '{path}' is a folder, not a WAV file")
     if not path.is_file():
         raise DriveError(f"audio file '{path}' does not exist")
     try:

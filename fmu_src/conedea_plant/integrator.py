@@ -65,6 +65,7 @@ FAC_MAX = 2.0  # largest step growth per accepted step
 REUSE_THETA = 0.1  # the Newton factor is reused while the iteration contracts faster than this
 NEWTON_KAPPA = 0.05  # Newton stops at kappa times the error tolerance (Hairer & Wanner's choice)
 MAX_STEPS_PER_INTERVAL = 1_000_000
+RTOL_RANGE = (1e-14, 0.1)  # the relative tolerances accepted: round-off below, no accuracy above
 ATOL_LENGTH_FRACTION = 1e-3  # atol of positions: rtol * 1e-3 (r_o - r_i), a 20 um vibration here
 VELOCITY_FREQUENCY = 1000.0  # [Hz]: atol of velocities = atol of positions * 2 pi * 1 kHz
 
@@ -559,8 +560,8 @@ class DeaIntegrator:
                  rtol: float = 1e-6, h_max: float = 1e-3, method: str = "esdirk3", t0: float = 0.0):
         if method not in METHODS:
             raise ValueError(f"unknown integrator method '{method}' (valid: {', '.join(METHODS)})")
-        if not (np.isfinite(rtol) and 1e-14 <= rtol <= 0.1):
-            raise ValueError(f"relative tolerance rtol = {rtol} violates 1e-14 <= rtol <= 0.1")
+        if not (np.isfinite(rtol) and RTOL_RANGE[0] <= rtol <= RTOL_RANGE[1]):
+            raise ValueError(f"relative tolerance rtol = {rtol} violates {RTOL_RANGE[0]:g} <= rtol <= {RTOL_RANGE[1]:g}")
         if not (np.isfinite(h_max) and h_max > 0.0):
             raise ValueError(f"largest internal step h_max = {h_max} s violates h_max > 0")
         self.model = model

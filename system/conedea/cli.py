@@ -123,6 +123,18 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+def _one_line(exc: ConedeaError) -> str:
+    """The error as one line. A co-simulation failure carries the FMU's log: its first error entry
+    (which names the quantity) follows the failure's own first line."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()] or [type(exc).__name__]
+    log = getattr(exc, "log", None)
+    if log:
+        errors = [e for e in log if e.startswith(("[error]", "[discard]", "[fatal]"))]
+        cause = (errors or log)[0].split("] ", 1)[-1]
+        return f"{lines[0]}: {cause}"
+    return "; ".join(lines)
+
+
 def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
     """conedea's own warnings as one line each on stderr (repeats once); others as Python shows them."""
     seen = set()
@@ -152,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
             finally:
                 _print_warnings(caught)
     except ConedeaError as exc:
-        print(f"conedea: error: {exc}", file=sys.stderr)
+        print(f"conedea: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("conedea: interrupted", file=sys.stderr)

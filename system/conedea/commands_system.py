@@ -4,14 +4,15 @@ co-simulation to the predicted sound pressure)."""
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 import numpy as np
 
 from conedea_plant import ConedeaError
-from conedea_plant.drives import read_wav
+from conedea_plant.drives import SINE, SQUARE_ROOTED, check_drive, read_wav
 
-from .audio import write_pressure_wav
+from .audio import AudioError, write_pressure_wav
 from .cli import command, finite_float
 from .progress import Progress
 
@@ -68,6 +69,11 @@ def run_play(args, params):
     from .speaker import speaker_system
 
     signal = read_wav(args.input)  # the driver FMU reads it again; this checks it first, clearly
+    # the drive and the output place too, before the co-simulation (which is not to be thrown away)
+    check_drive(args.bias, args.amplitude, SQUARE_ROOTED if args.drive == "sqrt" else SINE)
+    folder = Path(args.output).resolve().parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise AudioError(f"cannot write {args.output}: the folder {folder} does not exist or is not writable")
     rate = signal.sample_rate
     samples = signal.samples.size
     start = {"V0": args.bias, "Va": args.amplitude, "t_start": 0.0, "file": str(Path(args.input).resolve()),

@@ -50,6 +50,8 @@ from typing import Any, Callable
 import numpy as np
 
 from conedea_plant import ConeDEA, ConedeaError, Parameters, default_parameters, load_parameters
+from conedea_plant.drives import SQUARE_ROOT_RANGE
+from conedea_plant.integrator import RTOL_RANGE
 from conedea_plant.parameters import apply_overrides
 
 STATIC, LINEAR, PERIODIC, COSIM = "static analysis", "linear analysis", "periodic solver", "co-simulation"
@@ -70,6 +72,8 @@ DRIVER_KEYS = {
     "sweep": {"bias", "amplitude", "f_start", "f_stop", "duration", "mapping", "t_start"},
     "wav": {"bias", "amplitude", "file", "mapping", "t_start"},
 }
+#: [driver] mapping of the sweep and wav drivers -> the FMU's Integer parameter
+MAPPINGS = {"sine": 1, "sqrt": 2}
 SECTIONS = {"speaker": {"params", "elements", "set"}, "driver": None, "results": {"want"},
             "simulation": {"duration", "sample_rate", "scheme", "rtol", "disc_radiation"},
             "spl": {"fmin", "fmax", "points"}, "thd": {"method"}}
@@ -126,11 +130,20 @@ def load_scene(path: str | Path) -> Scene:
     return scene_from_mapping(data, base=path.parent, source=str(path))
 
 
+def _number(x: Any) -> bool:
+    """A finite TOML number (a boolean is not one)."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
 def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str = "the scene") -> Scene:
     problems: list[str] = []
+    data = dict(data)
     for section in data:
         if section not in SECTIONS:
             problems.append(f"unknown section [{section}]{_suggest(section, SECTIONS)} in {source}")
+        elif not isinstance(data[section], dict):
+            problems.append(f"'{section}' must be a table ([{section}] with its keys), not {data[section]!r}")
+    data = {k: v for k, v in data.items() if k not in SECTIONS or isinstance(v, dict)}
     for section, keys in SECTIONS.items():
         if keys is None or not isinstance(data.get(section, {}), dict):
             continue
@@ -141,7 +154,11 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
     params = default_parameters()
     try:
         if "params" in speaker:
+            if not isinstance(speaker["params"], str):
+                raise SceneError([f"[speaker] params = {speaker['params']!r} must be the path of a parameter file"])
             params = load_parameters(base / speaker["params"])
+        if not isinstance(speaker.get("set", {}), dict):
+            raise SceneError([f"[speaker] set = {speaker['set']!r} must be a table, e.g. set = {{ M_e = 0.006 }}"])
         overrides = [f"{k}={v}" for k, v in speaker.get("set", {}).items()]
         if "elements" in speaker:
             overrides.append(f"n={speaker['elements']}")
@@ -158,18 +175,31 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
             if key not in DRIVER_KEYS[kind]:
                 problems.append(f"unknown key '{key}' in [driver] of kind '{kind}'{_suggest(key, DRIVER_KEYS[kind])}")
         for key in ("bias", "amplitude"):
-            if not isinstance(driver.get(key), (int, float)) or not math.isfinite(driver[key]) or driver[key] < 0:
+            if not (_number(driver.get(key)) and driver[key] >= 0):
                 problems.append(f"[driver] {key} = {driver.get(key)!r} must be a number >= 0 [V]")
-        if kind in ("sine", "sqrt") and not (isinstance(driver.get("frequency"), (int, float)) and driver["frequency"] > 0):
+        if kind in ("sine", "sqrt") and not (_number(driver.get("frequency")) and driver["frequency"] > 0):
             problems.append(f"[driver] frequency = {driver.get('frequency')!r} must be > 0 [Hz]")
+        for key in ("f_start", "f_stop", "duration"):
+            if key in driver and not (_number(driver[key]) and driver[key] > 0):
+                problems.append(f"[driver] {key} = {driver[key]!r} must be a number > 0")
+        if "t_start" in driver and not _number(driver["t_start"]):
+            problems.append(f"[driver] t_start = {driver['t_start']!r} must be a number [s]")
+        if "mapping" in driver and driver["mapping"] not in MAPPINGS:
+            problems.append(f"[driver] mapping = {driver['mapping']!r} must be one of {', '.join(MAPPINGS)}")
+        square_rooted = kind == "sqrt" or driver.get("mapping") == "sqrt"
+        if square_rooted and not problems and driver["amplitude"] > driver["bias"]:
+            problems.append("[driver] " + SQUARE_ROOT_RANGE.format(Va=driver["amplitude"], V0=driver["bias"]))
         if kind == "wav":
-            if "file" not in driver:
-                problems.append("[driver] of kind 'wav' needs file = \"...\"")
+            if not isinstance(driver.get("file"), str) or not driver["file"].strip():
+                problems.append("[driver] of kind 'wav' needs file = \"...\" (the path of a WAV file)")
             else:
                 driver["file"] = str((base / driver["file"]).resolve())
     driver["kind"] = kind
     want = data.get("results", {}).get("want", [])
-    if not want:
+    if not isinstance(want, list) or not all(isinstance(w, str) for w in want):
+        problems.append(f"[results] want = {want!r} must be a list of result names, e.g. want = [\"spl\"]")
+        want = []
+    elif not want:
         problems.append("[results] want = [...] names no result")
     for w in want:
         if w not in RESULT_PATHS:
@@ -177,14 +207,21 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
     sim = {"duration": 0.05, "sample_rate": 48000.0, "scheme": "gauss-seidel", "rtol": 1e-6, "disc_radiation": False}
     sim.update(data.get("simulation", {}))
     for key in ("duration", "sample_rate", "rtol"):
-        if not (isinstance(sim[key], (int, float)) and math.isfinite(sim[key]) and sim[key] > 0):
+        if not (_number(sim[key]) and sim[key] > 0):
             problems.append(f"[simulation] {key} = {sim[key]!r} must be > 0")
+    if _number(sim["rtol"]) and not RTOL_RANGE[0] <= sim["rtol"] <= RTOL_RANGE[1]:
+        problems.append(f"[simulation] rtol = {sim['rtol']!r} violates {RTOL_RANGE[0]:g} <= rtol <= {RTOL_RANGE[1]:g} "
+                        "(the DEA integrator's relative tolerance)")
     if sim["scheme"] not in ("gauss-seidel", "jacobi"):
         problems.append(f"[simulation] scheme = {sim['scheme']!r} must be 'gauss-seidel' or 'jacobi'")
+    if not isinstance(sim["disc_radiation"], bool):
+        problems.append(f"[simulation] disc_radiation = {sim['disc_radiation']!r} must be true or false")
     spl = {"fmin": 20.0, "fmax": 3000.0, "points": 200}
     spl.update(data.get("spl", {}))
-    if not (0 < spl["fmin"] < spl["fmax"]) or int(spl["points"]) < 1:
-        problems.append(f"[spl] needs 0 < fmin < fmax and points >= 1 (got {spl})")
+    if not (_number(spl["fmin"]) and _number(spl["fmax"]) and 0 < spl["fmin"] < spl["fmax"]):
+        problems.append(f"[spl] needs numbers 0 < fmin < fmax [Hz] (got fmin = {spl['fmin']!r}, fmax = {spl['fmax']!r})")
+    if not (isinstance(spl["points"], int) and not isinstance(spl["points"], bool) and spl["points"] >= 1):
+        problems.append(f"[spl] points = {spl['points']!r} must be an integer >= 1")
     thd = {"method": "periodic"}
     thd.update(data.get("thd", {}))
     if thd["method"] not in ("periodic", "cosim"):
@@ -206,7 +243,7 @@ def driver_start_values(driver: dict[str, Any]) -> tuple[str, dict[str, Any]]:
         start.update(f_start=float(driver.get("f_start", 20.0)), f_stop=float(driver.get("f_stop", 20000.0)),
                      duration=float(driver.get("duration", 1.0)))
     if kind in ("sweep", "wav"):
-        start["mapping"] = {"sine": 1, "sqrt": 2}.get(driver.get("mapping", "sine"), 1)
+        start["mapping"] = MAPPINGS[driver.get("mapping", "sine")]
     if kind == "wav":
         start["file"] = driver["file"]
     return kind, start
@@ -231,46 +268,53 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
         summary["files"].append(name)
         return out / name
 
-    if "static" in scene.want:
-        from conedea_plant.statics import equilibrium
+    # scene.json is written however the run ends: a failure in a later path (say the
+    # co-simulation) keeps the results of the earlier ones, with the error beside them
+    try:
+        if "static" in scene.want:
+            from conedea_plant.statics import equilibrium
 
-        eq0 = equilibrium(model, 0.0)
-        eq = equilibrium(model, bias, start=eq0)
-        r, z = eq.nodes
-        results["static"] = {"voltage_V": bias, "z_disc_m": eq.z_disc, "capacitance_F": eq.capacitance,
-                             "r_m": r.tolist(), "z_m": z.tolist()}
-        plots.profiles(keep("static_profiles.png"), {"0 V": eq0.nodes, f"{bias:g} V": (r, z)}, p.r_i, p.r_o)
-    if "modes" in scene.want:
-        from conedea_plant.linear import linearize, modes
+            eq0 = equilibrium(model, 0.0)
+            eq = equilibrium(model, bias, start=eq0)
+            r, z = eq.nodes
+            results["static"] = {"voltage_V": bias, "z_disc_m": eq.z_disc, "capacitance_F": eq.capacitance,
+                                 "r_m": r.tolist(), "z_m": z.tolist()}
+            plots.profiles(keep("static_profiles.png"), {"0 V": eq0.nodes, f"{bias:g} V": (r, z)}, p.r_i, p.r_o)
+        if "modes" in scene.want:
+            from conedea_plant.linear import linearize, modes
 
-        md = modes(linearize(model, bias))
-        results["modes"] = {"bias_V": bias, "frequencies_hz": md.frequencies_hz.tolist(), "kinds": list(md.kinds)}
-    if "spl" in scene.want:
-        from .linear_analysis import LinearPlant
-        from .plots_linear import spl as plot_spl
+            md = modes(linearize(model, bias))
+            results["modes"] = {"bias_V": bias, "frequencies_hz": md.frequencies_hz.tolist(), "kinds": list(md.kinds)}
+        if "spl" in scene.want:
+            from .linear_analysis import LinearPlant
+            from .plots_linear import spl as plot_spl
 
-        f = np.geomspace(scene.spl["fmin"], scene.spl["fmax"], int(scene.spl["points"]))
-        curve = LinearPlant.at_bias(model, bias).spl_curve(f, float(scene.driver["amplitude"]),
-                                                             disc=bool(scene.simulation["disc_radiation"]))
-        results["spl"] = {"frequency_hz": f.tolist(), "spl_db": curve.spl_db.tolist(),
-                          "spl_pumping_db": curve.spl_pumping_db.tolist()}
-        plot_spl(keep("spl.png"), f, curve.spl_db, curve.spl_pumping_db,
-                 f"SPL at {p.h_r:g} m, V0 = {bias:g} V, Va = {scene.driver['amplitude']:g} V, n = {p.n}")
-    if "thd" in scene.want:
-        from .thd import thd_periodic
+            f = np.geomspace(scene.spl["fmin"], scene.spl["fmax"], int(scene.spl["points"]))
+            curve = LinearPlant.at_bias(model, bias).spl_curve(f, float(scene.driver["amplitude"]),
+                                                                 disc=bool(scene.simulation["disc_radiation"]))
+            results["spl"] = {"frequency_hz": f.tolist(), "spl_db": curve.spl_db.tolist(),
+                              "spl_pumping_db": curve.spl_pumping_db.tolist()}
+            plot_spl(keep("spl.png"), f, curve.spl_db, curve.spl_pumping_db,
+                     f"SPL at {p.h_r:g} m, V0 = {bias:g} V, Va = {scene.driver['amplitude']:g} V, n = {p.n}")
+        if "thd" in scene.want:
+            from .thd import thd_periodic
 
-        args = (p, bias, float(scene.driver["amplitude"]), float(scene.driver["frequency"]), scene.driver["kind"])
-        if scene.thd["method"] == "cosim":
-            from .cosim_thd import thd_cosim
+            args = (p, bias, float(scene.driver["amplitude"]), float(scene.driver["frequency"]), scene.driver["kind"])
+            if scene.thd["method"] == "cosim":
+                from .cosim_thd import thd_cosim
 
-            point = thd_cosim(*args, disc=bool(scene.simulation["disc_radiation"]), fmu_dir=fmu_dir)
-        else:
-            point = thd_periodic(*args, disc=bool(scene.simulation["disc_radiation"]))
-        results["thd"] = {k: v for k, v in point.as_dict().items() if k != "waveform"}
-    timeseries = [w for w in scene.want if RESULT_PATHS[w][0] == COSIM]
-    if timeseries:
-        results.update(_run_cosim(scene, timeseries, out, keep, progress, fmu_dir, write_pressure_wav))
-    (out / "scene.json").write_text(json.dumps(summary, indent=1))
+                point = thd_cosim(*args, disc=bool(scene.simulation["disc_radiation"]), fmu_dir=fmu_dir)
+            else:
+                point = thd_periodic(*args, disc=bool(scene.simulation["disc_radiation"]))
+            results["thd"] = {k: v for k, v in point.as_dict().items() if k != "waveform"}
+        timeseries = [w for w in scene.want if RESULT_PATHS[w][0] == COSIM]
+        if timeseries:
+            results.update(_run_cosim(scene, timeseries, out, keep, progress, fmu_dir, write_pressure_wav))
+    except ConedeaError as exc:
+        summary["error"] = str(exc)
+        raise
+    finally:
+        (out / "scene.json").write_text(json.dumps(summary, indent=1))
     return summary
 
 

@@ -74,7 +74,8 @@ def check_drive_settings(bias: float, amplitude: float, frequency: float, drive:
         problems.append(f"amplitude Va = {amplitude} V must be > 0")
     elif drive in ("sqrt", "predistorted") and amplitude > bias:
         problems.append(f"amplitude Va = {amplitude} V exceeds the bias V0 = {bias} V: the {drive} drive "
-                        "needs Va <= V0 (V^2 would turn negative)")
+                        "needs Va <= V0 (only then does it span the sine drive's range of V^2, "
+                        "from (V0 - Va)^2 to (V0 + Va)^2)")
     if not (math.isfinite(frequency) and frequency > 0):
         problems.append(f"frequency = {frequency} Hz must be > 0")
     if problems:
