@@ -39,11 +39,15 @@ def test_small_signal_cosimulation_matches_the_linear_response(table1, fmu_dir, 
     """At 48 kHz the amplitude agrees to 1 % and the phase to 0.1 rad; the remaining error is the
     zero-order hold of the voltage over a communication step (phase O(w h), amplitude
     O((w h)^2): sinc(w h / 2) alone is 0.997 at 2 kHz): at 192 kHz the phase error is at least 3.5
-    times smaller, the first order of a held input, and the amplitude within 0.1 %."""
+    times smaller, the first order of a held input, and the amplitude within 0.2 %."""
     amp48, ph48 = _small_signal_error(table1, fmu_dir, f, 48000.0)
     assert abs(amp48) < 1e-2 and abs(ph48) < 0.1
     amp192, ph192 = _small_signal_error(table1, fmu_dir, f, 192000.0)
-    assert abs(amp192) < 1e-3
+    # measured with the DEA started on the 1.5 kV equilibrium (the master initialises it with the
+    # driver's V(t0)): -1.25e-3 at 300 Hz and -1.34e-3 at 2 kHz, the same after 0.3 s, so a floor
+    # independent of f and of the transient, not the hold (sinc: 4e-6); before, the DEA started on
+    # the 0 V equilibrium and the undecayed 1.5 kV step transient happened to offset it (-0.6e-3)
+    assert abs(amp192) < 2e-3 and abs(amp192) < abs(amp48)
     assert abs(ph192) < abs(ph48) / 3.5
 
 

@@ -324,10 +324,11 @@ def test_communication_steps_from_1_us_to_1_ms(fmus, table1, voltage_step_refere
     want = np.concatenate([[ref[N - 1], ref[2 * N - 1]], ref[0:8:2], ref[1:8:2]])
     span = table1.r_o - table1.r_i
     pos = np.r_[0, 2:10]
-    # the integrator's global error bound, as in tests/test_fmu_dea.py: 100 rtol of the span for
-    # positions, 100 rtol of the peak disc speed (~0.1 m/s after a 500 V step) for the velocity
-    assert np.max(np.abs(got[pos] - want[pos])) <= 100 * rtol * span
-    assert abs(got[1] - want[1]) <= 100 * rtol * 0.1
+    # the integrator's global error: bounded by ~100 rtol of the span over a transient
+    # (tests/test_fmu_dea.py); measured here at most 0.23 rtol of the span for positions and 8e-9 m/s
+    # for the disc speed (~0.1 m/s peak) at every step size, so 10 rtol keeps a margin of 40
+    assert np.max(np.abs(got[pos] - want[pos])) <= 10 * rtol * span
+    assert abs(got[1] - want[1]) <= 10 * rtol * 0.1
 
 
 def test_radiator_step_longer_than_the_sound_delay_is_a_clear_failure(fmus, table1, tmp_path):
@@ -449,3 +450,22 @@ def test_extreme_parameters_do_not_hide_a_limit(table1):
     assert stiff > base > thin
     with pytest.raises(ConedeaError):
         equilibrium(ConeDEA(table1.replace(t0=table1.t0 / 10)), thin + 5.0)
+
+
+def test_cosimulation_starts_on_the_equilibrium_of_the_initial_voltage(fmus, table1):
+    """The master leaves initialisation in the component order with the outputs of the components
+    already initialised: the DEA settles on the equilibrium at the driver's V(t0) = V0, at rest
+    (it used to see the driver's 0 V of initialisation mode and start with a V0 step)."""
+    from conedea.master import CoSimulation
+    from conedea.speaker import speaker_system
+
+    folder = next(iter(fmus.values())).parent
+    system = speaker_system(table1, "sine", {"V0": V0, "Va": 5.0, "f": 400.0}, fmu_dir=folder)
+    res = CoSimulation(system).run(10 * H48_STEP, H48_STEP, record=[("dea", "z_disc"), ("dea", "v_disc")])
+    assert res["dea.z_disc"][0] == pytest.approx(equilibrium(ConeDEA(table1), V0).z_disc, abs=1e-12)
+    assert res["dea.v_disc"][0] == 0.0
+    # a 5 V sine moves the disc by micrometres, not by the 0.57 mm of a 0 -> 1.5 kV step
+    assert np.ptp(res["dea.z_disc"]) < 1e-6
+
+
+H48_STEP = 1.0 / 48000.0

@@ -22,6 +22,7 @@ communication step and NumPy's per-call overhead would dominate.
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -142,7 +143,9 @@ def read_wav(path: str | Path) -> AudioSignal:
     if not path.is_file():
         raise DriveError(f"audio file '{path}' does not exist")
     try:
-        rate, data = wavfile.read(str(path))
+        with warnings.catch_warnings():  # scipy warns of chunks it skips; the samples are checked below
+            warnings.simplefilter("ignore", wavfile.WavFileWarning)
+            rate, data = wavfile.read(str(path))
     except Exception as exc:  # scipy raises ValueError or others for a bad RIFF/WAVE file
         raise DriveError(f"audio file '{path}' is not a readable WAV file: {exc}") from None
     data = np.asarray(data)

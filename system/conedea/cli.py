@@ -145,7 +145,7 @@ def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
                 seen.add(text)
                 print(f"conedea: warning: {text}", file=sys.stderr)
         else:
-            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -157,12 +157,13 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         cmd = _COMMANDS[args.command]
         params = speaker_parameters(args)
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", ConedeaWarning)
-            try:
+        caught: list[warnings.WarningMessage] = []
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", ConedeaWarning)
                 result = cmd.run(args, params)
-            finally:
-                _print_warnings(caught)
+        finally:  # outside the recording context: re-issued warnings must not be recorded again
+            _print_warnings(caught)
     except ConedeaError as exc:
         print(f"conedea: error: {_one_line(exc)}", file=sys.stderr)
         return 2

@@ -399,8 +399,16 @@ class Session:
                     comp.inputs[dj] = src[si]
                 _check(comp, comp.push_inputs(), "fmi2SetReal", t)
                 _check(comp, comp.pull_outputs(), "fmi2GetReal", t)
-            for comp in comps:
+            # leave initialisation in the component order, each with the outputs of those that
+            # left before it: a component that fixes its state at its exit (the DEA settles on the
+            # equilibrium at its input V) sees the initialised outputs of its sources (the driver's
+            # V(t0)), not the values they had during initialisation (0 before the driver's exit)
+            for comp, groups in self._wiring:
                 self._current = comp.name
+                if groups:
+                    for src, si, dj in groups:
+                        comp.inputs[dj] = src[si]
+                    _check(comp, comp.push_inputs(), "fmi2SetReal", t)
                 comp.fmu.exitInitializationMode()
                 comp.initialized = True
                 _check(comp, comp.pull_outputs(), "fmi2GetReal", t)

@@ -1,0 +1,391 @@
+"""Bad input, end to end (issue 7): every user entry point fed bad values answers with a clear
+message naming the quantity (and its bound), the host does not crash, and nothing already computed
+is lost. The entry points: the command line, parameter files, scene files, FMU inputs and
+parameters (alone and under the master), and audio files for ``conedea play``.
+
+Each table row is (what is fed, the fragment the message must contain). The README lists the limits.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from scipy.io import wavfile
+
+from conedea.cli import main
+
+H48 = 1.0 / 48000.0
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(code, out, err, fragment):
+    """Status 2, nothing on stdout, one line on stderr naming the problem, no traceback."""
+    assert code == 2, err
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("conedea: error: ") and "Traceback" not in err
+    assert fragment in lines[0], lines[0]
+
+
+@pytest.fixture(scope="module")
+def fmu_env(fmus):
+    """Point the speaker system at the session's FMU build (n = 5)."""
+    folder = next(iter(fmus.values())).parent
+    (folder.parent / "n5").exists() or (folder.parent / "n5").symlink_to(folder)
+    mp = pytest.MonkeyPatch()
+    mp.setenv("CONEDEA_FMU_DIR", str(folder.parent))
+    yield folder
+    mp.undo()
+
+
+# ------------------------------------------------------------------------------ command line
+CLI = [
+    (["static", "--voltage", "nan"], "is not finite"),
+    (["static", "--voltage", "abc"], "'abc' is not a number"),
+    (["static", "--voltage", "9000"], "no stable equilibrium beyond V = 4115.7"),
+    (["static", "--set", "t0=-1"], "t0 = -1 m violates t0 > 0"),
+    (["static", "--set", "t0"], "override 't0' is not of the form NAME=VALUE"),
+    (["static", "--set", "t0=thin"], "'thin' is not a number (SI unit m)"),
+    (["static", "--set", "k_ee=1"], "did you mean k_e"),
+    (["static", "--set", "n=2.5"], "n = 2.5 must be an integer"),
+    (["static", "--set", "lambda_p=0.5"], "lambda_p = 0.5 1 violates lambda_p >= 1"),
+    (["static", "--set", "r_i=0.05"], "r_i = 0.05 m must be smaller than r_o = 0.036 m"),
+    (["modes", "--elements", "0"], "0 must be >= 1"),
+    (["modes", "--elements", "x"], "'x' is not an integer"),
+    (["modes", "--bias", "inf"], "is not finite"),
+    (["force-displacement", "--z-min", "0.02", "--z-max", "0.01"], "must be smaller than --z-max"),
+    (["limits", "--tolerance", "0"], "--tolerance 0.0 must be > 0"),
+    (["spl", "--fmin", "100", "--fmax", "10"], "fmax = 10.0 Hz must be > fmin = 100.0 Hz"),
+    (["spl", "--fmin", "-5"], "fmin = -5.0 Hz must be > 0"),
+    (["spl", "--amplitude", "0"], "Va = 0.0 V must be finite and > 0"),
+    (["spl", "--freqs", "100,abc"], "the frequency 'abc' in '100,abc' is not a number"),
+    (["spl", "--freqs", "100", "--fmin", "20"], "--freqs cannot be combined with --fmin"),
+    (["bode", "--output", "speed"], "invalid choice: 'speed'"),
+    (["thd", "--frequency", "0"], "frequency = 0.0 Hz must be > 0"),
+    (["thd", "--bias", "0"], "bias V0 = 0.0 V must be > 0"),
+    (["thd", "--drive", "sqrt", "--amplitude", "2000"], "the sqrt drive needs Va <= V0"),
+    (["thd", "--drive", "sine", "--amplitude", "3000"], "loss of tension"),
+    (["thd", "--harmonics", "0"], "0 must be >= 1"),
+    (["thd-sweep", "--fmin", "0"], "need 0 < --fmin <= --fmax"),
+    (["thd-sweep", "--drives", "saw"], "unknown drive(s) saw"),
+    (["paper", "--only", "fig9"], "unknown figure(s) fig9"),
+    (["simulate", "/nonexistent/scene.toml"], "cannot read scene file"),
+    (["static", "--plot", "/nonexistent-dir/x.png"], "cannot write the figure"),
+    (["sing"], "invalid choice: 'sing'"),
+]
+
+
+@pytest.mark.parametrize("argv,fragment", CLI, ids=[" ".join(a) for a, _ in CLI])
+def test_command_line(capsys, argv, fragment):
+    assert_one_line_error(*run(capsys, *argv), fragment)
+
+
+# ------------------------------------------------------------------------------ parameter files
+TABLE1_LINES = {
+    "r_i": "0.0165", "r_o": "0.036", "t0": "5e-5", "lambda_p": "1.2", "n": "5", "C10": "2.4e5",
+    "C20": "-3e4", "C30": "2e4", "eta": "600.0", "epsilon": "2.478e-11", "rho_e": "1230.0", "M_e": "0.005",
+    "k_e": "50.0", "l_e": "0.04", "B_zn": "0.65", "h_r": "1.0", "rho0": "1.2", "c0": "343.0",
+}
+
+
+def parameter_file(**changes):
+    values = dict(TABLE1_LINES, **changes)
+    return "\n".join(f"{k} = {v}" for k, v in values.items() if v is not None) + "\n"
+
+
+PARAMETER_FILES = [
+    (None, "cannot read parameter file"),
+    ("this is [not toml", "is not valid TOML"),
+    ("", "missing parameter 'r_i'"),
+    (parameter_file(t0='{ value = 50, unit = "um" }'), "parameter 't0' is given in 'um'; give it in the SI unit 'm'"),
+    (parameter_file(t0='{ value = 5e-5, unti = "m" }'), "parameter 't0' has unknown fields ['unti']"),
+    (parameter_file(tt0="1e-5"), "unknown parameter 'tt0' (did you mean t0"),
+    (parameter_file(M_e=None), "missing parameter 'M_e' (mass of the rigid central disc, in kg)"),
+    (parameter_file(t0="-5e-5"), "t0 = -5e-05 m violates t0 > 0"),
+    (parameter_file(eta="-1"), "eta = -1 Pa*s violates eta >= 0"),
+    (parameter_file(t0='"thin"'), "t0 = 'thin' is not a number"),
+    (parameter_file(t0="true"), "t0 = True is not a number"),
+    (parameter_file(t0="nan"), "t0 = nan is not finite"),
+    (parameter_file(n="2.5"), "n = 2.5 must be an integer"),
+    (parameter_file(r_i="0.04"), "r_i = 0.04 m must be smaller than r_o = 0.036 m"),
+    (parameter_file() + "[more]\nt0 = 5e-5\n", "parameter 't0' is given twice"),
+]
+
+
+@pytest.mark.parametrize("text,fragment", PARAMETER_FILES, ids=[f for _, f in PARAMETER_FILES])
+def test_parameter_file(capsys, tmp_path, text, fragment):
+    path = tmp_path / "speaker.toml"
+    if text is not None:
+        path.write_text(text)
+    assert_one_line_error(*run(capsys, "static", "--params", path), fragment)
+
+
+def test_a_parameter_file_reports_every_problem_at_once(tmp_path):
+    from conedea_plant import ParameterError, load_parameters
+
+    path = tmp_path / "speaker.toml"
+    path.write_text(parameter_file(t0="-1", eta="-1", M_e=None, tt0="1"))
+    with pytest.raises(ParameterError) as err:
+        load_parameters(path)
+    text = "; ".join(err.value.problems)
+    assert "unknown parameter 'tt0'" in text and "missing parameter 'M_e'" in text
+
+
+def test_the_good_parameter_file_is_table1(tmp_path, table1):
+    """The catalogue's base file is valid: each row above breaks exactly what it names."""
+    from conedea_plant import load_parameters
+
+    path = tmp_path / "speaker.toml"
+    path.write_text(parameter_file())
+    assert load_parameters(path) == table1
+
+
+# ------------------------------------------------------------------------------ scene files
+DRIVER = '[driver]\nkind = "sine"\nbias = 1500.0\namplitude = 600.0\nfrequency = 400.0\n'
+WANT = '[results]\nwant = ["spl"]\n'
+SCENES = [
+    ("this = [not toml", "is not valid TOML"),
+    (WANT, "[driver] kind = None is not one of sine, sqrt, sweep, wav"),
+    ("driver = 3\n" + WANT, "'driver' must be a table"),
+    (DRIVER.replace('"sine"', '"saw"') + WANT, "[driver] kind = 'saw' is not one of"),
+    (DRIVER.replace("bias = 1500.0", "bias = -1.0") + WANT, "[driver] bias = -1.0 must be a number >= 0 [V]"),
+    (DRIVER.replace("frequency = 400.0", 'frequency = "loud"') + WANT, "[driver] frequency = 'loud' must be > 0"),
+    (DRIVER.replace("frequency", "frequncy") + WANT, "unknown key 'frequncy' in [driver] of kind 'sine' (did you mean frequency"),
+    (DRIVER.replace('"sine"', '"sqrt"').replace("600.0", "2000.0") + WANT, "the square-rooted drive (Eq. 22) needs Va <= V0"),
+    ('[driver]\nkind = "sweep"\nbias = 1500.0\namplitude = 600.0\nduration = 0.0\n' + WANT, "[driver] duration = 0.0 must be a number > 0"),
+    ('[driver]\nkind = "sweep"\nbias = 1500.0\namplitude = 600.0\nmapping = "sqr"\n' + WANT, "[driver] mapping = 'sqr' must be one of sine, sqrt"),
+    ('[driver]\nkind = "wav"\nbias = 1500.0\namplitude = 600.0\n' + WANT, "[driver] of kind 'wav' needs file"),
+    (DRIVER, "[results] want = [...] names no result"),
+    (DRIVER + '[results]\nwant = "spl"\n', "[results] want = 'spl' must be a list of result names"),
+    (DRIVER + '[results]\nwant = ["spll"]\n', "unknown result 'spll' (did you mean spl"),
+    (DRIVER + WANT + "[simulaton]\n", "unknown section [simulaton] (did you mean simulation"),
+    (DRIVER + WANT + "[simulation]\nduration = 0.0\n", "[simulation] duration = 0.0 must be > 0"),
+    (DRIVER + WANT + "[simulation]\nrtol = 0.5\n", "[simulation] rtol = 0.5 violates 1e-14 <= rtol <= 0.1"),
+    (DRIVER + WANT + '[simulation]\nscheme = "newton"\n', "[simulation] scheme = 'newton' must be"),
+    (DRIVER + WANT + '[simulation]\ndisc_radiation = "yes"\n', "[simulation] disc_radiation = 'yes' must be true or false"),
+    (DRIVER + WANT + '[spl]\nfmin = "low"\n', "[spl] needs numbers 0 < fmin < fmax [Hz] (got fmin = 'low'"),
+    (DRIVER + WANT + "[spl]\nfmax = inf\n", "fmax = inf)"),
+    (DRIVER + WANT + "[spl]\npoints = 2.5\n", "[spl] points = 2.5 must be an integer >= 1"),
+    (DRIVER + WANT + '[thd]\nmethod = "guess"\n', "[thd] method = 'guess' must be"),
+    (DRIVER.replace('"sine"', '"sweep"').replace("frequency = 400.0\n", "") + '[results]\nwant = ["thd"]\n',
+     "result 'thd' needs a sine or sqrt driver"),
+    (DRIVER + WANT + '[speaker]\nparams = "nowhere.toml"\n', "cannot read parameter file"),
+    (DRIVER + WANT + "[speaker]\nset = { t0 = -1.0 }\n", "t0 = -1 m violates t0 > 0"),
+    (DRIVER + WANT + "[speaker]\nset = 3\n", "[speaker] set = 3 must be a table"),
+    (DRIVER + WANT + "[speaker]\nelements = 0\n", "n = 0 1 violates integer n >= 1"),
+]
+
+
+@pytest.mark.parametrize("text,fragment", SCENES, ids=[f for _, f in SCENES])
+def test_scene_file(capsys, tmp_path, text, fragment):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(text)
+    out = tmp_path / "out"
+    assert_one_line_error(*run(capsys, "simulate", scene, "--out", out), fragment)
+    assert not out.exists()  # refused before anything ran
+
+
+def test_a_scene_reports_every_problem_at_once():
+    from conedea.scenes import SceneError, scene_from_mapping
+
+    with pytest.raises(SceneError) as err:
+        scene_from_mapping({"driver": {"kind": "sine", "bias": True, "amplitude": 600.0, "frequency": 400.0},
+                            "results": {"want": ["spl"]}, "spl": {"points": 0}, "simulation": {"rtol": 1.0}})
+    assert len(err.value.problems) == 3  # bias (a boolean is no number), points, rtol
+
+
+# ------------------------------------------------------------------------------ FMU inputs and parameters
+# (FMU, start values, inputs set before the first step, message fragment); "init" problems are
+# logged at initialisation and every step is then discarded; step problems discard that step only
+FMU_CASES = [
+    ("ConeDEADynamics", {"t0": -1.0}, {}, "t0 = -1 m violates t0 > 0"),
+    ("ConeDEADynamics", {"rtol": 2.0}, {}, "rtol = 2.0 violates 1e-14 <= rtol <= 0.1"),
+    ("ConeDEADynamics", {"h_max": 0.0}, {}, "h_max = 0.0 s violates h_max > 0"),
+    ("ConeDEADynamics", {"method": 7}, {}, "method = 7 is not one of 1 (trbdf2), 2 (esdirk3)"),
+    ("ConeDEADynamics", {"V": float("nan")}, {}, "input V = nan at initialisation is not finite"),
+    ("ConeDEADynamics", {"V": 9000.0}, {}, "no stable equilibrium beyond V = 4115.7"),
+    ("ConeDEADynamics", {}, {"V": float("nan")}, "the input V = nan is not finite; step discarded"),
+    ("ConeDEADynamics", {}, {"F_ext": float("inf")}, "the input F_ext = inf is not finite"),
+    ("ConeDEARadiator", {"c0": -1.0}, {}, "c0 = -1 m/s violates c0 > 0"),
+    ("ConeDEARadiator", {"h_r": 0.0}, {}, "h_r = 0 m violates h_r > 0"),
+    ("ConeDEARadiator", {}, {"a_n[3]": float("nan")}, "the input a_n[3] = nan is not finite"),
+    ("ConeDEADriverSine", {"V0": -1.0}, {}, "V0 = -1.0 V violates V0 >= 0"),
+    ("ConeDEADriverSine", {"f": 0.0}, {}, "f = 0.0 violates f > 0"),
+    ("ConeDEADriverSine", {"Va": float("nan")}, {}, "Va = nan V violates Va >= 0"),
+    ("ConeDEADriverSqrtSine", {"V0": 1500.0, "Va": 2000.0}, {}, "the square-rooted drive (Eq. 22) needs Va <= V0"),
+    ("ConeDEADriverSweep", {"duration": 0.0}, {}, "duration = 0.0 violates duration > 0"),
+    ("ConeDEADriverSweep", {"mapping": 3}, {}, "mapping = 3 is not one of"),
+    ("ConeDEADriverSweep", {"mapping": 2, "Va": 2000.0}, {}, "needs Va <= V0"),
+    ("ConeDEADriverWav", {"file": ""}, {}, "no audio file given"),
+    ("ConeDEADriverWav", {"file": "/nonexistent.wav"}, {}, "audio file '/nonexistent.wav' does not exist"),
+]
+
+
+@pytest.mark.parametrize("name,start,inputs,fragment", FMU_CASES, ids=[f"{c[0]}: {c[3]}" for c in FMU_CASES])
+def test_fmu_input_or_parameter(slave_factory, fmus, name, start, inputs, fragment):
+    s = slave_factory(fmus[name], start)
+    s.set(inputs)
+    with pytest.raises(FMICallException) as info:
+        s.step(H48)
+    assert info.value.status == 2  # fmi2Discard: the host decides, nothing crashed
+    assert any(fragment in m for m in s.messages), s.messages[-3:]
+    if inputs:  # a bad input spoils one step only: fixed, the same instance goes on
+        s.t -= H48
+        s.set({k: 0.0 if k != "V" else 1500.0 for k in inputs})
+        s.step(H48)
+
+
+def test_fmu_problems_under_the_master_name_component_and_quantity(fmus, tmp_path):
+    from conedea.master import ComponentSpec, Connection, CoSimulation, CoSimulationError, SystemSpec
+
+    system = SystemSpec("bad", (
+        ComponentSpec("driver", fmus["ConeDEADriverSine"], {"V0": 1500.0, "Va": 200.0, "f": -400.0}),
+        ComponentSpec("dea", fmus["ConeDEADynamics"], {"t0": 5e-5}),
+    ), (Connection(("driver", "V"), ("dea", "V")),))
+    with pytest.raises(CoSimulationError) as err:
+        CoSimulation(system).run(1e-3, H48, record=[("dea", "z_disc")])
+    assert err.value.component == "driver" and err.value.status == 2
+    assert any("f = -400.0 violates f > 0" in line for line in err.value.log)
+
+
+# ------------------------------------------------------------------------------ audio files (play)
+def write_audio(path, kind):
+    if kind == "empty":
+        wavfile.write(path, 8000, np.zeros(0, dtype=np.int16))
+    elif kind == "junk":
+        path.write_bytes(b"RIFF\x10\x00\x00\x00WAVEjunkjunk")
+    elif kind == "text":
+        path.write_text("not audio at all")
+    elif kind == "nan":
+        wavfile.write(path, 8000, np.array([0.0, np.nan, 0.1], dtype=np.float32))
+    elif kind == "inf":
+        wavfile.write(path, 8000, np.array([0.0, 0.2, np.inf], dtype=np.float32))
+    elif kind == "loud":
+        wavfile.write(path, 8000, np.array([0.0, 1.5, 0.1], dtype=np.float32))
+    elif kind == "folder":
+        path.mkdir()
+
+
+AUDIO = [
+    ("missing", "does not exist"),
+    ("folder", "is a folder, not a WAV file"),
+    ("empty", "has no samples"),
+    ("junk", "is not a readable WAV file"),
+    ("text", "is not a readable WAV file"),
+    ("nan", "sample 1 is not finite (nan)"),
+    ("inf", "sample 2 is not finite (inf)"),
+    ("loud", "samples reach 1.5, beyond full scale 1"),
+]
+
+
+@pytest.mark.parametrize("kind,fragment", AUDIO, ids=[k for k, _ in AUDIO])
+def test_play_audio_file(capsys, tmp_path, kind, fragment):
+    src = tmp_path / "in.wav"
+    write_audio(src, kind)
+    out = tmp_path / "out.wav"
+    assert_one_line_error(*run(capsys, "play", src, out), fragment)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv,fragment", [
+    (["--drive", "sqrt", "--amplitude", "2000"], "the square-rooted drive (Eq. 22) needs Va <= V0"),
+    (["--bias", "-100"], "V0 = -100.0 V violates V0 >= 0"),
+    (["--rtol", "5"], "rtol = 5.0 violates 1e-14 <= rtol <= 0.1"),
+])
+def test_play_drive_settings(capsys, tmp_path, fmu_env, argv, fragment):
+    src = tmp_path / "in.wav"
+    wavfile.write(src, 8000, (0.1 * np.sin(np.arange(80))).astype(np.float32))
+    assert_one_line_error(*run(capsys, "play", src, tmp_path / "out.wav", *argv), fragment)
+
+
+def test_play_refuses_an_unwritable_output_before_simulating(capsys, tmp_path, monkeypatch):
+    import conedea.master
+
+    monkeypatch.setattr(conedea.master.CoSimulation, "run", lambda *a, **k: pytest.fail("simulated in vain"))
+    src = tmp_path / "in.wav"
+    wavfile.write(src, 8000, np.zeros(80, dtype=np.int16))
+    assert_one_line_error(*run(capsys, "play", src, tmp_path / "no" / "such" / "out.wav"), "does not exist")
+
+
+@pytest.mark.parametrize("rate,dtype", [(11025, np.int16), (22050, np.uint8)])
+def test_play_at_an_unusual_rate_keeps_rate_and_length(capsys, tmp_path, fmu_env, rate, dtype):
+    """11.025 kHz 16-bit and 22.05 kHz 8-bit PCM work: the pressure comes at the input's rate,
+    one sample per input sample (the communication step is the sample period)."""
+    n = int(0.02 * rate)
+    s = 0.5 * np.sin(2 * np.pi * 440.0 * np.arange(n) / rate)
+    data = (s * 32767).astype(np.int16) if dtype == np.int16 else (128 + 100 * s).astype(np.uint8)
+    src, out = tmp_path / "in.wav", tmp_path / "out.wav"
+    wavfile.write(src, rate, data)
+    code, stdout, err = run(capsys, "play", src, out, "--json")
+    assert code == 0, err
+    got_rate, p = wavfile.read(out)
+    assert got_rate == rate and p.size == n and json.loads(stdout)["samples"] == n
+    assert np.all(np.isfinite(p)) and np.max(np.abs(p)) > 0
+    # nothing arrives before the sound has travelled h_r/c0 = 2.9 ms (less the cone's depth)
+    assert np.all(p[: int(2.8e-3 * rate)] == 0)
+
+
+# ------------------------------------------------------------------------------ nothing computed is lost
+def test_a_sweep_with_a_failing_point_keeps_the_good_ones_and_resumes(capsys, tmp_path):
+    """At Va = 2650 V (peak 4.15 kV, beyond the 4.12 kV limit) the steady state at 100 Hz loses
+    tension and is refused; the one at 400 Hz holds. The sweep fails naming the point, the good
+    point is on disk, and a second run takes it from there instead of computing it again."""
+    out = tmp_path / "sweep"
+    argv = ["thd-sweep", "--fmin", "100", "--fmax", "400", "--points", "2", "--amplitude", "2650",
+            "--drives", "sine", "--workers", "1", "--out", out]
+    assert_one_line_error(*run(capsys, *argv), "1 sweep point(s) failed, e.g. sine at 100 Hz")
+    points = [json.loads(line) for line in (out / "points.jsonl").read_text().splitlines()]
+    good = [p for p in points if "error" not in p]
+    bad = [p for p in points if "error" in p]
+    assert [p["frequency_hz"] for p in good] == [400.0] and np.isfinite(good[0]["thd"])
+    assert "loss of tension" in bad[0]["error"]
+    code, stdout, _ = run(capsys, "thd-sweep", "--fmin", "400", "--fmax", "400", "--points", "1", "--amplitude",
+                          "2650", "--drives", "sine", "--workers", "1", "--out", out, "--json")
+    assert code == 0 and json.loads(stdout)["curves"]["sine"]["thd"] == [good[0]["thd"]]
+    assert len((out / "points.jsonl").read_text().splitlines()) == len(points)  # resumed, not recomputed
+
+
+def test_a_scene_failing_half_way_keeps_its_rows_and_earlier_results(capsys, tmp_path, fmu_env):
+    """A 14 kV sine folds element 1 about 3 ms in: the error names the time and the element,
+    the CSV keeps every row until then, and scene.json keeps the static result and the error."""
+    scene = tmp_path / "fold.toml"
+    scene.write_text('[driver]\nkind = "sine"\nbias = 1500.0\namplitude = 14000.0\nfrequency = 20.0\n'
+                     '[results]\nwant = ["static", "disc_motion"]\n'
+                     '[simulation]\nduration = 0.05\nsample_rate = 10000.0\n')
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "simulate", scene, "--out", out)
+    assert_one_line_error(code, stdout, err, "element 1 folded over")
+    rows = np.genfromtxt(out / "timeseries.csv", delimiter=",", names=True)
+    assert rows.size > 10 and np.all(np.isfinite(rows["deaz_disc"] if "deaz_disc" in rows.dtype.names
+                                                 else rows[rows.dtype.names[2]]))
+    failed_at = float(err.split("at t = ")[1].split()[0])
+    assert rows["time"][-1] == pytest.approx(failed_at, abs=1e-9)
+    summary = json.loads((out / "scene.json").read_text())
+    assert "folded" in summary["error"] and summary["results"]["static"]["z_disc_m"] > 0
+    assert (out / "static_profiles.png").exists()
+
+
+def test_paper_with_a_failing_figure_keeps_the_others(capsys, tmp_path, monkeypatch):
+    from conedea import paper
+
+    def broken(ctx):
+        raise RuntimeError("deliberately broken")
+
+    broken.__name__ = "fig3"
+    monkeypatch.setattr(paper, "FIGURES", [paper.fig2, broken])
+    code, stdout, _ = run(capsys, "paper", "--quick", "--out", tmp_path, "--json")
+    summary = json.loads(stdout)
+    assert code == 0
+    fig2, fig3 = summary["figures"]
+    assert fig2["error"] is None and all((tmp_path / f).stat().st_size > 0 for f in fig2["files"])
+    assert "deliberately broken" in fig3["error"]
+    assert "This figure failed" in (tmp_path / "report.md").read_text()
