@@ -355,22 +355,25 @@ def test_a_sweep_with_a_failing_point_keeps_the_good_ones_and_resumes(capsys, tm
 
 
 def test_a_scene_failing_half_way_keeps_its_rows_and_earlier_results(capsys, tmp_path, fmu_env):
-    """A 14 kV sine folds element 1 about 3 ms in: the error names the time and the element,
-    the CSV keeps every row until then, and scene.json keeps the static result and the error."""
+    """A 14 kV sine passes the 4.12 kV limit about 1.5 ms in, where the membrane loses tension: the
+    error names the time, the voltage and the element, the CSV keeps every row until then, and
+    scene.json keeps the static result and the error."""
     scene = tmp_path / "fold.toml"
     scene.write_text('[driver]\nkind = "sine"\nbias = 1500.0\namplitude = 14000.0\nfrequency = 20.0\n'
                      '[results]\nwant = ["static", "disc_motion"]\n'
                      '[simulation]\nduration = 0.05\nsample_rate = 10000.0\n')
     out = tmp_path / "out"
     code, stdout, err = run(capsys, "simulate", scene, "--out", out)
-    assert_one_line_error(code, stdout, err, "element 1 folded over")
-    rows = np.genfromtxt(out / "timeseries.csv", delimiter=",", names=True)
-    assert rows.size > 10 and np.all(np.isfinite(rows["deaz_disc"] if "deaz_disc" in rows.dtype.names
-                                                 else rows[rows.dtype.names[2]]))
-    failed_at = float(err.split("at t = ")[1].split()[0])
+    assert_one_line_error(code, stdout, err, "loss of tension: the circumferential stress of element 5")
+    from fmpy.util import read_csv
+
+    rows = read_csv(str(out / "timeseries.csv"))
+    assert rows.size > 10 and np.all(np.isfinite(rows["dea.z_disc"]))
+    failed_at = float(err.split("at t = ")[1].split()[0])  # the start of the refused step
     assert rows["time"][-1] == pytest.approx(failed_at, abs=1e-9)
+    assert np.max(rows["driver.V"]) > 4000.0  # it ran up to the limit
     summary = json.loads((out / "scene.json").read_text())
-    assert "folded" in summary["error"] and summary["results"]["static"]["z_disc_m"] > 0
+    assert "loss of tension" in summary["error"] and summary["results"]["static"]["z_disc_m"] > 0
     assert (out / "static_profiles.png").exists()
 
 

@@ -251,6 +251,28 @@ def test_a_drive_past_the_limit_is_refused_not_answered(model5, limit, Va, f):
     assert "V = 4" in str(err.value)  # names the voltage where it happens
 
 
+@pytest.mark.parametrize("Va,refused", [(V0, False), (3000.0, True)])
+def test_time_integration_refuses_a_compressed_membrane_too(model5, Va, refused):
+    """The same drives in the time domain (the DEA FMU's integrator at 48 kHz, 5 ms from the
+    equilibrium at V0): Va = V0 runs, Va = 3000 V stops at the first communication point with a
+    compressed membrane, naming element, stress and voltage, the state left at the last good one."""
+    from conedea_plant.integrator import LOST_TENSION, IntegrationError
+
+    it = DeaIntegrator(model5, equilibrium(model5, V0).q, rtol=1e-6)
+    h, f = 1 / 48000, 400.0
+    volts = sine(Va, f)
+    try:
+        for k in range(240):
+            it.step(h, float(volts((k + 1) * h)))
+    except IntegrationError as exc:
+        assert refused and exc.status == LOST_TENSION
+        assert "loss of tension: the circumferential stress of element 5" in str(exc) and "V = 4" in str(exc)
+        s1, s2 = model5.element_stresses(it.state.q, float(volts(k * h)))
+        assert min(s1.min(), s2.min()) > 0  # the kept state is the last tensile one
+    else:
+        assert not refused
+
+
 def test_square_rooted_drive_beyond_the_bias_is_refused(table1):
     from conedea.thd import ThdError, thd_periodic
 

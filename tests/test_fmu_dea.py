@@ -189,12 +189,18 @@ def test_bad_parameter_is_reported_by_name(slave_factory, fmus):
 def test_folding_element_is_discarded_with_a_message(slave_factory, fmus):
     s = slave_factory(fmus["ConeDEADynamics"], {"V": 1500.0})
     # far beyond the electromechanical instability the Maxwell stress exceeds the membrane's
-    # tension and an element turns back outwards (r_k >= r_{k-1}) within a few steps
+    # tension: the first communication point after it refuses the compressed membrane (before
+    # an element turns back outwards, r_k >= r_{k-1}, which a single long step shows below)
     s.set({"V": 15000.0})
     with pytest.raises(FMICallException) as info:
         for _ in range(2000):
             s.step(1e-4)
     assert info.value.status == DISCARD
+    assert any("discarded" in m and "loss of tension" in m and "element" in m for m in s.messages), s.messages[-3:]
+    s.t -= 1e-4
+    s.set({"V": 30000.0})
+    with pytest.raises(FMICallException):
+        s.step(1e-3)
     assert any("discarded" in m and "element" in m and "folded" in m for m in s.messages), s.messages[-3:]
 
 

@@ -41,7 +41,10 @@ accepted without a second residual (Hairer & Wanner IV.8).
 
 A trial step is rejected (and halved) when Newton does not converge (rate >= 1 or more than
 ``NEWTON_MAX`` iterations), a value is not finite, or an element folds over (``r_k >= r_{k-1}``) or a
-node reaches the axis. Below ``h_min`` the interval fails with a status naming the cause.
+node reaches the axis. Below ``h_min`` the interval fails with a status naming the cause. An interval
+whose end state has a membrane stress <= 0 fails with ``LOST_TENSION`` (the membrane carries no
+compression, as on the static branch; checked at the end of every interval, i.e. at the
+communication points, by :func:`least_stress`).
 
 The inputs ``V`` and ``F`` are held constant over an interval (zero-order hold).
 """
@@ -58,7 +61,7 @@ from .kernels import assemble_energy, assemble_viscous, nodes_from_q
 from .model import ConeDEA
 
 #: status codes of :func:`advance`
-OK, NEWTON_FAILED, FOLDED, NOT_FINITE, TOO_MANY_STEPS = 0, 1, 2, 3, 4
+OK, NEWTON_FAILED, FOLDED, NOT_FINITE, TOO_MANY_STEPS, LOST_TENSION = 0, 1, 2, 3, 4, 5
 
 NEWTON_MAX = 8
 FAC_MAX = 2.0  # largest step growth per accepted step
@@ -242,6 +245,30 @@ def geometry_code(q, n, r_o, r_i):
         if r[k] <= 0.0 or r[k] >= r[k - 1]:
             return k
     return 0
+
+
+@njit(cache=True)
+def least_stress(q, V, n, r_o, r_i, H, Sig, lam_p, C10, C20, C30, eps_over_t0_sq, out):
+    """The smallest true membrane stress [Pa] (Maxwell stress included, as
+    ``ConeDEA.element_stresses``) into ``out = [stress, element (1..n), direction (1 meridian,
+    2 circumferential)]``."""
+    r, z = nodes_from_q(q, n, r_o, r_i)
+    out[0] = np.inf
+    for e in range(n):
+        dr = r[e + 1] - r[e]
+        dz = z[e + 1] - z[e]
+        l1 = lam_p * np.sqrt(dr * dr + dz * dz) / H[e]
+        l2 = lam_p * (r[e] + r[e + 1]) / Sig[e]
+        j = 1.0 / (l1 * l1 * l2 * l2)
+        x = l1 * l1 + l2 * l2 + j - 3.0
+        dpsi = C10 + 2.0 * C20 * x + 3.0 * C30 * x * x
+        maxwell = eps_over_t0_sq * (V * l1 * l2) ** 2
+        s1 = l1 * dpsi * (2.0 * l1 - 2.0 * j / l1) - maxwell
+        s2 = l2 * dpsi * (2.0 * l2 - 2.0 * j / l2) - maxwell
+        if s1 < out[0]:
+            out[0], out[1], out[2] = s1, e + 1, 1
+        if s2 < out[0]:
+            out[0], out[1], out[2] = s2, e + 1, 2
 
 
 @njit(cache=True)
@@ -515,6 +542,8 @@ STATUS_TEXT = {
     FOLDED: "element {info} folded over or reached the axis",
     NOT_FINITE: "the state became non-finite",
     TOO_MANY_STEPS: f"more than {MAX_STEPS_PER_INTERVAL} internal steps in one interval",
+    LOST_TENSION: "loss of tension: the {{direction}} stress of element {info} is {{stress:.3g}} Pa "
+                  "(a membrane needs > 0)",
 }
 
 
@@ -557,7 +586,8 @@ class DeaIntegrator:
     """
 
     def __init__(self, model: ConeDEA, q0: np.ndarray, v0: np.ndarray | None = None,
-                 rtol: float = 1e-6, h_max: float = 1e-3, method: str = "esdirk3", t0: float = 0.0):
+                 rtol: float = 1e-6, h_max: float = 1e-3, method: str = "esdirk3", t0: float = 0.0,
+                 check_tension: bool = True):
         if method not in METHODS:
             raise ValueError(f"unknown integrator method '{method}' (valid: {', '.join(METHODS)})")
         if not (np.isfinite(rtol) and RTOL_RANGE[0] <= rtol <= RTOL_RANGE[1]):
@@ -565,6 +595,11 @@ class DeaIntegrator:
         if not (np.isfinite(h_max) and h_max > 0.0):
             raise ValueError(f"largest internal step h_max = {h_max} s violates h_max > 0")
         self.model = model
+        #: refuse an interval that ends with a membrane stress <= 0 (LOST_TENSION): the membrane
+        #: carries no compression, as on the static branch (checked at communication points)
+        self.check_tension = bool(check_tension)
+        self._eps_t0 = model.params.epsilon / model.params.t0**2
+        self._stress = np.zeros(3)
         self.rtol = float(rtol)
         self.h_max = float(h_max)
         self.method = method
@@ -606,10 +641,18 @@ class DeaIntegrator:
                                   self._A, self._b, self._bhat, self._err_exp, *self._consts,
                                   self._mass_ab, self._mass_W, self._mass_piv, stats, st.W, st.piv,
                                   st.dfdq, st.jac_info)
+        if status == OK and self.check_tension:
+            c = self._consts
+            least_stress(q, V, c[0], c[1], c[2], c[3], c[4], c[7], c[8], c[9], c[10], self._eps_t0, self._stress)
+            if not self._stress[0] > 0.0:
+                status, info = LOST_TENSION, self._stress[1]
         if status != OK:
-            raise IntegrationError(
-                f"at t = {st.t:.9g} s, V = {V:.6g} V, F_ext = {F:.6g} N: "
-                + STATUS_TEXT[status].format(info=info), status, int(info))
+            text = STATUS_TEXT[status].format(info=int(info))
+            if status == LOST_TENSION:
+                text = text.format(direction=("meridian", "circumferential")[int(self._stress[2]) - 1],
+                                   stress=self._stress[0])
+            raise IntegrationError(f"at t = {st.t + dt if status == LOST_TENSION else st.t:.9g} s, "
+                                   f"V = {V:.6g} V, F_ext = {F:.6g} N: " + text, status, int(info))
         st.t += dt
         st.q, st.v, st.a, st.h, st.stats = q, v, a, h, stats
 
