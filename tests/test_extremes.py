@@ -126,6 +126,7 @@ def test_one_and_two_elements_follow_the_second_order_error(table1, converged, n
     step_response_matches_radau(model, V0, 2000.0)
 
 
+@pytest.mark.slow  # 0.6-8 s: dense eigensolves of 799 coordinates
 def test_four_hundred_elements_converge_at_second_order(table1):
     """n = 400 against n = 100 and 200: the successive differences shrink four-fold (order 2),
     so n = 400 is as accurate as the refinement predicts, not merely finite."""

@@ -248,10 +248,13 @@ def geometry_code(q, n, r_o, r_i):
 
 
 @njit(cache=True)
-def least_stress(q, V, n, r_o, r_i, H, Sig, lam_p, C10, C20, C30, eps_over_t0_sq, out):
+def least_stress(q, V, H, Sig, c, out):
     """The smallest true membrane stress [Pa] (Maxwell stress included, as
     ``ConeDEA.element_stresses``) into ``out = [stress, element (1..n), direction (1 meridian,
-    2 circumferential)]``."""
+    2 circumferential)]``; ``c = [n, r_o, r_i, lambda_p, C10, C20, C30, epsilon / t0^2]`` (few
+    arguments: the call is made at every communication step)."""
+    n = int(c[0])
+    r_o, r_i, lam_p, C10, C20, C30, eps_over_t0_sq = c[1], c[2], c[3], c[4], c[5], c[6], c[7]
     r, z = nodes_from_q(q, n, r_o, r_i)
     out[0] = np.inf
     for e in range(n):
@@ -598,7 +601,9 @@ class DeaIntegrator:
         #: refuse an interval that ends with a membrane stress <= 0 (LOST_TENSION): the membrane
         #: carries no compression, as on the static branch (checked at communication points)
         self.check_tension = bool(check_tension)
-        self._eps_t0 = model.params.epsilon / model.params.t0**2
+        pp = model.params
+        self._tension_consts = np.array([model.n, pp.r_o, pp.r_i, pp.lambda_p, pp.C10, pp.C20, pp.C30,
+                                         pp.epsilon / pp.t0**2])
         self._stress = np.zeros(3)
         self.rtol = float(rtol)
         self.h_max = float(h_max)
@@ -642,8 +647,7 @@ class DeaIntegrator:
                                   self._mass_ab, self._mass_W, self._mass_piv, stats, st.W, st.piv,
                                   st.dfdq, st.jac_info)
         if status == OK and self.check_tension:
-            c = self._consts
-            least_stress(q, V, c[0], c[1], c[2], c[3], c[4], c[7], c[8], c[9], c[10], self._eps_t0, self._stress)
+            least_stress(q, V, self.model.H, self.model.Sig, self._tension_consts, self._stress)
             if not self._stress[0] > 0.0:
                 status, info = LOST_TENSION, self._stress[1]
         if status != OK:
