@@ -4,7 +4,9 @@ Every command takes the same speaker options (``--params FILE``, ``--set NAME=VA
 ``--elements N``) and output options (``--json`` for a machine-readable result on stdout and
 nothing else there, ``--plot FILE.png``). Commands live in the modules of ``COMMAND_MODULES``; each
 registers itself with :func:`command`. A bad input exits with status 2 and one line on stderr
-naming the problem; an unexpected failure exits with status 1.
+naming the problem; an unexpected failure exits with status 1. A warning of conedea's own
+(:class:`~conedea_plant.errors.ConedeaWarning`, e.g. frequencies beyond what the elements resolve)
+is printed as one line ``conedea: warning: ...`` on stderr, never on stdout.
 """
 
 from __future__ import annotations
@@ -14,10 +16,11 @@ import importlib
 import json
 import math
 import sys
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from conedea_plant import ConedeaError, Parameters, default_parameters, load_parameters
+from conedea_plant import ConedeaError, ConedeaWarning, Parameters, default_parameters, load_parameters
 from conedea_plant.parameters import apply_overrides
 
 #: commands that take --accuracy: the accuracy table's quantity and the result fields that a finer
@@ -164,6 +167,31 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+def _one_line(exc: ConedeaError) -> str:
+    """The error as one line. A co-simulation failure carries the FMU's log: its first error entry
+    (which names the quantity) follows the failure's own first line."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()] or [type(exc).__name__]
+    log = getattr(exc, "log", None)
+    if log:
+        errors = [e for e in log if e.startswith(("[error]", "[discard]", "[fatal]"))]
+        cause = (errors or log)[0].split("] ", 1)[-1]
+        return f"{lines[0]}: {cause}"
+    return "; ".join(lines)
+
+
+def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
+    """conedea's own warnings as one line each on stderr (repeats once); others as Python shows them."""
+    seen = set()
+    for w in caught:
+        if issubclass(w.category, ConedeaWarning):
+            text = " ".join(str(w.message).split())
+            if text not in seen:
+                seen.add(text)
+                print(f"conedea: warning: {text}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         parser = build_parser()
@@ -173,12 +201,18 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         cmd = _COMMANDS[args.command]
         params = speaker_parameters(args)
-        if args.accuracy is not None:
-            result = _run_to_accuracy(cmd, args, params)
-        else:
-            result = cmd.run(args, params)
+        caught: list[warnings.WarningMessage] = []
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", ConedeaWarning)
+                if args.accuracy is not None:
+                    result = _run_to_accuracy(cmd, args, params)
+                else:
+                    result = cmd.run(args, params)
+        finally:  # outside the recording context: re-issued warnings must not be recorded again
+            _print_warnings(caught)
     except ConedeaError as exc:
-        print(f"conedea: error: {exc}", file=sys.stderr)
+        print(f"conedea: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("conedea: interrupted", file=sys.stderr)
