@@ -76,7 +76,12 @@ def test_fmu_runs_with_a_different_core_imported(fmus, tmp_path):
         s.step(1 / 48000)
         print(s.get(['z_disc'])[0])
         print([m for m in s.messages if 'physics core' in m][0])
-        s.close()  # the FMI life cycle ends with fmi2FreeInstance (pythonfmu may abort at exit otherwise)
+        s.close()  # the FMI life cycle ends with fmi2FreeInstance
+        # pythonfmu 0.7 can abort in the interpreter's finalisation after a second core was loaded
+        # (docs/fmu.md, "known problem"): end as a host that must exit cleanly does, with _exit
+        sys.stdout.flush()
+        import os
+        os._exit(0)
     """)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env,
