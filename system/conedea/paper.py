@@ -399,9 +399,10 @@ def sound(ctx: Context) -> Figure:
             fig.files.append(src.name)
             for drive, mapping in (("sine", 1), ("sqrt", 2)):
                 system = speaker_system(ctx.params, "wav", {"V0": BIAS, "Va": 600.0, "t_start": 0.0,
-                                                            "file": str(src.resolve()), "mapping": mapping}, rtol=1e-5)
-                res = CoSimulation(system).run((s.size - 1) / rate, 1.0 / rate, record=[("radiator", "p")])
-                p = res["radiator.p"][: s.size]
+                                                            "file": str(src.resolve()), "mapping": mapping},
+                                        rtol=1e-5, fused=True)
+                res = CoSimulation(system).run((s.size - 1) / rate, 1.0 / rate, record=[("speaker", "p")])
+                p = res["speaker.p"][: s.size]
                 out = write_pressure_wav(ctx.out / f"sound_{name}_{drive}.wav", p, rate)
                 fig.files.append(out.path.name)
                 rms = float(np.sqrt(np.mean(p**2)))
@@ -409,7 +410,8 @@ def sound(ctx: Context) -> Figure:
                 bar.update(len(fig.files) - len(signals))
     fig.statements = [Statement("(no statement in the paper) The predicted pressure at 1 m as float WAV in pascal.",
                                 "; ".join(rows), None)]
-    fig.settings = {"method": "co-simulation of the WAV driver, DEA and radiator FMUs", "sample rate": rate,
+    fig.settings = {"method": "co-simulation of the WAV driver and the fused speaker FMU (DEA and radiator)",
+                    "sample rate": rate,
                     "bias_V": BIAS, "amplitude_V": 600.0, "integrator rtol": 1e-5}
     return fig
 
