@@ -29,6 +29,14 @@ def fd_derivative(fun, x, step):
     return np.stack(cols, axis=-1)
 
 
+def equibiaxial_psi_1(p):
+    """dPsi/dlambda_1 of Eq. 16 at lambda_1 = lambda_2 = lambda_p, written out by hand (an
+    independent reference for the kernels): I - 3 = 2 l^2 + l^-4 - 3, dI/dl_1 = 2 l - 2 l^-5."""
+    lam = p.lambda_p
+    x = 2 * lam**2 + lam**-4 - 3
+    return (p.C10 + 2 * p.C20 * x + 3 * p.C30 * x**2) * (2 * lam - 2 * lam**-5)
+
+
 def random_configuration(model, rng, z_disc=0.012, noise=0.15):
     """A straight cone with the disc at ``z_disc`` and every free coordinate perturbed at random by
     ``noise`` times the element length: non-symmetric, but no element folded over."""

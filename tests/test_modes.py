@@ -7,6 +7,7 @@ from scipy.linalg import eigh
 from scipy.optimize import brentq
 from scipy.special import j0, y0
 
+from conftest import equibiaxial_psi_1
 from conedea_plant import ConeDEA
 from conedea_plant.linear import PUMPING, RADIAL, TRANSVERSE, linearize, modes
 
@@ -34,8 +35,7 @@ def flat_transverse_frequencies(params, n, count):
 def test_flat_annulus_converges_to_bessel_frequencies_at_second_order(table1):
     p = table1
     lam = p.lambda_p
-    x = 2 * lam**2 + lam**-4 - 3
-    psi_1 = (p.C10 + 2 * p.C20 * x + 3 * p.C30 * x**2) * (2 * lam - 2 * lam**-5)
+    psi_1 = equibiaxial_psi_1(p)
     tension = p.t0 * psi_1 / lam  # N/m: true stress lambda Psi_1 times the thickness t0/lambda^2
     density = p.rho_e * p.t0 / lam**2  # kg/m^2
     wave_speed = np.sqrt(tension / density)

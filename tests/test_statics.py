@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from conftest import equibiaxial_psi_1
 from conedea_plant import ConeDEA, EquilibriumError
 from conedea_plant.statics import equilibrium, force_displacement, newton, reference_force
 
@@ -77,8 +78,7 @@ def test_zero_bias_flat_state_stays_exact_until_its_analytic_loss_of_tension(tab
     p = table1.replace(k_e=0.0)
     model = ConeDEA(p)
     lam = p.lambda_p
-    x = 2 * lam**2 + lam**-4 - 3
-    psi_1 = (p.C10 + 2 * p.C20 * x + 3 * p.C30 * x**2) * (2 * lam - 2 * lam**-5)
+    psi_1 = equibiaxial_psi_1(p)
     v_star = p.t0 / lam**2 * np.sqrt(lam * psi_1 / p.epsilon)
     eq = equilibrium(model, 0.98 * v_star)
     np.testing.assert_allclose(eq.q, model.flat_state(), rtol=0, atol=1e-12 * p.r_o)
@@ -156,8 +156,7 @@ def test_limit_point_of_the_zero_bias_membrane_is_the_analytic_loss_of_tension(t
 
     p = table1.replace(k_e=0.0)
     lam = p.lambda_p
-    x = 2 * lam**2 + lam**-4 - 3
-    psi_1 = (p.C10 + 2 * p.C20 * x + 3 * p.C30 * x**2) * (2 * lam - 2 * lam**-5)
+    psi_1 = equibiaxial_psi_1(p)
     v_star = p.t0 / lam**2 * np.sqrt(lam * psi_1 / p.epsilon)
     lp = limit_point(ConeDEA(p), tolerance=0.1)
     assert lp.voltage == pytest.approx(v_star, abs=2.0)  # the limit is where K or the tension gives out
