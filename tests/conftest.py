@@ -37,6 +37,21 @@ def equibiaxial_psi_1(p):
     return (p.C10 + 2 * p.C20 * x + 3 * p.C30 * x**2) * (2 * lam - 2 * lam**-5)
 
 
+def radau_from_periodic_state(model, sol, volts, frequency):
+    """Integrate Eq. 10 (scipy Radau, analytic Jacobian, rtol 1e-10) for one period from the
+    harmonic-balance state ``sol`` at t = 0; the result is sampled at T/3 and T (an independent
+    check that the steady state is an orbit)."""
+    from scipy.integrate import solve_ivp
+
+    x0 = np.concatenate([sol.coordinates(np.array([0.0]))[0], sol.rates(np.array([0.0]))[0]])
+    T = 1 / frequency
+    run = solve_ivp(lambda t, x: model.rhs(t, x, (volts(t), 0.0)), (0, T), x0, method="Radau",
+                    jac=lambda t, x: model.rhs_jacobian(t, x, (volts(t), 0.0)).toarray(),
+                    rtol=1e-10, atol=1e-13, t_eval=[T / 3, T])
+    assert run.success
+    return run
+
+
 def random_configuration(model, rng, z_disc=0.012, noise=0.15):
     """A straight cone with the disc at ``z_disc`` and every free coordinate perturbed at random by
     ``noise`` times the element length: non-symmetric, but no element folded over."""

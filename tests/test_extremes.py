@@ -27,7 +27,7 @@ from conedea_plant.linear import linearize, modes
 from conedea_plant.periodic import PeriodicError, periodic_steady_state
 from conedea_plant.statics import equilibrium, limit_point
 
-from conftest import Slave
+from conftest import Slave, radau_from_periodic_state
 
 V0 = 1500.0
 
@@ -225,12 +225,8 @@ def test_drives_that_touch_or_cross_zero_volts_have_a_periodic_steady_state(mode
     f = 400.0
     sol = periodic_steady_state(model5, drive, f)
     N = model5.N
-    x0 = np.concatenate([sol.coordinates(np.array([0.0]))[0], sol.rates(np.array([0.0]))[0]])
     T = 1 / f
-    run = solve_ivp(lambda t, x: model5.rhs(t, x, (drive(t), 0.0)), (0, T), x0, method="Radau",
-                    jac=lambda t, x: model5.rhs_jacobian(t, x, (drive(t), 0.0)).toarray(),
-                    rtol=1e-10, atol=1e-13, t_eval=[T / 3, T])
-    assert run.success
+    run = radau_from_periodic_state(model5, sol, drive, f)
     for k, tk in enumerate(run.t):
         q_hb = sol.coordinates(np.array([tk]))[0]
         # the series' truncation (16 harmonics; their tail is below 1e-6 of the motion here) and

@@ -3,8 +3,8 @@ against a time integration of Eq. 10, the linear response at small amplitude, an
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
+from conftest import radau_from_periodic_state
 from conedea_plant import ConeDEA
 from conedea_plant.distortion import SignalError, harmonics, thd
 from conedea_plant.linear import linearize
@@ -53,12 +53,7 @@ def test_steady_state_is_a_periodic_orbit_of_the_time_integration(model5, drive,
     volts = drive(600.0, f)
     sol = periodic_steady_state(model5, volts, f)
     N = model5.N
-    x0 = np.concatenate([sol.coordinates(np.array([0.0]))[0], sol.rates(np.array([0.0]))[0]])
-    T = 1 / f
-    run = solve_ivp(lambda t, x: model5.rhs(t, x, (volts(t), 0.0)), (0, T), x0, method="Radau",
-                    jac=lambda t, x: model5.rhs_jacobian(t, x, (volts(t), 0.0)).toarray(),
-                    rtol=1e-10, atol=1e-13, t_eval=[T / 3, T])
-    assert run.success
+    run = radau_from_periodic_state(model5, sol, volts, f)
     for k, tk in enumerate(run.t):
         q_hb = sol.coordinates(np.array([tk]))[0]
         v_hb = sol.rates(np.array([tk]))[0]
