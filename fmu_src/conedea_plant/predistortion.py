@@ -30,13 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from .errors import ConedeaError
+from .drives import DriveError
 from .model import ConeDEA
 from .statics import equilibrium
 
-
-class DriveError(ConedeaError, ValueError):
-    """Drive settings out of range."""
 
 
 def swept_volume(model: ConeDEA, q: np.ndarray) -> float:

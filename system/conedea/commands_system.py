@@ -77,7 +77,7 @@ def run_play(args, params):
     rate = signal.sample_rate
     samples = signal.samples.size
     start = {"V0": args.bias, "Va": args.amplitude, "t_start": 0.0, "file": str(Path(args.input).resolve()),
-             "mapping": 2 if args.drive == "sqrt" else 1}
+             "mapping": SQUARE_ROOTED if args.drive == "sqrt" else SINE}
     # the fused speaker FMU: the same pressure as the separate DEA and radiator, twice as fast
     system = speaker_system(params, "wav", start, rtol=args.rtol, fused=True)
     with Progress("play", 1.0) as bar:

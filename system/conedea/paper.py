@@ -22,7 +22,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from conedea_plant import ConeDEA, Parameters
+from conedea_plant import ConeDEA, Parameters, drives
 from conedea_plant.linear import linearize, modes
 from conedea_plant.statics import equilibrium, force_displacement
 
@@ -397,7 +397,7 @@ def sound(ctx: Context) -> Figure:
             src = ctx.out / f"sound_{name}_input.wav"
             wavfile.write(src, rate, (s * 32767).astype(np.int16))
             fig.files.append(src.name)
-            for drive, mapping in (("sine", 1), ("sqrt", 2)):
+            for drive, mapping in (("sine", drives.SINE), ("sqrt", drives.SQUARE_ROOTED)):
                 system = speaker_system(ctx.params, "wav", {"V0": BIAS, "Va": 600.0, "t_start": 0.0,
                                                             "file": str(src.resolve()), "mapping": mapping},
                                         rtol=1e-5, fused=True)

@@ -52,7 +52,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from conedea_plant import ConeDEA, ConedeaError, Parameters, default_parameters, load_parameters
+from conedea_plant import ConeDEA, ConedeaError, Parameters, default_parameters, drives, load_parameters
 from conedea_plant.drives import SQUARE_ROOT_RANGE
 from conedea_plant.integrator import RTOL_RANGE
 from conedea_plant.parameters import apply_overrides
@@ -76,7 +76,7 @@ DRIVER_KEYS = {
     "wav": {"bias", "amplitude", "file", "mapping", "t_start"},
 }
 #: [driver] mapping of the sweep and wav drivers -> the FMU's Integer parameter
-MAPPINGS = {"sine": 1, "sqrt": 2}
+MAPPINGS = {"sine": drives.SINE, "sqrt": drives.SQUARE_ROOTED}
 SECTIONS = {"speaker": {"params", "elements", "set"}, "driver": None, "results": {"want"},
             "simulation": {"duration", "sample_rate", "scheme", "rtol", "disc_radiation"},
             "spl": {"fmin", "fmax", "points"}, "thd": {"method"}, "accuracy": {"target"}}
