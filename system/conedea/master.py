@@ -92,11 +92,14 @@ class SystemSpec:
     connections: tuple[Connection, ...] = ()
 
 
-def check_system(system: SystemSpec, record: Iterable[tuple[str, str]] = ()) -> dict[str, Any]:
+def check_system(system: SystemSpec, record: Iterable[tuple[str, str]] = (),
+                 descriptions: dict[str, Any] | None = None) -> dict[str, Any]:
     """Validate ``system`` (and the variables to ``record``); return the model descriptions by name.
 
+    ``descriptions`` (from an earlier check of the same system) saves reading every FMU again.
     Raises :class:`SystemDescriptionError` with every problem found.
     """
+    known = descriptions or {}
     problems: list[str] = []
     descriptions: dict[str, Any] = {}
     variables: dict[str, dict[str, Any]] = {}
@@ -105,14 +108,16 @@ def check_system(system: SystemSpec, record: Iterable[tuple[str, str]] = ()) -> 
         problems.append(f"component name '{dup}' is used more than once")
     for comp in system.components:
         path = Path(comp.fmu)
-        if not path.is_file():
-            problems.append(f"component '{comp.name}': FMU file {path} does not exist")
-            continue
-        try:
-            md = read_model_description(str(path), validate=False)
-        except Exception as exc:  # fmpy raises plain exceptions for unreadable archives
-            problems.append(f"component '{comp.name}': {path} is not a readable FMU ({exc})")
-            continue
+        md = known.get(comp.name)
+        if md is None:
+            if not path.is_file():
+                problems.append(f"component '{comp.name}': FMU file {path} does not exist")
+                continue
+            try:
+                md = read_model_description(str(path), validate=False)
+            except Exception as exc:  # fmpy raises plain exceptions for unreadable archives
+                problems.append(f"component '{comp.name}': {path} is not a readable FMU ({exc})")
+                continue
         if md.fmiVersion != "2.0" or md.coSimulation is None:
             problems.append(f"component '{comp.name}': {path.name} is not an FMI 2.0 co-simulation FMU")
             continue
@@ -291,7 +296,7 @@ class Session:
         self.system = sim.system
         self.descriptions = sim.descriptions
         self.record = list(record)
-        check_system(self.system, self.record)
+        check_system(self.system, self.record, sim.descriptions)  # the record; the FMUs were read
         if scheme not in ("gauss-seidel", "jacobi"):
             raise SystemDescriptionError([f"unknown scheme '{scheme}' (choose gauss-seidel or jacobi)"])
         if not (np.isfinite(step_size) and step_size > 0):
