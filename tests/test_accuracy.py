@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from conedea.accuracy import AccuracyError, choose, table
+from conedea.analysis.accuracy import AccuracyError, choose, table
 from conedea.cli import main
 from conedea.scenes import scene_from_mapping
 from conedea_plant import ConeDEA

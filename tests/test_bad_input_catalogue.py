@@ -245,7 +245,7 @@ def test_fmu_input_or_parameter(slave_factory, fmus, name, start, inputs, fragme
 
 
 def test_fmu_problems_under_the_master_name_component_and_quantity(fmus, tmp_path):
-    from conedea.master import ComponentSpec, Connection, CoSimulation, CoSimulationError, SystemSpec
+    from conedea.cosim.master import ComponentSpec, Connection, CoSimulation, CoSimulationError, SystemSpec
 
     system = SystemSpec("bad", (
         ComponentSpec("driver", fmus["ConeDEADriverSine"], {"V0": 1500.0, "Va": 200.0, "f": -400.0}),
@@ -308,9 +308,9 @@ def test_play_drive_settings(capsys, tmp_path, fmu_env, argv, fragment):
 
 
 def test_play_refuses_an_unwritable_output_before_simulating(capsys, tmp_path, monkeypatch):
-    import conedea.master
+    import conedea.cosim.master
 
-    monkeypatch.setattr(conedea.master.CoSimulation, "run", lambda *a, **k: pytest.fail("simulated in vain"))
+    monkeypatch.setattr(conedea.cosim.master.CoSimulation, "run", lambda *a, **k: pytest.fail("simulated in vain"))
     src = tmp_path / "in.wav"
     wavfile.write(src, 8000, np.zeros(80, dtype=np.int16))
     assert_one_line_error(*run(capsys, "play", src, tmp_path / "no" / "such" / "out.wav"), "does not exist")
@@ -378,7 +378,7 @@ def test_a_scene_failing_half_way_keeps_its_rows_and_earlier_results(capsys, tmp
 
 
 def test_paper_with_a_failing_figure_keeps_the_others(capsys, tmp_path, monkeypatch):
-    from conedea import paper
+    from conedea.report import paper
 
     def broken(ctx):
         raise RuntimeError("deliberately broken")

@@ -4,11 +4,11 @@ in-process references: the linear frequency response at small amplitude, the per
 import numpy as np
 import pytest
 
-from conedea.cosim_thd import thd_cosim
-from conedea.linear_analysis import LinearPlant
-from conedea.master import CoSimulation
-from conedea.speaker import speaker_system
-from conedea.thd import thd_periodic
+from conedea.analysis.distortion_cosim import thd_cosim
+from conedea.analysis.linear import LinearPlant
+from conedea.cosim.master import CoSimulation
+from conedea.cosim.speaker import speaker_system
+from conedea.analysis.distortion import thd_periodic
 from conedea_plant import ConeDEA
 from conedea_plant.distortion import harmonics
 
@@ -72,8 +72,8 @@ def test_cosimulation_and_periodic_solver_agree_on_thd(table1, fmu_dir, f, drive
 def test_the_build_packs_a_speaker_ssp_that_the_master_runs(table1, fmu_dir, tmp_path):
     """The SSP of the build (SSP 1.0, validated by fmpy's schema reader) runs to the same pressure as
     the system made in Python: the bindings in the SSD carry every parameter."""
-    from conedea.fmu_build import pack_speaker_ssp
-    from conedea.ssp import read_ssp
+    from conedea.cosim.package import pack_speaker_ssp
+    from conedea.cosim.ssp import read_ssp
 
     archive = pack_speaker_ssp(fmu_dir)
     system = read_ssp(archive, tmp_path / "ssp")

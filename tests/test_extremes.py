@@ -271,7 +271,7 @@ def test_time_integration_refuses_a_compressed_membrane_too(model5, Va, refused)
 
 
 def test_square_rooted_drive_beyond_the_bias_is_refused(table1):
-    from conedea.thd import ThdError, thd_periodic
+    from conedea.analysis.distortion import ThdError, thd_periodic
 
     with pytest.raises(ThdError, match="Va <= V0"):
         thd_periodic(table1, V0, 1600.0, 400.0, "sqrt")
@@ -279,7 +279,7 @@ def test_square_rooted_drive_beyond_the_bias_is_refused(table1):
 
 # ------------------------------------------------------------------------------ up to 20 kHz
 def test_spl_up_to_20_khz_is_finite_and_warns_beyond_the_resolved_modes(table1):
-    from conedea.linear_analysis import LinearPlant, UnresolvedFrequencyWarning
+    from conedea.analysis.linear import LinearPlant, UnresolvedFrequencyWarning
 
     f = np.geomspace(20.0, 20000.0, 200)
     plant = LinearPlant.at_bias(ConeDEA(table1), V0)
@@ -351,8 +351,8 @@ def test_communication_steps_from_1_us_to_1_ms(fmus, table1, voltage_step_refere
 
 
 def test_radiator_step_longer_than_the_sound_delay_is_a_clear_failure(fmus, table1, tmp_path):
-    from conedea.master import CoSimulation, CoSimulationError
-    from conedea.speaker import speaker_system
+    from conedea.cosim.master import CoSimulation, CoSimulationError
+    from conedea.cosim.speaker import speaker_system
 
     folder = next(iter(fmus.values())).parent
     near = table1.replace(h_r=0.01)  # the shortest delay is about h_r/c0 = 29 us
@@ -475,8 +475,8 @@ def test_cosimulation_starts_on_the_equilibrium_of_the_initial_voltage(fmus, tab
     """The master leaves initialisation in the component order with the outputs of the components
     already initialised: the DEA settles on the equilibrium at the driver's V(t0) = V0, at rest
     (it used to see the driver's 0 V of initialisation mode and start with a V0 step)."""
-    from conedea.master import CoSimulation
-    from conedea.speaker import speaker_system
+    from conedea.cosim.master import CoSimulation
+    from conedea.cosim.speaker import speaker_system
 
     folder = next(iter(fmus.values())).parent
     system = speaker_system(table1, "sine", {"V0": V0, "Va": 5.0, "f": 400.0}, fmu_dir=folder)

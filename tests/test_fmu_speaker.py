@@ -9,8 +9,8 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from conedea.master import CoSimulation
-from conedea.speaker import speaker_system
+from conedea.cosim.master import CoSimulation
+from conedea.cosim.speaker import speaker_system
 
 H48 = 1.0 / 48000.0
 DISCARD = 2
@@ -132,6 +132,6 @@ def test_going_back_without_restoring_state_is_discarded(slave_factory, fmus):
 
 
 def test_fmu_directory_expects_exactly_what_the_build_makes(fmus):
-    from conedea.speaker import FMU_MODELS
+    from conedea.cosim.speaker import FMU_MODELS
 
     assert sorted(fmus) == sorted(FMU_MODELS)

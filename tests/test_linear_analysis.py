@@ -15,7 +15,7 @@ import control
 import numpy as np
 import pytest
 
-from conedea import linear_analysis as la
+from conedea.analysis import linear as la
 from conedea.cli import main
 from conedea_plant import ConeDEA, ConedeaError, default_parameters
 from conedea_plant.linear import PUMPING, TRANSVERSE

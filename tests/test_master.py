@@ -5,7 +5,7 @@ import pytest
 from fmpy.util import read_csv
 from pythonfmu import FmuBuilder
 
-from conedea.master import (ComponentSpec, Connection, CoSimulation, CoSimulationError, SystemDescriptionError,
+from conedea.cosim.master import (ComponentSpec, Connection, CoSimulation, CoSimulationError, SystemDescriptionError,
                             SystemSpec, check_system)
 
 from fmus.test_blocks_src import INTEGRATOR, SOURCE
@@ -112,7 +112,7 @@ def test_bad_run_settings(blocks):
 
 
 def test_ssp_round_trip_keeps_components_bindings_and_connections(blocks, tmp_path):
-    from conedea.ssp import pack_ssp, read_ssp
+    from conedea.cosim.ssp import pack_ssp, read_ssp
 
     system = chain(blocks)
     archive = pack_ssp(system, tmp_path / "chain.ssp", stop_time=0.2)

@@ -37,7 +37,7 @@ def test_paper_quick_end_to_end(tmp_path, fmus, monkeypatch, capsys):
 
 
 def test_a_failing_figure_is_reported_and_the_others_kept(tmp_path, monkeypatch, table1):
-    from conedea import paper
+    from conedea.report import paper
 
     def broken(ctx):
         raise RuntimeError("deliberately broken")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.io import wavfile
 
-from conedea.audio import read_info_comment, write_pressure_wav
+from conedea.report.audio import read_info_comment, write_pressure_wav
 from conedea.cli import main
 from conedea.scenes import COSIM, LINEAR, PERIODIC, STATIC, SceneError, load_scene, run_scene, scene_from_mapping
 
@@ -56,9 +56,9 @@ def test_a_bad_scene_lists_every_problem(tmp_path):
 
 
 def test_a_linear_scene_runs_no_fmu(tmp_path, monkeypatch):
-    import conedea.speaker
+    import conedea.cosim.speaker
 
-    monkeypatch.setattr(conedea.speaker, "speaker_system", lambda *a, **k: pytest.fail("no FMU may run"))
+    monkeypatch.setattr(conedea.cosim.speaker, "speaker_system", lambda *a, **k: pytest.fail("no FMU may run"))
     scene = scene_from_mapping({**BASE, "results": {"want": ["spl", "static"]}, "spl": {"points": 30}})
     summary = run_scene(scene, tmp_path)
     assert len(summary["results"]["spl"]["spl_db"]) == 30
@@ -113,7 +113,7 @@ def test_play_refuses_bad_audio(tmp_path, capsys, content, fragment):
 
 
 def test_wav_writer_refuses_non_finite_pressure(tmp_path):
-    from conedea.audio import AudioError
+    from conedea.report.audio import AudioError
 
     with pytest.raises(AudioError, match="non-finite"):
         write_pressure_wav(tmp_path / "x.wav", np.array([0.0, np.nan]), 48000)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from conedea.cli import main
-from conedea.thd import ThdError, run_sweep, thd_periodic, thd_voltage_part, voltage_part
+from conedea.analysis.distortion import ThdError, run_sweep, thd_periodic, thd_voltage_part, voltage_part
 from conedea_plant import ConeDEA
 from conedea_plant.periodic import periodic_steady_state
 from conedea_plant.predistortion import predistorted_drive, swept_volume

@@ -237,7 +237,7 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
     chosen: dict[str, Any] = {}
     target = data.get("accuracy", {}).get("target")
     if target is not None and not problems:
-        from .accuracy import choose
+        from conedea.analysis.accuracy import choose
 
         try:
             rows = [choose(ACCURACY_QUANTITY[w], float(target)) for w in want if w in ACCURACY_QUANTITY]
@@ -278,8 +278,8 @@ def driver_start_values(driver: dict[str, Any]) -> tuple[str, dict[str, Any]]:
 def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], None] | None = None,
               fmu_dir=None) -> dict[str, Any]:
     """Compute every result of ``scene`` into ``out``; return a summary (also written as scene.json)."""
-    from . import plots
-    from .audio import write_pressure_wav
+    from conedea.report import plots
+    from conedea.report.audio import write_pressure_wav
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -313,8 +313,8 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
             md = modes(linearize(model, bias))
             results["modes"] = {"bias_V": bias, "frequencies_hz": md.frequencies_hz.tolist(), "kinds": list(md.kinds)}
         if "spl" in scene.want:
-            from .linear_analysis import LinearPlant
-            from .plots_linear import spl as plot_spl
+            from conedea.analysis.linear import LinearPlant
+            from conedea.report.plots_linear import spl as plot_spl
 
             f = np.geomspace(scene.spl["fmin"], scene.spl["fmax"], int(scene.spl["points"]))
             curve = LinearPlant.at_bias(model, bias).spl_curve(f, float(scene.driver["amplitude"]),
@@ -324,11 +324,11 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
             plot_spl(keep("spl.png"), f, curve.spl_db, curve.spl_pumping_db,
                      f"SPL at {p.h_r:g} m, V0 = {bias:g} V, Va = {scene.driver['amplitude']:g} V, n = {p.n}")
         if "thd" in scene.want:
-            from .thd import thd_periodic
+            from conedea.analysis.distortion import thd_periodic
 
             args = (p, bias, float(scene.driver["amplitude"]), float(scene.driver["frequency"]), scene.driver["kind"])
             if scene.thd["method"] == "cosim":
-                from .cosim_thd import thd_cosim
+                from conedea.analysis.distortion_cosim import thd_cosim
 
                 point = thd_cosim(*args, disc=bool(scene.simulation["disc_radiation"]), fmu_dir=fmu_dir)
             else:
@@ -346,9 +346,9 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
 
 
 def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, write_wav):
-    from . import plots
-    from .master import CoSimulation
-    from .speaker import speaker_system
+    from conedea.report import plots
+    from conedea.cosim.master import CoSimulation
+    from conedea.cosim.speaker import speaker_system
 
     p = scene.params
     kind, start = driver_start_values(scene.driver)

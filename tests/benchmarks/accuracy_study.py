@@ -27,10 +27,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path[:0] = [str(ROOT / "system"), str(ROOT / "fmu_src")]
 
-from conedea.cosim_thd import thd_cosim  # noqa: E402
-from conedea.linear_analysis import LinearPlant  # noqa: E402
-from conedea.plots import plt, save  # noqa: E402
-from conedea.thd import thd_periodic  # noqa: E402
+from conedea.analysis.distortion_cosim import thd_cosim  # noqa: E402
+from conedea.analysis.linear import LinearPlant  # noqa: E402
+from conedea.report.plots import plt, save  # noqa: E402
+from conedea.analysis.distortion import thd_periodic  # noqa: E402
 from conedea_plant import ConeDEA, ConedeaError, default_parameters  # noqa: E402
 from conedea_plant.linear import linearize, modes  # noqa: E402
 from conedea_plant.radiator import pressure_kernel, spl  # noqa: E402

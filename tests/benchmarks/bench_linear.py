@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from conedea.linear_analysis import AUTO_MODAL_MAX_COORDINATES, LinearPlant
+from conedea.analysis.linear import AUTO_MODAL_MAX_COORDINATES, LinearPlant
 from conedea_plant import ConeDEA, default_parameters
 from conedea_plant.linear import linearize
 

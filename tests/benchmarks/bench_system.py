@@ -20,8 +20,8 @@ import time
 
 import numpy as np
 
-from conedea.master import CoSimulation
-from conedea.speaker import fmu_directory, speaker_system
+from conedea.cosim.master import CoSimulation
+from conedea.cosim.speaker import fmu_directory, speaker_system
 from conedea_plant import ConeDEA, default_parameters, drives
 from conedea_plant.fused import FusedSpeaker
 from conedea_plant.integrator import DeaIntegrator, output_size

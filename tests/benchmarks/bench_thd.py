@@ -16,9 +16,9 @@ import time
 
 import numpy as np
 
-from conedea.cosim_thd import thd_cosim
-from conedea.speaker import fmu_directory
-from conedea.thd import run_sweep, thd_periodic
+from conedea.analysis.distortion_cosim import thd_cosim
+from conedea.cosim.speaker import fmu_directory
+from conedea.analysis.distortion import run_sweep, thd_periodic
 from conedea_plant import default_parameters
 
 

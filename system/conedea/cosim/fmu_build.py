@@ -1,5 +1,6 @@
 """Build every conedea FMU into one folder: ``python build_fmu.py [--elements N] [--out DIR]`` in a
-clone, or ``conedea build-fmus`` / ``python -m conedea.fmu_build`` where the package is installed.
+clone, or ``conedea build-fmus`` / ``python -m conedea.cosim.package`` where the package is installed (those
+also pack the SSP, :mod:`conedea.cosim.package`); ``python -m conedea.cosim.fmu_build`` builds the FMUs alone.
 
 The DEA dynamics, radiator and fused speaker FMUs of one build share the number of elements ``N`` (it fixes their
 variable lists); the driver FMUs do not depend on it. Each FMU bundles the physics core
@@ -30,9 +31,9 @@ from xml.etree import ElementTree as ET
 
 def _sources() -> tuple[Path, Path]:
     """The slave scripts' folder and the physics core: a source tree's ``fmu_src`` if this module
-    sits in one (``<clone>/system/conedea``), else the installed packages (the wheel installs
+    sits in one (``<clone>/system/conedea/cosim``), else the installed packages (the wheel installs
     ``fmu_src``'s scripts as ``conedea_fmu_slaves``)."""
-    clone = Path(__file__).resolve().parents[2]
+    clone = Path(__file__).resolve().parents[3]
     if (clone / "fmu_src" / "conedea_dea_fmu.py").is_file():
         return clone / "fmu_src", clone / "fmu_src" / "conedea_plant"
     import importlib.util
@@ -160,29 +161,14 @@ def _core_version() -> str:
     raise SystemExit("no __version__ in conedea_plant/__init__.py")
 
 
-def pack_speaker_ssp(folder: Path | str) -> Path:
-    """``ConeDEASpeaker.ssp`` in ``folder``: the sine driver, DEA and radiator FMUs of the build,
-    wired and parametrised (Table 1, V0 = 1.5 kV, Va = 600 V, 400 Hz) in an SSP 1.0 archive."""
-    from conedea_plant import default_parameters
-
-    from .speaker import speaker_system
-    from .ssp import pack_ssp
-
-    folder = Path(folder)
-    n = json.loads(zipfile.ZipFile(folder / "ConeDEADynamics.fmu").read("resources/conedea_fmu_build.json"))["elements"]
-    system = speaker_system(default_parameters().replace(n=n), "sine", {"V0": 1500.0, "Va": 600.0, "f": 400.0},
-                            fmu_dir=folder)
-    return pack_ssp(system, folder / "ConeDEASpeaker.ssp", stop_time=0.1)
-
-
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """Build the FMUs only (no SSP): what :func:`conedea.cosim.speaker.fmu_directory` runs in a subprocess."""
+    parser = argparse.ArgumentParser(description="Build the conedea FMUs (without the SSP)")
     parser.add_argument("--elements", type=int, default=5, help="number of membrane elements (default 5)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default build/fmu)")
     args = parser.parse_args(argv)
     for path in build(args.elements, args.out):
         print(path)
-    print(pack_speaker_ssp(args.out))
     return 0
 
 

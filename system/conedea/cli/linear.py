@@ -13,9 +13,9 @@ import numpy as np
 
 from conedea_plant import ConeDEA
 
-from . import plots_linear
-from .cli import UsageError, command, finite_float, positive_int
-from .linear_analysis import BODE_OUTPUTS, SOLVERS, LinearPlant, bode_data, frequency_grid, parse_frequencies
+from conedea.report import plots_linear
+from conedea.cli.common import UsageError, command, finite_float, positive_int
+from conedea.analysis.linear import BODE_OUTPUTS, SOLVERS, LinearPlant, bode_data, frequency_grid, parse_frequencies
 
 GRID_DEFAULTS = {"fmin": 20.0, "fmax": 3000.0, "points": 400}
 

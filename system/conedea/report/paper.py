@@ -26,8 +26,10 @@ from conedea_plant import ConeDEA, Parameters, drives
 from conedea_plant.linear import linearize, modes
 from conedea_plant.statics import equilibrium, force_displacement
 
-from . import plots, plots_linear, plots_thd
-from .progress import Progress
+from conedea.report import plots
+from conedea.report import plots_linear
+from conedea.report import plots_thd
+from conedea.report.progress import Progress
 
 BIAS = 1500.0  # V0 of Sect. 4.2-4.3 [V]
 
@@ -158,7 +160,7 @@ def fig3(ctx: Context) -> Figure:
 
 # --------------------------------------------------------------------------------- Fig. 4
 def fig4(ctx: Context) -> Figure:
-    from .linear_analysis import LinearPlant
+    from conedea.analysis.linear import LinearPlant
 
     fig = Figure("fig4", "Fig. 4: SPL at 1 m with the pumping-mode part; SPL against bias and amplitude")
     model = ctx.model
@@ -217,7 +219,7 @@ def fig4(ctx: Context) -> Figure:
 
 # --------------------------------------------------------------------------------- Figs. 5-6
 def _amplitude_points(ctx: Context, label: str, drives: list[str]) -> dict:
-    from .thd import thd_points
+    from conedea.analysis.distortion import thd_points
 
     amps = np.array([200.0, 400.0, 600.0, 800.0, 1000.0]) if ctx.quick else np.linspace(200.0, 1000.0, 9)
     specs = [(BIAS, a, f, d) for d in drives for f in (400.0, 2000.0) for a in amps]
@@ -322,7 +324,7 @@ def fig6(ctx: Context) -> Figure:
 
 # --------------------------------------------------------------------------------- Fig. 7
 def fig7(ctx: Context) -> Figure:
-    from .thd import thd_points
+    from conedea.analysis.distortion import thd_points
 
     fig = Figure("fig7", "Fig. 7: SPL and THD against frequency, V0 = 1.5 kV, Va = 600 V, both drives")
     freqs = np.geomspace(100.0, 3000.0, 16 if ctx.quick else 60)
@@ -383,9 +385,9 @@ def _tone_burst(rate: int, duration: float, f: float = 1000.0) -> np.ndarray:
 def sound(ctx: Context) -> Figure:
     from scipy.io import wavfile
 
-    from .audio import write_pressure_wav
-    from .master import CoSimulation
-    from .speaker import speaker_system
+    from conedea.report.audio import write_pressure_wav
+    from conedea.cosim.master import CoSimulation
+    from conedea.cosim.speaker import speaker_system
 
     fig = Figure("sound", "Predicted sound: a tone burst and a music-like signal, both drives (co-simulation)")
     rate = 48000

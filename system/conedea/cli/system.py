@@ -12,9 +12,9 @@ import numpy as np
 from conedea_plant import ConedeaError
 from conedea_plant.drives import SINE, SQUARE_ROOTED, check_drive, read_wav
 
-from .audio import AudioError, write_pressure_wav
-from .cli import command, finite_float
-from .progress import Progress
+from conedea.report.audio import AudioError, write_pressure_wav
+from conedea.cli.common import command, finite_float
+from conedea.report.progress import Progress
 
 
 def _simulate_args(p: argparse.ArgumentParser) -> None:
@@ -32,7 +32,7 @@ def _simulate_text(res) -> str:
 
 @command("simulate", "run a scene: the results it names, by the cheapest models that deliver them", _simulate_args, _simulate_text)
 def run_simulate(args, params):
-    from .scenes import load_scene, run_scene
+    from conedea.scenes import load_scene, run_scene
 
     scene = load_scene(args.scene)
     if args.overrides or args.params or args.elements:
@@ -65,8 +65,8 @@ def _play_text(res) -> str:
 @command("play", "play a WAV file through the co-simulated speaker into a WAV of the predicted pressure",
          _play_args, _play_text)
 def run_play(args, params):
-    from .master import CoSimulation
-    from .speaker import speaker_system
+    from conedea.cosim.master import CoSimulation
+    from conedea.cosim.speaker import speaker_system
 
     signal = read_wav(args.input)  # the driver FMU reads it again; this checks it first, clearly
     # the drive and the output place too, before the co-simulation (which is not to be thrown away)
@@ -103,7 +103,7 @@ def run_build(args, params):
     import subprocess
     import sys
 
-    run = subprocess.run([sys.executable, "-m", "conedea.fmu_build", "--elements", str(params.n), "--out", args.out],
+    run = subprocess.run([sys.executable, "-m", "conedea.cosim.package", "--elements", str(params.n), "--out", args.out],
                          capture_output=True, text=True)
     if run.returncode != 0:
         raise ConedeaError(f"building the FMUs failed: {run.stderr.strip()[-500:]}")

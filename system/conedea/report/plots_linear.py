@@ -1,6 +1,6 @@
 """Figures of the linear analysis: SPL curves (Fig. 4a-b) and Bode plots, as PNG files.
 
-Each function takes computed data (from :mod:`conedea.linear_analysis`) and a path; nothing here
+Each function takes computed data (from :mod:`conedea.analysis.linear`) and a path; nothing here
 computes physics. Frequencies are drawn in Hz on a log axis.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plots import plt, save
+from conedea.report.plots import plt, save
 
 
 def _mode_markers(ax, modes_hz, kinds, fmax):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .cli import command, positive_int
+from conedea.cli.common import command, positive_int
 
 
 def _args(p: argparse.ArgumentParser) -> None:
@@ -30,14 +30,14 @@ def _text(res) -> str:
 
 @command("paper", "every result of the paper's Sect. 4 for the speaker, with a report", _args, _text)
 def run(args, params):
-    from .paper import FIGURES, run_paper
+    from conedea.report.paper import FIGURES, run_paper
 
     only = [s.strip() for s in args.only.split(",")] if args.only else None
     if only:
         known = {f.__name__ for f in FIGURES}
         bad = [s for s in only if s not in known]
         if bad:
-            from .cli import UsageError
+            from conedea.cli.common import UsageError
 
             raise UsageError(f"--only: unknown figure(s) {', '.join(bad)} (choose from {', '.join(sorted(known))})")
     return run_paper(params, args.out, args.quick, args.workers, progress=not args.json, only=only)

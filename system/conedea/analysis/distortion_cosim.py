@@ -18,9 +18,9 @@ from conedea_plant import ConedeaError, Parameters
 from conedea_plant.distortion import harmonics as fit_harmonics
 from conedea_plant.radiator import P_REF
 
-from .master import CoSimulation
-from .speaker import speaker_system
-from .thd import HARMONICS, ThdPoint, check_drive_settings
+from conedea.cosim.master import CoSimulation
+from conedea.cosim.speaker import speaker_system
+from conedea.analysis.distortion import HARMONICS, ThdPoint, check_drive_settings
 
 COSIM_DRIVERS = {"sine": "sine", "sqrt": "sqrt"}
 

@@ -30,7 +30,8 @@ from typing import Any
 from conedea_plant import ConedeaError, Parameters
 from conedea_plant.integrator import METHOD_NAMES
 
-from .master import ComponentSpec, Connection, SystemSpec
+from conedea.cosim import fmu_build
+from conedea.cosim.master import ComponentSpec, Connection, SystemSpec
 
 #: driver name -> (FMU model name, how its parameters are named)
 DRIVERS = {
@@ -52,8 +53,6 @@ class FmuUnavailable(ConedeaError, RuntimeError):
 
 
 def _core_hash() -> str:
-    from . import fmu_build
-
     sys.path.insert(0, str(fmu_build.FMU_SRC))
     try:
         from conedea_fmu_common import core_hash
@@ -80,7 +79,7 @@ def fmu_directory(elements: int) -> Path:
         return folder
     folder.mkdir(parents=True, exist_ok=True)
     # a separate process: building imports the slave scripts, which must not linger in this one
-    run = subprocess.run([sys.executable, "-m", "conedea.fmu_build", "--elements", str(elements), "--out", str(folder)],
+    run = subprocess.run([sys.executable, "-m", "conedea.cosim.fmu_build", "--elements", str(elements), "--out", str(folder)],
                          capture_output=True, text=True)
     if run.returncode != 0 or not all(p.is_file() for p in wanted):
         raise FmuUnavailable(f"building the FMUs for n = {elements} into {folder} failed: {run.stderr.strip()[-500:]}")

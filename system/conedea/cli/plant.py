@@ -10,8 +10,8 @@ from conedea_plant import ConeDEA
 from conedea_plant.linear import linearize, modes
 from conedea_plant.statics import equilibrium, force_displacement
 
-from . import plots
-from .cli import UsageError, command, finite_float, positive_int
+from conedea.report import plots
+from conedea.cli.common import UsageError, command, finite_float, positive_int
 
 
 def _static_args(p: argparse.ArgumentParser) -> None:

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plots_thd
-from .cli import UsageError, command, finite_float, positive_int
-from .progress import Progress
-from .thd import DRIVES, run_sweep, thd_periodic, thd_voltage_part
+from conedea.report import plots_thd
+from conedea.cli.common import UsageError, command, finite_float, positive_int
+from conedea.report.progress import Progress
+from conedea.analysis.distortion import DRIVES, run_sweep, thd_periodic, thd_voltage_part
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -46,7 +46,7 @@ def _thd_text(res) -> str:
 @command("thd", "total harmonic distortion of the pressure at one drive point (Eq. 20)", _thd_args, _thd_text)
 def run_thd(args, params):
     if args.method == "cosim":
-        from .cosim_thd import thd_cosim  # the FMU path: imported only when asked for
+        from conedea.analysis.distortion_cosim import thd_cosim  # the FMU path: imported only when asked for
 
         point = thd_cosim(params, args.bias, args.amplitude, args.frequency, args.drive, disc=args.disc,
                           waveform=bool(args.plot))

@@ -14,14 +14,13 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import math
 import sys
 import warnings
-from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
-from conedea_plant import ConedeaError, ConedeaWarning, Parameters, default_parameters, load_parameters
-from conedea_plant.parameters import apply_overrides
+from conedea_plant import ConedeaError, ConedeaWarning, Parameters
+
+from conedea.cli.common import _COMMANDS, Command, UsageError, _Parser, speaker_options, speaker_parameters
 
 #: commands that take --accuracy: the accuracy table's quantity and the result fields that a finer
 #: run is compared with for the error estimate
@@ -29,76 +28,7 @@ ACCURACY = {"static": ("z_disc", "z_disc_m"), "modes": ("eigenfrequencies", "fre
             "spl": ("spl", "spl_db"), "thd": ("thd", "thd")}
 
 #: modules whose import registers commands (one per domain of results)
-COMMAND_MODULES = ["conedea.commands_plant", "conedea.commands_linear", "conedea.commands_thd", "conedea.commands_system", "conedea.commands_paper"]
-
-
-class UsageError(ConedeaError, ValueError):
-    """A bad command line."""
-
-
-@dataclass(frozen=True)
-class Command:
-    name: str
-    help: str
-    add_arguments: Callable[[argparse.ArgumentParser], None]
-    run: Callable[[argparse.Namespace, Parameters], dict[str, Any]]
-    text: Callable[[dict[str, Any]], str]
-
-
-_COMMANDS: dict[str, Command] = {}
-
-
-def command(name: str, help: str, add_arguments: Callable[[argparse.ArgumentParser], None],
-            text: Callable[[dict[str, Any]], str]):
-    """Register ``run(args, params) -> result dict`` as the command ``name``.
-
-    ``text(result)`` renders the result for a person (without ``--json``).
-    """
-
-    def register(run):
-        _COMMANDS[name] = Command(name, help, add_arguments, run, text)
-        return run
-
-    return register
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, status 2, no usage dump
-        raise UsageError(f"{self.prog}: {message}")
-
-
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
-    return value
-
-
-def finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text} is not finite")
-    return value
-
-
-def _speaker_options(parser: argparse.ArgumentParser) -> None:
-    group = parser.add_argument_group("speaker")
-    group.add_argument("--params", metavar="FILE", help="TOML parameter file in SI units (default: Table 1)")
-    group.add_argument("--set", metavar="NAME=VALUE", action="append", default=[], dest="overrides",
-                       help="override one parameter, SI units (repeatable)")
-    group.add_argument("--elements", metavar="N", type=positive_int, help="number of membrane elements n")
-    group.add_argument("--accuracy", metavar="REL", type=finite_float, default=None,
-                       help="relative accuracy wanted (e.g. 1e-2): picks the cheapest measured settings and "
-                            "adds an error estimate (static, modes, spl, thd)")
-    out = parser.add_argument_group("output")
-    out.add_argument("--json", action="store_true", help="print the result as JSON on stdout (nothing else)")
-    out.add_argument("--plot", metavar="FILE.png", help="draw the result into a PNG file")
+COMMAND_MODULES = ["conedea.cli.plant", "conedea.cli.linear", "conedea.cli.thd", "conedea.cli.system", "conedea.cli.paper"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -109,16 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
     for cmd in _COMMANDS.values():
         p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
         cmd.add_arguments(p)
-        _speaker_options(p)
+        speaker_options(p)
     return parser
-
-
-def speaker_parameters(args: argparse.Namespace) -> Parameters:
-    params = load_parameters(args.params) if args.params else default_parameters()
-    overrides = list(args.overrides)
-    if args.elements is not None:
-        overrides.append(f"n={args.elements}")
-    return apply_overrides(params, overrides) if overrides else params
 
 
 def _run_to_accuracy(cmd: Command, args: argparse.Namespace, params: Parameters) -> dict[str, Any]:
@@ -128,7 +50,7 @@ def _run_to_accuracy(cmd: Command, args: argparse.Namespace, params: Parameters)
 
     import numpy as np
 
-    from .accuracy import choose, threshold
+    from conedea.analysis.accuracy import choose, threshold
 
     if cmd.name not in ACCURACY:
         raise UsageError(f"--accuracy is not available for '{cmd.name}' (only {', '.join(ACCURACY)})")

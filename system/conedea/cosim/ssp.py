@@ -1,4 +1,4 @@
-"""SSP 1.0 system descriptions: write a :class:`~conedea.master.SystemSpec` as ``SystemStructure.ssd``,
+"""SSP 1.0 system descriptions: write a :class:`~conedea.cosim.master.SystemSpec` as ``SystemStructure.ssd``,
 pack it with its FMUs into an ``.ssp`` archive, and read one back.
 
 The SSD holds the components (in the master's Gauss-Seidel order), their connectors (every input and
@@ -21,7 +21,7 @@ from fmpy.ssp.ssd import read_ssd
 
 from conedea_plant import ConedeaError
 
-from .master import ComponentSpec, Connection, SystemSpec, check_system
+from conedea.cosim.master import ComponentSpec, Connection, SystemSpec, check_system
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plots import plt, save
+from conedea.report.plots import plt, save
 
 
 def thd_point(path, points: list[dict], title: str):

@@ -1,0 +1,1 @@
+"""Analysis on the plant model: linear (python-control), harmonic distortion (periodic and co-simulated), the speed-accuracy table."""

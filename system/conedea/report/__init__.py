@@ -1,0 +1,1 @@
+"""Presentation: plots, WAV audio, progress, the paper's report."""
