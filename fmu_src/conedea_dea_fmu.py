@@ -27,10 +27,11 @@ class ConeDEADynamics(ConedeaSlave):
         self._specs = declare_plant_parameters(self)
         declare_integrator_parameters(self)
         declare_plant_inputs(self)
-        # every output lives in one flat array (the layout of integrator.plant_outputs) + Q, i
-        self._iC = declare_plant_outputs(self, n)
+        # every output lives in one flat array (the core's layout.OUTPUTS)
+        declare_plant_outputs(self, n)
         self._integ = None
-        self._integration_error = submodule(self.core, "integrator").IntegrationError
+        self._integrator = submodule(self.core, "integrator")
+        self._integration_error = self._integrator.IntegrationError
         self._t = 0.0
 
     # ------------------------------------------------------------------ life cycle
@@ -47,12 +48,8 @@ class ConeDEADynamics(ConedeaSlave):
         self._update_outputs(0.0)
 
     def _update_outputs(self, h: float) -> None:
-        y, iC = self._y, self._iC
-        Q_before = y[iC + 1]
-        self._integ.plant_outputs(y)
-        Q = y[iC] * self.V
-        y[iC + 1] = Q
-        y[iC + 2] = (Q - Q_before) / h if h > 0.0 else 0.0
+        self._integ.plant_outputs(self._y)
+        self._integrator.charge_outputs(self._y, self.n_elements, float(self.V), float(h))
 
     def do_step(self, current_time, step_size):
         if self.failed is not None or self._integ is None:

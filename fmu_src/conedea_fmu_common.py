@@ -236,13 +236,18 @@ def declare_plant_parameters(slave: ConedeaSlave, names=None) -> list:
     return specs
 
 
+def method_codes(core) -> dict[str, int]:
+    """The integrators by name with the FMU's fixed code of each (``integrator.METHOD_CODES``)."""
+    return dict(submodule(core, "integrator").METHOD_CODES)
+
+
 def declare_integrator_parameters(slave: ConedeaSlave) -> None:
-    """``method`` (1-based index into the core's integrator methods), ``rtol``, ``h_max``."""
-    names = submodule(slave.core, "integrator").METHOD_NAMES
-    slave.method = 2
+    """``method`` (the fixed code of an integrator, ``integrator.METHOD_CODES``), ``rtol``, ``h_max``."""
+    codes = method_codes(slave.core)
+    slave.method = codes["esdirk3"]
     slave.register_variable(Integer(
         "method", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-        description="integrator: " + ", ".join(f"{i + 1} = {m}" for i, m in enumerate(names)),
+        description="integrator: " + ", ".join(f"{c} = {m}" for m, c in sorted(codes.items(), key=lambda x: x[1])),
         getter=lambda: slave.method, setter=lambda v: setattr(slave, "method", v)))
     slave.parameter("rtol", 1e-4, "relative tolerance of the integrator (1e-14 .. 0.1)", "1")
     slave.parameter("h_max", 1e-3, "largest internal step of the integrator", "s")
@@ -266,32 +271,26 @@ def declare_plant_inputs(slave: ConedeaSlave) -> None:
                      "external axial force on the disc, > 0 away from the listener [N]")
 
 
-def declare_plant_outputs(slave: ConedeaSlave, n: int) -> int:
-    """The outputs of the DEA: every one reads ``slave._y`` (the layout of the core's
-    ``integrator.plant_outputs`` followed by ``Q`` and ``i``), a zero array until initialisation.
-    Returns the index of ``C`` in it."""
-    integrator = submodule(slave.core, "integrator")
-    slave._y = np.zeros(integrator.output_size(n) + 2)
-    e0, m = 4 * n, n + 1
-    iC = e0 + 4 * m
+def declare_plant_outputs(slave: ConedeaSlave, n: int) -> None:
+    """The outputs of the DEA, generated from the core's ``layout.OUTPUTS`` table: every one reads
+    ``slave._y`` (the FMU's output array of that layout), a zero array until initialisation."""
+    layout = submodule(slave.core, "layout")
+    slave._y = np.zeros(layout.output_size(n, charge=True))
     y = lambda i: (lambda: slave._y[i])  # noqa: E731  (the getter reads the current array)
-    out = slave.real_output
-    out("z_disc", y(e0 + m + n), "disc position z_n, > 0 away from the listener [m]")
-    out("v_disc", y(e0 + 3 * m + n), "disc velocity dz_n/dt [m/s]")
-    for j in range(m):
-        out(f"r[{j}]", y(e0 + j), f"radius of edge {j} [m]")
-        out(f"z[{j}]", y(e0 + m + j), f"axial position of edge {j} [m]")
-        out(f"vr[{j}]", y(e0 + 2 * m + j), f"radial velocity of edge {j} [m/s]")
-        out(f"vz[{j}]", y(e0 + 3 * m + j), f"axial velocity of edge {j} [m/s]")
-    for k in range(n):
-        out(f"a_n[{k + 1}]", y(k), f"normal acceleration of element {k + 1}, towards the listener [m/s2]")
-        out(f"S[{k + 1}]", y(n + k), f"lateral area of element {k + 1} [m2]")
-        out(f"r_mid[{k + 1}]", y(2 * n + k), f"mid-point radius of element {k + 1} [m]")
-        out(f"z_mid[{k + 1}]", y(3 * n + k), f"mid-point axial position of element {k + 1} [m]")
-    out("C", y(iC), "capacitance [F]")
-    out("Q", y(iC + 1), "charge C V [C]")
-    out("i", y(iC + 2), "current d(CV)/dt drawn from the driver, mean over the last communication step [A]")
-    return iC
+    for name, index, description in layout.fmu_outputs(n):
+        slave.real_output(name, y(index), description)
+
+
+def declare_radiator_inputs(slave: ConedeaSlave, n: int) -> None:
+    """The radiator's inputs (the DEA outputs it needs, ``layout.RADIATOR_INPUTS``) in one plain list
+    ``slave._u`` (cheap to set one by one), in the order of ``layout.radiator_inputs``."""
+    layout = submodule(slave.core, "layout")
+    rows = layout.radiator_inputs(n)
+    slave._u = [0.0] * len(rows)
+    slave._u_names = [name for name, _ in rows]
+    for i, (name, description) in enumerate(rows):
+        slave.real_input(name, lambda i=i: slave._u[i], lambda v, i=i: slave._u.__setitem__(i, v),
+                         description)
 
 
 def declare_pressure_output(slave: ConedeaSlave) -> None:
@@ -309,17 +308,18 @@ def plant_setup(slave: ConedeaSlave, specs, n: int):
     values = {s.name: float(getattr(slave, s.name)) for s in specs}
     values["n"] = n
     params = parameters.parameters_from_mapping(values, source=f"the parameters of {slave.instance_name}")
-    methods = integrator.METHOD_NAMES
-    if not 1 <= int(slave.method) <= len(methods):
+    codes = sorted(method_codes(core).items(), key=lambda x: x[1])
+    by_code = {c: m for m, c in codes}
+    if int(slave.method) not in by_code:
         raise parameters.ParameterError(
-            f"method = {slave.method} is not one of " + ", ".join(f"{i + 1} ({m})" for i, m in enumerate(methods)))
+            f"method = {slave.method} is not one of " + ", ".join(f"{c} ({m})" for m, c in codes))
     bad = slave.non_finite_inputs((("V", slave.V), ("F_ext", slave.F_ext)))
     if bad:
         raise parameters.ParameterError(f"input {bad} at initialisation is not finite")
     model = core.ConeDEA(params)
     eq = statics.equilibrium(model, float(slave.V), float(slave.F_ext))
     integ = integrator.DeaIntegrator(model, eq.q, rtol=float(slave.rtol), h_max=float(slave.h_max),
-                                     method=methods[int(slave.method) - 1], t0=slave._t)
+                                     method=by_code[int(slave.method)], t0=slave._t)
     integ.state.a[:] = integ.acceleration(eq.q, np.zeros(model.N), slave.V, slave.F_ext)
     return model, integ
 
@@ -355,7 +355,7 @@ __all__ = ["Boolean", "ConedeaSlave", "Fmi2Causality", "Fmi2Initial", "Fmi2Statu
            "Fmi2Variability", "Integer", "RADIATOR_PARAMETERS", "Real", "String", "core_hash",
            "declare_disc_radiation", "declare_integrator_parameters", "declare_plant_inputs",
            "declare_plant_outputs", "declare_plant_parameters", "declare_pressure_output",
-           "load_core", "plant_setup", "radiator_failure", "radiator_problems", "read_config",
+           "declare_radiator_inputs", "load_core", "method_codes", "plant_setup", "radiator_failure", "radiator_problems", "read_config",
            "submodule", "table1"]
 
 

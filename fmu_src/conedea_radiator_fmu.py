@@ -14,8 +14,9 @@ import math
 import numpy as np
 
 from conedea_fmu_common import (RADIATOR_PARAMETERS, ConedeaSlave, declare_disc_radiation,
-                                declare_plant_parameters, declare_pressure_output, radiator_failure,
-                                radiator_problems, submodule)
+                                declare_plant_parameters, declare_pressure_output,
+                                declare_radiator_inputs, radiator_failure, radiator_problems,
+                                submodule)
 
 
 class ConeDEARadiator(ConedeaSlave):
@@ -29,21 +30,7 @@ class ConeDEARadiator(ConedeaSlave):
         self.constant_elements(n)
         self._specs = declare_plant_parameters(self, RADIATOR_PARAMETERS)
         declare_disc_radiation(self)
-        # the inputs in one plain list (cheap to set one by one): a_n, S, r_mid, z_mid (n each),
-        # then z_disc, v_disc
-        self._u = [0.0] * (4 * n + 2)
-        names = (("a_n", "normal acceleration of element {k}, towards the listener [m/s2]"),
-                 ("S", "lateral area of element {k} [m2]"), ("r_mid", "mid-point radius of element {k} [m]"),
-                 ("z_mid", "mid-point axial position of element {k} [m]"))
-        for row, (name, text) in enumerate(names):
-            for k in range(1, n + 1):
-                i = row * n + k - 1
-                self.real_input(f"{name}[{k}]", lambda i=i: self._u[i],
-                                lambda v, i=i: self._u.__setitem__(i, v), text.format(k=k))
-        self.real_input("z_disc", lambda: self._u[4 * n], lambda v: self._u.__setitem__(4 * n, v),
-                        "disc position z_n [m]")
-        self.real_input("v_disc", lambda: self._u[4 * n + 1],
-                        lambda v: self._u.__setitem__(4 * n + 1, v), "disc velocity dz_n/dt [m/s]")
+        declare_radiator_inputs(self, n)
         declare_pressure_output(self)
         self._rad = None
 
@@ -62,9 +49,7 @@ class ConeDEARadiator(ConedeaSlave):
             return self.refuse_step()
         n = self.n_elements
         if not math.isfinite(math.fsum(self._u)):  # a NaN or an infinity anywhere
-            names = [f"{name}[{k}]" for name in ("a_n", "S", "r_mid", "z_mid") for k in range(1, n + 1)]
-            names += ["z_disc", "v_disc"]
-            bad = [f"{name} = {x}" for name, x in zip(names, self._u) if not math.isfinite(x)]
+            bad = [f"{name} = {x}" for name, x in zip(self._u_names, self._u) if not math.isfinite(x)]
             return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
                               f"{', '.join(bad)} is not finite; step discarded")
         u = np.array(self._u)

@@ -34,7 +34,7 @@ class ConeDEASpeaker(ConedeaSlave):
         declare_disc_radiation(self)
         declare_integrator_parameters(self)
         declare_plant_inputs(self)
-        self._iC = declare_plant_outputs(self, n)
+        declare_plant_outputs(self, n)
         declare_pressure_output(self)
         self._speaker = None
         self._t = 0.0

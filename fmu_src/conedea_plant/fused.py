@@ -27,7 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .integrator import OK, DeaIntegrator, advance, output_size, plant_outputs
+from . import layout as lay
+from .integrator import OK, DeaIntegrator, advance, charge_outputs, plant_outputs
 from .streaming import NOT_AFTER_LAST, OK as RAD_OK, make_room, push_and_evaluate, source_samples
 
 #: length of the scalar segment (18 used: the indices below)
@@ -40,7 +41,7 @@ _RTOL, _H_MAX, _ERR_EXP, _H_NEXT, _H_R, _RHO0, _C0, _R_DISC = range(10, 18)
 def float_sizes(n, s, ns):
     """Lengths of the float segments (see :func:`_views`)."""
     N = 2 * n - 1
-    ny = 4 * n + 4 * (n + 1) + 1 + 2
+    ny = lay.y_offset(lay.I, n) + 1
     return (N, N, N, 5, 10 * N, 7 * N, 2, 7 * N, 10 * N, s * s, s, s, n, n, n, n, ny, ns, ns,
             N_SCALARS, N, N, N, 5)
 
@@ -95,10 +96,11 @@ def speaker_step(fb, ib, arrival, value, count, t, dt, V, F):
      weight, sc, q2, v2, a2, stats2, piv, mass_piv, dof, cursor, cursor2) = _views(fb, ib)
     n = ib[0]
     disc = ib[3] != 0
-    m = n + 1
-    e0 = 4 * n
+    o_area, o_rmid = lay.y_offset(lay.S, n), lay.y_offset(lay.R_MID, n)
+    o_zmid, o_edges = lay.y_offset(lay.Z_MID, n), lay.y_offset(lay.R, n)
+    z_disc, v_disc = y[lay.y_offset(lay.Z, n) + n], y[lay.y_offset(lay.VZ, n) + n]
     # 1. the radiator: the sample of the state at t, heard at t + dt
-    source_samples(y[0:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:4 * n], y[e0 + m + n], y[e0 + 3 * m + n],
+    source_samples(y[0:o_area], y[o_area:o_rmid], y[o_rmid:o_zmid], y[o_zmid:o_edges], z_disc, v_disc,
                    sc[_H_R], sc[_RHO0], sc[_C0], disc, sc[_R_DISC], dist, weight)
     for i in range(cursor.shape[0]):
         cursor2[i] = cursor[i]
@@ -132,12 +134,8 @@ def speaker_step(fb, ib, arrival, value, count, t, dt, V, F):
         stats[i] = stats2[i]
     sc[_H_NEXT] = h_next
     # 3. the outputs of the new state, the charge and the mean current
-    iC = e0 + 4 * m
-    Q_before = y[iC + 1]
     plant_outputs(q, v, a, n, sc[_R_O], sc[_R_I], H, Sig, Omega, cap, sc[_LAM_P], y)
-    Q = y[iC] * V
-    y[iC + 1] = Q
-    y[iC + 2] = (Q - Q_before) / dt
+    charge_outputs(y, n, V, dt)
     return 0, 0, 0, p
 
 
@@ -185,9 +183,7 @@ class FusedSpeaker:
         self.last_time = -np.inf
         self.p = 0.0
         plant_outputs(q, v, a, n, p_.r_o, p_.r_i, H, Sig, Omega, cap, p_.lambda_p, y)
-        iC = output_size(n) - 1
-        y[iC + 1] = y[iC] * V
-        y[iC + 2] = 0.0
+        charge_outputs(y, n, V, 0.0)
 
     def step(self, t: float, dt: float, V: float, F: float = 0.0) -> tuple[str | None, int, int]:
         """Advance ``[t, t + dt]`` [s] at ``V`` [V], ``F`` [N]. Returns ``(None, 0, 0)`` on success

@@ -58,6 +58,8 @@ import numpy as np
 from numba import njit
 
 from .kernels import assemble_energy, assemble_viscous, nodes_from_q
+from . import layout as lay
+from .layout import output_size  # noqa: F401  (re-exported: the plant_outputs array length)
 from .model import ConeDEA
 
 #: status codes of :func:`advance`
@@ -95,9 +97,14 @@ def _esdirk3():
     return A, b, bhat, 3, 2
 
 
+#: the integrators: (name, the FMU's Integer ``method`` code, tableau). A code is fixed once
+#: published: a new method takes a new code, none is renumbered or reused.
+_METHOD_TABLE = (("trbdf2", 1, _trbdf2()), ("esdirk3", 2, _esdirk3()))
 #: name -> (A, b, bhat, order, embedded order); A[i, i] = g for i >= 1, A[0, 0] = 0, b = A[-1]
-METHODS = {"trbdf2": _trbdf2(), "esdirk3": _esdirk3()}
-METHOD_NAMES = tuple(METHODS)  # the FMU's Integer "method" is 1 + the index in this tuple
+METHODS = {name: tableau for name, _, tableau in _METHOD_TABLE}
+#: name -> the FMU's code
+METHOD_CODES = {name: code for name, code, _ in _METHOD_TABLE}
+METHOD_NAMES = tuple(METHODS)
 
 
 # ----------------------------------------------------------------------------- band LU (numba)
@@ -513,30 +520,36 @@ def element_outputs(q, v, a, n, r_o, r_i, normal_acc, area, r_mid, z_mid, r_node
 def plant_outputs(q, v, a, n, r_o, r_i, H, Sig, Omega, cap, lam_p, y):
     """Every output of the plant in one flat array ``y`` (one call per communication step).
 
-    Layout (``n`` elements, ``n + 1`` edges): ``a_n[0:n]``, ``S[n:2n]``, ``r_mid[2n:3n]``,
-    ``z_mid[3n:4n]`` (see :func:`element_outputs`), then the edges ``r``, ``z``, ``vr``, ``vz``
-    (``n + 1`` each), then the capacitance ``C = sum cap_k (lambda_1k lambda_2k)^2`` [F] (Eq. 6).
+    Layout: the plant fields of :data:`conedea_plant.layout.OUTPUTS` (``a_n``, ``S``, ``r_mid``,
+    ``z_mid`` per element, see :func:`element_outputs`; the edges' ``r``, ``z``, ``vr``, ``vz``; the
+    capacitance ``C = sum cap_k (lambda_1k lambda_2k)^2`` [F], Eq. 6).
     """
-    e0 = 4 * n
-    m = n + 1
-    element_outputs(q, v, a, n, r_o, r_i, y[0:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:4 * n],
-                    y[e0:e0 + m], y[e0 + m:e0 + 2 * m], y[e0 + 2 * m:e0 + 3 * m],
-                    y[e0 + 3 * m:e0 + 4 * m])
-    r = y[e0:e0 + m]
-    z = y[e0 + m:e0 + 2 * m]
-    C = 0.0
+    o = (lay.y_offset(lay.A_N, n), lay.y_offset(lay.S, n), lay.y_offset(lay.R_MID, n),
+         lay.y_offset(lay.Z_MID, n), lay.y_offset(lay.R, n), lay.y_offset(lay.Z, n),
+         lay.y_offset(lay.VR, n), lay.y_offset(lay.VZ, n), lay.y_offset(lay.C, n))
+    element_outputs(q, v, a, n, r_o, r_i, y[o[0]:o[1]], y[o[1]:o[2]], y[o[2]:o[3]], y[o[3]:o[4]],
+                    y[o[4]:o[5]], y[o[5]:o[6]], y[o[6]:o[7]], y[o[7]:o[8]])
+    r = y[o[4]:o[5]]
+    z = y[o[5]:o[6]]
+    cap_total = 0.0
     for k in range(n):
         dr = r[k + 1] - r[k]
         dz = z[k + 1] - z[k]
         l1 = lam_p * np.sqrt(dr * dr + dz * dz) / H[k]
         l2 = lam_p * (r[k] + r[k + 1]) / Sig[k]
-        C += cap[k] * (l1 * l2) ** 2
-    y[e0 + 4 * m] = C
+        cap_total += cap[k] * (l1 * l2) ** 2
+    y[o[8]] = cap_total
 
 
-def output_size(n: int) -> int:
-    """Length of the array of :func:`plant_outputs`."""
-    return 4 * n + 4 * (n + 1) + 1
+@njit(cache=True)
+def charge_outputs(y, n, V, dt):
+    """The charge ``Q = C V`` [C] of the output array ``y`` (its ``C`` filled by
+    :func:`plant_outputs`) and the mean current ``(Q - Q_before) / dt`` [A] over the last
+    communication step (0 if ``dt`` is 0: at initialisation)."""
+    iQ = lay.y_offset(lay.Q, n)
+    Q = y[lay.y_offset(lay.C, n)] * V
+    y[lay.y_offset(lay.I, n)] = (Q - y[iQ]) / dt if dt > 0.0 else 0.0
+    y[iQ] = Q
 
 
 # ----------------------------------------------------------------------------- Python wrapper

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from conedea_plant import ConedeaError, Parameters
-from conedea_plant.integrator import METHOD_NAMES
+from conedea_plant.integrator import METHOD_CODES
 
 from conedea.cosim import fmu_build
 from conedea.cosim.master import ComponentSpec, Connection, SystemSpec
@@ -45,7 +45,7 @@ DEA, RADIATOR, SPEAKER = "ConeDEADynamics", "ConeDEARadiator", "ConeDEASpeaker"
 FMU_MODELS = (DEA, RADIATOR, SPEAKER, *DRIVERS.values())
 ELEMENT_SIGNALS = ("a_n", "S", "r_mid", "z_mid")
 #: integrator name -> the DEA FMU's Integer parameter "method" (1 + its index in the core's list)
-INTEGRATOR_METHODS = {name: i + 1 for i, name in enumerate(METHOD_NAMES)}
+INTEGRATOR_METHODS = dict(METHOD_CODES)  # the DEA FMU's fixed code of each integrator
 
 
 class FmuUnavailable(ConedeaError, RuntimeError):

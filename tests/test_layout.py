@@ -1,0 +1,73 @@
+"""The output layout table (conedea_plant.layout): the offsets it generates read the quantities
+they name, computed here independently from the state (nodes from q, Eq. 6 areas, the capacitance
+of the model), and the FMU declarations and the integrator codes follow it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conedea_plant import layout
+from conedea_plant.integrator import METHOD_CODES, DeaIntegrator, charge_outputs, plant_outputs
+from conedea_plant.statics import equilibrium
+
+
+@pytest.mark.parametrize("n", [1, 3, 5])
+def test_offsets_read_the_quantities_they_name(table1, rng, n):
+    from conedea_plant import ConeDEA
+    from conftest import random_configuration
+
+    model = ConeDEA(table1.replace(n=n))
+    q = random_configuration(model, rng) if n > 1 else model.cone_state(0.012)
+    v, a = rng.normal(size=model.N), rng.normal(size=model.N)
+    y = np.full(layout.output_size(n, charge=True), np.nan)
+    p = model.params
+    plant_outputs(q, v, a, n, p.r_o, p.r_i, model.H, model.Sig, model.Omega, model.cap, p.lambda_p, y)
+    off = layout.offsets(n)
+    r, z = model.nodes(q)
+    vr, vz = model.edge_displacements(v)
+    ar, az = model.edge_displacements(a)
+    # hand-written: a frustum's lateral area pi (r_a + r_b) L, its outward normal (towards z < 0)
+    L = np.hypot(np.diff(r), np.diff(z))
+    nr, nz = -np.diff(z) / L, np.diff(r) / L
+    expected = {"r": r, "z": z, "vr": vr, "vz": vz, "S": np.pi * (r[:-1] + r[1:]) * L,
+                "r_mid": 0.5 * (r[:-1] + r[1:]), "z_mid": 0.5 * (z[:-1] + z[1:]),
+                "a_n": 0.5 * (nr * (ar[:-1] + ar[1:]) + nz * (az[:-1] + az[1:])),
+                "C": [model.capacitance(q)]}
+    for name, value in expected.items():
+        np.testing.assert_allclose(y[off[name]], value, rtol=1e-12, atol=1e-300, err_msg=name)
+    # charge and mean current: Q = C V, i = dQ/dt over the step
+    y[off["Q"]] = 0.25
+    charge_outputs(y, n, 1500.0, 1e-3)
+    assert y[off["Q"]] == pytest.approx(expected["C"][0] * 1500.0, rel=1e-15)
+    assert y[off["i"]] == pytest.approx((expected["C"][0] * 1500.0 - 0.25) / 1e-3, rel=1e-12)
+    assert layout.output_size(n, charge=True) == off["i"].stop == 8 * n + 7
+
+
+def test_fmu_declarations_cover_the_array_once(model5):
+    n = model5.n
+    rows = layout.fmu_outputs(n)
+    names = [name for name, _, _ in rows]
+    assert len(names) == len(set(names))
+    indices = sorted({i for _, i, _ in rows})
+    assert indices == list(range(layout.output_size(n, charge=True)))  # every entry declared
+    by_name = {name: i for name, i, _ in rows}
+    off = layout.offsets(n)
+    assert by_name["z_disc"] == by_name[f"z[{n}]"] == off["z"].start + n
+    assert by_name["v_disc"] == by_name[f"vz[{n}]"]
+    assert by_name["a_n[1]"] == 0 and by_name["C"] == off["C"].start
+    # the published declaration order: aliases, edges interleaved, elements interleaved, scalars
+    assert names[:6] == ["z_disc", "v_disc", "r[0]", "z[0]", "vr[0]", "vz[0]"]
+    assert names[-3:] == ["C", "Q", "i"]
+    radiator = [name for name, _ in layout.radiator_inputs(n)]
+    assert radiator == ([f"{f}[{k}]" for f in ("a_n", "S", "r_mid", "z_mid") for k in range(1, n + 1)]
+                        + ["z_disc", "v_disc"])
+    assert set(radiator) <= set(names)
+
+
+def test_integrator_codes_are_the_published_ones(model5):
+    """Published FMUs keep their meaning: 1 = trbdf2, 2 = esdirk3 (a new method takes a new code)."""
+    assert METHOD_CODES == {"trbdf2": 1, "esdirk3": 2}
+    eq = equilibrium(model5, 0.0)
+    for name in METHOD_CODES:
+        assert DeaIntegrator(model5, eq.q, method=name).method == name
