@@ -24,9 +24,13 @@ The pressure of the steady state uses the same radiator as the time-domain co-si
 11-14 with the geometry of each instant and exact retarded times, :func:`radiator.retarded_pressure`),
 evaluated from the Fourier series on a fine grid of samples; its harmonics then give the THD (Eq. 20).
 
-Cost: a Newton step costs ``m`` force-Jacobian evaluations and a dense solve of size ``(2H+1) N``;
-meant for few elements (``n`` up to about 20). Accuracy is set by ``H`` (the THD uses harmonics up to
-10; the default 16 carries the series well beyond) and is checked by doubling it.
+Cost: a Newton step costs ``m`` compiled force-Jacobian evaluations and a banded LU of size
+``(2H+1) N`` with ``4(2H+1) - 1`` diagonals either side (the harmonics of one coordinate side by side,
+:mod:`conedea_plant.periodic_newton`): O(n H^3) time and O(n H^2) memory per Newton step, so that
+n = 800 runs in seconds (``linear_solver="dense"`` keeps the O(n^3 H^3) dense solve as the
+reference). Accuracy is set by ``H`` (the THD uses harmonics up to 10; the default 16 carries the
+series well beyond) and is checked by doubling it; the discretisation error of the THD falls as
+``n^-2`` (tests/test_periodic_banded.py).
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ import numpy as np
 from .distortion import Harmonics, harmonics
 from .errors import ConedeaError
 from .model import ConeDEA
+from .periodic_newton import LINEAR_SOLVERS, Collocation
 from .radiator import element_histories, retarded_pressure
 from .statics import equilibrium, reference_force
 
@@ -127,8 +132,12 @@ def _derivative_matrix(H: int, omega: float) -> np.ndarray:
 
 def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: float, harmonics_count: int = 16,
                           time_points: int | None = None, force: float = 0.0, tol: float = 1e-9,
-                          max_iter: int = 30) -> PeriodicSolution:
-    """The periodic steady state under the T-periodic ``voltage(t)`` [V] at ``frequency`` [Hz]."""
+                          max_iter: int = 30, linear_solver: str = "banded") -> PeriodicSolution:
+    """The periodic steady state under the T-periodic ``voltage(t)`` [V] at ``frequency`` [Hz].
+
+    ``linear_solver``: ``"banded"`` (O(n) per Newton step, :mod:`conedea_plant.periodic_newton`) or
+    ``"dense"`` (the O(n^3) reference).
+    """
     if not (np.isfinite(frequency) and frequency > 0):
         raise PeriodicError(f"frequency = {frequency} Hz must be positive and finite")
     H = int(harmonics_count)
@@ -137,77 +146,24 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
     m = int(time_points or 4 * H)
     if m < 2 * H + 1:
         raise PeriodicError(f"time_points = {m} must be >= 2 H + 1 = {2 * H + 1}")
-    omega = 2 * np.pi * frequency
-    t = np.arange(m) / (m * frequency)
+    if linear_solver not in LINEAR_SOLVERS:
+        raise PeriodicError(f"unknown linear solver '{linear_solver}' (choose {', '.join(LINEAR_SOLVERS)})")
+    colloc, t = collocation(model, frequency, H, m, force, linear_solver)
     V = np.asarray(voltage(t), dtype=float)
     if V.shape != t.shape or not np.all(np.isfinite(V)):
         raise PeriodicError("the voltage function must return finite values, one per time")
     v2 = V**2
     v2_mean = float(np.mean(v2))
-    E0 = basis(t, H, omega, 0)
-    D = _derivative_matrix(H, omega)
-    D2 = D @ D
-    E1, E2 = E0 @ D, E0 @ D2
-    P = np.linalg.solve(E0.T @ E0, E0.T)
-    M = model.mass.toarray()
-    N = model.N
     scale = reference_force(model)
-
-    static = equilibrium(model, np.sqrt(v2_mean), force)
-    C = np.zeros((2 * H + 1, N))
-    C[0] = static.q
-
-    def residual(C, volts):
-        Q, Qd, Qdd = E0 @ C, E1 @ C, E2 @ C
-        F = np.empty_like(Q)
-        for j in range(m):
-            if model.geometry_problem(Q[j]) is not None:
-                return None, Q
-            F[j] = model.generalized_force(Q[j], Qd[j], volts[j], force)
-        return P @ (Qdd @ M.T - F), Q
-
-    def jacobian(C, volts):
-        Q, Qd = E0 @ C, E1 @ C
-        A = np.empty((m, N, N))
-        B = np.empty((m, N, N))
-        for j in range(m):
-            dfdq, dfdv, _ = model.force_jacobians(Q[j], Qd[j], volts[j], force)
-            A[j], B[j] = dfdq.toarray(), dfdv.toarray()
-        J = np.einsum("ij,ab->aibj", M, D2)
-        J -= np.einsum("am,mij,mb->aibj", P, A, E0, optimize=True)
-        J -= np.einsum("am,mij,mb->aibj", P, B, E1, optimize=True)
-        return J.reshape((2 * H + 1) * N, (2 * H + 1) * N)
-
-    def newton(C, volts):
-        R, _ = residual(C, volts)
-        if R is None:
-            return None
-        for it in range(max_iter + 1):
-            res = np.max(np.abs(R)) / scale
-            if res <= tol:
-                return C, res, it
-            if it == max_iter:
-                return None
-            step = np.linalg.solve(jacobian(C, volts), R.ravel()).reshape(C.shape)
-            norm0 = np.linalg.norm(R)
-            alpha = 1.0
-            while alpha > 1e-4:
-                trial = C - alpha * step
-                R_trial, _ = residual(trial, volts)
-                if R_trial is not None and np.linalg.norm(R_trial) < (1 - 1e-4 * alpha) * norm0:
-                    break
-                alpha *= 0.5
-            else:
-                return None
-            C, R = trial, R_trial
-        return None
+    C = np.zeros((2 * H + 1, model.N))
+    C[0] = equilibrium(model, np.sqrt(v2_mean), force).q
 
     s, ds = 0.0, 1.0
     result = (C, 0.0, 0)
     while s < 1.0:
         s_try = min(1.0, s + ds)
         volts = np.sqrt(np.maximum((1 - s_try) * v2_mean + s_try * v2, 0.0))
-        attempt = newton(result[0], volts)
+        attempt = _newton(colloc, result[0], volts, scale, tol, max_iter)
         if attempt is None:
             ds *= 0.5
             if ds < 1e-3:
@@ -219,13 +175,54 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
         if attempt[2] <= 3:
             ds *= 2.0
     C, res, it = result
-    problem = _tension_problem(model, C, voltage, frequency, 4 * m)
+    problem = _tension_problem(colloc, C, voltage, frequency, 4 * m)
     if problem is not None:
         raise PeriodicError(f"the periodic steady state at {frequency:g} Hz leaves the model's domain: {problem}")
     return PeriodicSolution(model, float(frequency), C, voltage, float(res), int(it))
 
 
-def _tension_problem(model: ConeDEA, C: np.ndarray, voltage: VoltageFunction, frequency: float,
+def collocation(model: ConeDEA, frequency: float, harmonics_count: int, time_points: int, force: float = 0.0,
+                linear_solver: str = "banded") -> tuple[Collocation, np.ndarray]:
+    """The residual and Newton steps of the balance with ``harmonics_count`` harmonics collocated at
+    ``time_points`` uniform times over one period (returned too) [s]."""
+    omega = 2 * np.pi * frequency
+    t = np.arange(time_points) / (time_points * frequency)
+    E0 = basis(t, harmonics_count, omega, 0)
+    D = _derivative_matrix(harmonics_count, omega)
+    P = np.linalg.solve(E0.T @ E0, E0.T)
+    return Collocation(model, E0, E0 @ D, P, D @ D, force, linear_solver), t
+
+
+def _newton(colloc: Collocation, C: np.ndarray, volts: np.ndarray, scale: float, tol: float, max_iter: int):
+    """Newton's method with a backtracking line search on ``|R|``: (C, |R|_inf / F_ref, iterations),
+    or None if it fails (a state leaves the domain, no descent, or ``max_iter`` reached)."""
+    R = colloc.residual(C, volts)
+    if R is None:
+        return None
+    for it in range(max_iter + 1):
+        res = np.max(np.abs(R)) / scale
+        if res <= tol:
+            return C, res, it
+        if it == max_iter:
+            return None
+        step = colloc.newton_step(C, volts, R)
+        if step is None:
+            return None
+        norm0 = np.linalg.norm(R)
+        alpha = 1.0
+        while alpha > 1e-4:
+            trial = C - alpha * step
+            R_trial = colloc.residual(trial, volts)
+            if R_trial is not None and np.linalg.norm(R_trial) < (1 - 1e-4 * alpha) * norm0:
+                break
+            alpha *= 0.5
+        else:
+            return None
+        C, R = trial, R_trial
+    return None
+
+
+def _tension_problem(colloc: Collocation, C: np.ndarray, voltage: VoltageFunction, frequency: float,
                      samples: int) -> str | None:
     """Where the steady state ``E(t) C`` loses membrane tension over one period, or None.
 
@@ -237,15 +234,9 @@ def _tension_problem(model: ConeDEA, C: np.ndarray, voltage: VoltageFunction, fr
     t = np.arange(samples) / (samples * frequency)
     Q = basis(t, H, 2 * np.pi * frequency) @ C
     V = np.asarray(voltage(t), dtype=float)
-    worst = None
-    for j in range(samples):
-        s1, s2 = model.element_stresses(Q[j], V[j])
-        for name, s in (("meridian", s1), ("circumferential", s2)):
-            k = int(np.argmin(s))
-            if s[k] <= 0.0 and (worst is None or s[k] < worst[0]):
-                worst = (s[k], name, k, t[j], V[j])
-    if worst is None:
+    s, k, direction, j = colloc.least_stress(Q, V)
+    if s > 0.0:
         return None
-    s, name, k, tj, Vj = worst
-    return (f"loss of tension: the {name} stress of element {k + 1} falls to {s:.3g} Pa at t = {tj:.4g} s "
-            f"(V = {Vj:.6g} V; a membrane needs > 0): the drive is too strong")
+    name = "meridian" if direction == 1 else "circumferential"
+    return (f"loss of tension: the {name} stress of element {k} falls to {s:.3g} Pa at t = {t[j]:.4g} s "
+            f"(V = {V[j]:.6g} V; a membrane needs > 0): the drive is too strong")
