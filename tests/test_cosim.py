@@ -8,6 +8,7 @@ from conedea.analysis.distortion_cosim import thd_cosim
 from conedea.analysis.linear import LinearPlant
 from conedea.cosim.master import CoSimulation
 from conedea.cosim.speaker import speaker_system
+from conedea_plant.options import Options
 from conedea.analysis.distortion import thd_periodic
 from conedea_plant import ConeDEA
 from conedea_plant.distortion import harmonics
@@ -24,7 +25,7 @@ def _small_signal_error(table1, fmu_dir, f, sample_rate, scheme="gauss-seidel"):
     V0, Va = 1500.0, 5.0
     m = int(round(sample_rate / f))
     h = 1 / (f * m)
-    system = speaker_system(table1, "sine", {"V0": V0, "Va": Va, "f": f}, rtol=1e-8, fmu_dir=fmu_dir)
+    system = speaker_system(table1, "sine", {"V0": V0, "Va": Va, "f": f}, Options(rtol=1e-8), fmu_dir=fmu_dir)
     periods = int(np.ceil(0.12 * f))  # the pumping transient (34 Hz, zeta 0.3) decays by e^-8
     res = CoSimulation(system).run(periods * m * h, h, record=[("radiator", "p")], scheme=scheme)
     last = res[-m:]

@@ -11,6 +11,7 @@ from fmpy.validation import validate_fmu
 
 from conedea.cosim.master import CoSimulation
 from conedea.cosim.speaker import speaker_system
+from conedea_plant.options import Options
 
 H48 = 1.0 / 48000.0
 DISCARD = 2
@@ -27,8 +28,8 @@ def test_fused_chain_equals_the_separate_chain(table1, fmu_dir, disc_radiation):
     # 400 steps (8.3 ms): the sound has arrived after ~140 steps; a 600 V drive at 1 kHz
     steps = 400
     dea_out = ["z_disc", "v_disc", "a_n[1]", "a_n[5]", "r[2]", "vz[3]", "C", "Q", "i"]
-    sep = speaker_system(table1, "sine", DRIVE, disc_radiation=disc_radiation, fmu_dir=fmu_dir)
-    fused = speaker_system(table1, "sine", DRIVE, disc_radiation=disc_radiation, fmu_dir=fmu_dir, fused=True)
+    sep = speaker_system(table1, "sine", DRIVE, Options(disc_radiation=disc_radiation), fmu_dir=fmu_dir)
+    fused = speaker_system(table1, "sine", DRIVE, Options(disc_radiation=disc_radiation, fmus="fused"), fmu_dir=fmu_dir)
     assert [c.name for c in sep.components] == ["radiator", "driver", "dea"]
     assert [c.name for c in fused.components] == ["driver", "speaker"]
     a = CoSimulation(sep).run(steps * H48, H48, record=[("radiator", "p")] + [("dea", v) for v in dea_out])

@@ -55,6 +55,7 @@ import numpy as np
 from conedea_plant import ConeDEA, ConedeaError, Parameters, default_parameters, drives, load_parameters
 from conedea_plant.drives import SQUARE_ROOT_RANGE
 from conedea_plant.integrator import RTOL_RANGE
+from conedea_plant.options import Options
 from conedea_plant.parameters import apply_overrides
 
 STATIC, LINEAR, PERIODIC, COSIM = "static analysis", "linear analysis", "periodic solver", "co-simulation"
@@ -352,9 +353,9 @@ def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, write_wav):
 
     p = scene.params
     kind, start = driver_start_values(scene.driver)
-    system = speaker_system(p, kind, start, radiator=scene.needs_radiator,
-                            disc_radiation=bool(scene.simulation["disc_radiation"]),
-                            rtol=float(scene.simulation["rtol"]), fmu_dir=fmu_dir)
+    options = Options(radiator="retarded" if scene.needs_radiator else "none",
+                      disc_radiation=bool(scene.simulation["disc_radiation"]), rtol=float(scene.simulation["rtol"]))
+    system = speaker_system(p, kind, start, options, fmu_dir=fmu_dir)
     record = [("driver", "V")]
     if "disc_motion" in wanted:
         record += [("dea", "z_disc"), ("dea", "v_disc")]

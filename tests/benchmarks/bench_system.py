@@ -25,6 +25,7 @@ from conedea.cosim.speaker import fmu_directory, speaker_system
 from conedea_plant import ConeDEA, default_parameters, drives
 from conedea_plant.fused import FusedSpeaker
 from conedea_plant.integrator import DeaIntegrator, output_size
+from conedea_plant.options import Options
 from conedea_plant.statics import equilibrium
 from conedea_plant.streaming import StreamingRadiator
 
@@ -33,7 +34,8 @@ V0, VA, F = 1500.0, 600.0, 1000.0
 
 
 def fmi_chain(params, steps, folder, fused=False):
-    system = speaker_system(params, "sine", {"V0": V0, "Va": VA, "f": F}, fmu_dir=folder, fused=fused)
+    system = speaker_system(params, "sine", {"V0": V0, "Va": VA, "f": F}, Options(fmus="fused" if fused else "separate"),
+                            fmu_dir=folder)
     with CoSimulation(system).session(H, record=[("speaker" if fused else "radiator", "p")]) as run:
         run.advance(480)  # warm-up: the first steps pay for caches
         for comp in run._comps:

@@ -16,6 +16,7 @@ import numpy as np
 
 from conedea_plant import ConedeaError, Parameters
 from conedea_plant.distortion import harmonics as fit_harmonics
+from conedea_plant.options import Options
 from conedea_plant.radiator import P_REF
 
 from conedea.cosim.master import CoSimulation
@@ -42,7 +43,7 @@ def thd_cosim(params: Parameters, bias: float, amplitude: float, frequency: floa
                            f"{HARMONICS} harmonics need at least {2 * HARMONICS + 1} (>= {(2 * HARMONICS + 1) * frequency:g} Hz)")
     h = 1.0 / (frequency * m)
     system = speaker_system(params, COSIM_DRIVERS[drive], {"V0": bias, "Va": amplitude, "f": frequency},
-                            disc_radiation=disc, rtol=rtol, fmu_dir=fmu_dir, method=method)
+                            Options(disc_radiation=disc, rtol=rtol, integrator=method), fmu_dir=fmu_dir)
     delay = math.hypot(params.r_o, params.h_r + abs(params.l_e)) / params.c0 + 2 * h
     previous = None
     calm = 0

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from conedea_plant import ConedeaError
+from conedea_plant.options import Options
 from conedea_plant.drives import SINE, SQUARE_ROOTED, check_drive, read_wav
 
 from conedea.report.audio import AudioError, write_pressure_wav
@@ -79,7 +80,7 @@ def run_play(args, params):
     start = {"V0": args.bias, "Va": args.amplitude, "t_start": 0.0, "file": str(Path(args.input).resolve()),
              "mapping": SQUARE_ROOTED if args.drive == "sqrt" else SINE}
     # the fused speaker FMU: the same pressure as the separate DEA and radiator, twice as fast
-    system = speaker_system(params, "wav", start, rtol=args.rtol, fused=True)
+    system = speaker_system(params, "wav", start, Options(rtol=args.rtol, fmus="fused"))
     with Progress("play", 1.0) as bar:
         res = CoSimulation(system).run((samples - 1) / rate, 1.0 / rate, record=[("speaker", "p")],
                                        progress=bar.fraction)

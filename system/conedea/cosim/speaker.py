@@ -1,6 +1,6 @@
 """The loudspeaker as a system of FMUs: a driver, the DEA dynamics and (if the pressure is wanted)
 the radiator, wired for the generic master, or the driver and the fused speaker FMU (DEA and radiator
-in one block, ``fused=True``); and where the FMUs of a given ``n`` come from.
+in one block, fidelity option ``fmus = "fused"``); and where the FMUs of a given ``n`` come from.
 
 Wiring (every name is an FMU variable of the build):
 
@@ -29,6 +29,7 @@ from typing import Any
 
 from conedea_plant import ConedeaError, Parameters
 from conedea_plant.integrator import METHOD_CODES
+from conedea_plant.options import DEFAULT, Options
 
 from conedea.cosim import fmu_build
 from conedea.cosim.master import ComponentSpec, Connection, SystemSpec
@@ -86,25 +87,37 @@ def fmu_directory(elements: int) -> Path:
     return folder
 
 
-def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, Any], radiator: bool = True,
-                   disc_radiation: bool = False, method: str = "esdirk3", rtol: float = 1e-4,
-                   h_max: float = 1e-3, fmu_dir: Path | None = None, fused: bool = False) -> SystemSpec:
-    """The system driver -> DEA (-> radiator) for the speaker ``params``.
+#: the DEA integrator's settings when the options leave them to this path
+DEFAULTS = {"rtol": 1e-4, "h_max": 1e-3}
 
-    ``fused``: driver -> speaker instead, the fused FMU (DEA and radiator in one block, component
-    ``"speaker"``; its ``p`` and DEA outputs equal the separate chain's). ``radiator=False`` with
-    ``fused`` is refused (the fused block always computes the pressure; use the DEA alone).
+
+def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, Any],
+                   options: Options = DEFAULT, fmu_dir: Path | None = None) -> SystemSpec:
+    """The system driver -> DEA (-> radiator) for the speaker ``params``, as the fidelity ``options``
+    choose (:mod:`conedea_plant.options`): ``radiator`` ``"retarded"`` (the radiator FMU) or
+    ``"none"`` (the DEA alone), ``disc_radiation``, ``integrator``, ``rtol`` and ``h_max`` of the
+    DEA (defaults :data:`DEFAULTS`), ``elements`` (applied to ``params``).
+
+    ``fmus = "fused"``: driver -> speaker instead, the fused FMU (DEA and radiator in one block,
+    component ``"speaker"``; its ``p`` and DEA outputs equal the separate chain's); it always
+    computes the pressure, so ``radiator = "none"`` with it is refused.
     """
     if driver not in DRIVERS:
         raise ConedeaError(f"unknown driver '{driver}' (choose {', '.join(DRIVERS)})")
-    if method not in INTEGRATOR_METHODS:
-        raise ConedeaError(f"unknown integrator '{method}' (choose {', '.join(INTEGRATOR_METHODS)})")
+    options = options.with_defaults(**DEFAULTS)
+    where = "the co-simulation (its FMUs)"
+    options.require("dynamics", ("nonlinear",), where)
+    radiator = options.require("radiator", ("retarded", "none"), where) == "retarded"
+    fused = options.fmus == "fused"
+    if fused and not radiator:
+        raise ConedeaError("fmus = 'fused' always includes the radiator; use fmus = 'separate' for the DEA alone")
+    params = options.apply(params)
+    disc_radiation = options.disc_radiation
     folder = Path(fmu_dir) if fmu_dir is not None else fmu_directory(params.n)
     values = {k: float(v) for k, v in params.as_dict().items() if k != "n"}
-    dea_start = {**values, "method": INTEGRATOR_METHODS[method], "rtol": float(rtol), "h_max": float(h_max)}
+    dea_start = {**values, "method": INTEGRATOR_METHODS[options.integrator], "rtol": options.rtol,
+                 "h_max": options.h_max}
     if fused:
-        if not radiator:
-            raise ConedeaError("fused=True always includes the radiator; use fused=False for the DEA alone")
         # one block: the driver first, so that V(t_{k+1}) drives [t_k, t_{k+1}] as in the separate chain
         components = (ComponentSpec("driver", folder / f"{DRIVERS[driver]}.fmu", dict(driver_settings)),
                       ComponentSpec("speaker", folder / f"{SPEAKER}.fmu",

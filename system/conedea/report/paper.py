@@ -24,6 +24,7 @@ import numpy as np
 
 from conedea_plant import ConeDEA, Parameters, drives
 from conedea_plant.linear import linearize, modes
+from conedea_plant.options import Options
 from conedea_plant.statics import equilibrium, force_displacement
 
 from conedea.report import plots
@@ -402,7 +403,7 @@ def sound(ctx: Context) -> Figure:
             for drive, mapping in (("sine", drives.SINE), ("sqrt", drives.SQUARE_ROOTED)):
                 system = speaker_system(ctx.params, "wav", {"V0": BIAS, "Va": 600.0, "t_start": 0.0,
                                                             "file": str(src.resolve()), "mapping": mapping},
-                                        rtol=1e-5, fused=True)
+                                        Options(rtol=1e-5, fmus="fused"))
                 res = CoSimulation(system).run((s.size - 1) / rate, 1.0 / rate, record=[("speaker", "p")])
                 p = res["speaker.p"][: s.size]
                 out = write_pressure_wav(ctx.out / f"sound_{name}_{drive}.wav", p, rate)
