@@ -67,10 +67,12 @@ class Option:
             return f"{self.name} is one of " + ", ".join(repr(v) for v in self.values)
         if self.kind is bool:
             return f"{self.name} is true or false"
-        unit = f" [{self.unit}]" if self.unit else ""
+        return f"{self.name} is {'an integer' if self.kind is int else 'a number'} {self._bounds()}"
+
+    def _bounds(self) -> str:
         bounds = " ".join(x for x in (f"{self.low:g} <=" if self.low is not None else "", self.name,
                                        f"<= {self.high:g}" if self.high is not None else "") if x)
-        return f"{self.name} is {'an integer' if self.kind is int else 'a number'} {bounds}{unit}".rstrip()
+        return bounds + (f" [{self.unit}]" if self.unit else "")
 
     def check(self, value: Any) -> Any:
         """``value`` normalised to the option's type, or :class:`OptionError` (one line)."""
@@ -85,12 +87,13 @@ class Option:
             if isinstance(value, bool):
                 return value
             raise OptionError(f"{self.name} = {value!r} is not allowed; {self.allowed()}")
-        ok_type = isinstance(value, (int, float)) and not isinstance(value, bool)
+        ok_type = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
         if self.kind is int:
             ok_type = ok_type and float(value).is_integer()
-        if not ok_type or not math.isfinite(value) or (self.low is not None and value < self.low) or (
-                self.high is not None and value > self.high):
+        if not ok_type:
             raise OptionError(f"{self.name} = {value!r} is not allowed; {self.allowed()}")
+        if (self.low is not None and value < self.low) or (self.high is not None and value > self.high):
+            raise OptionError(f"{self.name} = {value!r} violates {self._bounds()}")
         return self.kind(value)
 
     def parse(self, text: str) -> Any:
