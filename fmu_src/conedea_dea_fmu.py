@@ -36,16 +36,21 @@ class ConeDEADynamics(ConedeaSlave):
 
     # ------------------------------------------------------------------ life cycle
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        super().setup_experiment(start_time, stop_time, tolerance)
         self._t = float(start_time)
 
-    def exit_initialization_mode(self):
-        try:
-            self._model, self._integ = plant_setup(self, self._specs, self.n_elements)
-        except (self.core.ConedeaError, ValueError) as exc:
-            self.fail(f"{self.instance_name}: initialisation failed: {exc}")
-            return
-        self._V_prev = float(self.V)
+    def compute_initial_outputs(self):
+        # the static equilibrium at the V, F_ext set so far: what a master reads in initialisation
+        self._integ = None
+        self._model, integ = plant_setup(self, self._specs, self.n_elements)
+        self._y[:] = 0.0
+        self._integ = integ
         self._update_outputs(0.0)
+
+    def initial_dependencies(self, name):
+        # the equilibrium depends on the inputs and the speaker's parameters, not on the integrator's
+        return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.input
+                or (v.causality == Fmi2Causality.parameter and v.name not in ("method", "rtol", "h_max"))]
 
     def _update_outputs(self, h: float) -> None:
         self._integ.plant_outputs(self._y)

@@ -28,6 +28,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from xml.etree.ElementTree import SubElement
+
 from pythonfmu import Fmi2Slave
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
@@ -120,7 +122,23 @@ def submodule(core, name: str):
 
 
 class ConedeaSlave(Fmi2Slave):
-    """Helpers for the conedea slaves: variable registration, logging, failure state."""
+    """What every conedea slave shares: variable registration, logging, the failure state, and the
+    FMI 2.0 initialisation done right.
+
+    Initialisation: standard masters (libcosim, Ecos, OMSimulator) enter initialisation mode, read the
+    outputs listed under ``InitialUnknowns``, set the connected inputs, and only then call
+    ``exitInitializationMode``. So a slave's outputs must be true in initialisation mode: every
+    parameter and input setter marks the slave *dirty*, and the first output read in initialisation
+    mode after a change calls :meth:`compute_initial_outputs` (the subclass's hook: the outputs at
+    ``t0`` from the parameters and inputs set so far). ``exitInitializationMode`` does the same if
+    anything changed since, then :meth:`start` (the hook that prepares stepping). A failure in
+    ``compute_initial_outputs`` is logged; it is cleared when a later change succeeds.
+
+    ModelStructure (written by :meth:`to_xml`): every output's ``dependencies`` come from
+    :meth:`output_dependencies` (default: none, no direct feed-through), every calculated output is
+    an initial unknown with the knowns of :meth:`initial_dependencies` (default: every input and
+    parameter).
+    """
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -130,9 +148,89 @@ class ConedeaSlave(Fmi2Slave):
         self.license = "MIT"
         self.version = self.config["core_version"]
         self.failed: str | None = None
+        self._mode = "instantiated"  # -> "init" (enterInitializationMode) -> "step" (exit...)
+        self._dirty = True  # the initial outputs are to be computed again
+        self._t0 = 0.0
         # the audio rate the blocks are made for (a master may choose any other step)
         self.default_experiment = DefaultExperiment(start_time=0.0, step_size=1.0 / 48000.0)
         self.log(f"{self.instance_name}: physics core {self.version} from {self.core_origin}")
+
+    # ---------------------------------------------------------------- life cycle
+    def compute_initial_outputs(self) -> None:
+        """The outputs at ``t0`` from the parameters and inputs set so far (raise the core's
+        ConedeaError or a ValueError for bad values)."""
+
+    def start(self) -> None:
+        """Prepare stepping, after a successful :meth:`compute_initial_outputs`."""
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._t0 = float(start_time)
+        self._dirty = True
+
+    def enter_initialization_mode(self):
+        self._mode = "init"
+        self._dirty = True
+
+    def refresh_initial_outputs(self) -> None:
+        """:meth:`compute_initial_outputs` if a parameter or input changed since the last call."""
+        if not self._dirty:
+            return
+        self._dirty = False
+        try:
+            self.compute_initial_outputs()
+            self.failed = None
+        except (self.core.ConedeaError, ValueError, ArithmeticError) as exc:
+            self.fail(f"{self.instance_name}: initialisation failed: {exc}")
+
+    def exit_initialization_mode(self):
+        self.refresh_initial_outputs()
+        self._mode = "step"
+        if self.failed is None:
+            try:
+                self.start()
+            except (self.core.ConedeaError, ValueError, ArithmeticError) as exc:
+                self.fail(f"{self.instance_name}: initialisation failed: {exc}")
+
+    def changed(self) -> None:
+        """A parameter or an input was set: the initial outputs are stale."""
+        self._dirty = True
+
+    # ---------------------------------------------------------------- model structure
+    def output_dependencies(self, name: str) -> list[str]:
+        """The inputs the output ``name`` depends on directly (FMI 2.0 ``Outputs``): none by default."""
+        return []
+
+    def initial_dependencies(self, name: str) -> list[str]:
+        """The knowns the initial unknown ``name`` depends on: every input and parameter by default."""
+        return [v.name for v in self.vars.values()
+                if v.causality in (Fmi2Causality.input, Fmi2Causality.parameter)]
+
+    def to_xml(self, model_options=dict()):  # noqa: B006 (pythonfmu's signature)
+        root = super().to_xml(model_options)
+        structure = root.find("ModelStructure")
+        names = [v.name for v in self.vars.values()]
+        index = {name: i + 1 for i, name in enumerate(names)}
+
+        def deps(listed):
+            return " ".join(str(i) for i in sorted(index[n] for n in listed))
+
+        outputs = structure.find("Outputs")
+        for unknown in (outputs if outputs is not None else []):
+            listed = deps(self.output_dependencies(names[int(unknown.get("index")) - 1]))
+            unknown.set("dependencies", listed)
+            if listed:
+                unknown.set("dependenciesKind", " ".join("dependent" for _ in listed.split()))
+        calculated = [v for v in self.vars.values() if v.causality == Fmi2Causality.output
+                      and v.initial in (Fmi2Initial.calculated, Fmi2Initial.approx)]
+        if calculated:
+            unknowns = SubElement(structure, "InitialUnknowns")
+            for v in calculated:
+                listed = deps(self.initial_dependencies(v.name))
+                attrib = {"index": str(index[v.name]), "dependencies": listed}
+                if listed:
+                    attrib["dependenciesKind"] = " ".join("dependent" for _ in listed.split())
+                SubElement(unknowns, "Unknown", attrib)
+        return root
 
     # ---------------------------------------------------------------- variables
     def parameter(self, name: str, start, description: str, unit: str | None = None,
@@ -140,10 +238,13 @@ class ConedeaSlave(Fmi2Slave):
         setattr(self, name, start)
         var = kind(name, causality=Fmi2Causality.parameter, variability=variability,
                    description=f"{description}" + (f" [{unit}]" if unit else ""),
-                   getter=lambda: getattr(self, name),
-                   setter=lambda v: setattr(self, name, v))
+                   getter=lambda: getattr(self, name), setter=lambda v: self._assign(name, v))
         self.register_variable(var)
         return var
+
+    def _assign(self, name: str, value) -> None:
+        setattr(self, name, value)
+        self._dirty = True
 
     def real_input(self, name: str, getter, setter, description: str):
         self.register_variable(Real(name, causality=Fmi2Causality.input,
@@ -171,6 +272,8 @@ class ConedeaSlave(Fmi2Slave):
                           if isinstance(v, Real) and v.setter is not None}
 
     def get_real(self, vrs):
+        if self._dirty and self._mode == "init":
+            self.refresh_initial_outputs()
         try:
             g = self._real_get
         except AttributeError:
@@ -186,6 +289,20 @@ class ConedeaSlave(Fmi2Slave):
             s = self._real_set
         for vr, value in zip(vrs, values):
             s[vr](value)
+        self._dirty = True
+
+    # every set marks the initial outputs stale (see the class docstring)
+    def set_integer(self, vrs, values):
+        super().set_integer(vrs, values)
+        self._dirty = True
+
+    def set_boolean(self, vrs, values):
+        super().set_boolean(vrs, values)
+        self._dirty = True
+
+    def set_string(self, vrs, values):
+        super().set_string(vrs, values)
+        self._dirty = True
 
     # ---------------------------------------------------------------- errors
     def error(self, message: str, status=Fmi2Status.error) -> bool:
@@ -378,7 +495,6 @@ class DriverSlave(ConedeaSlave):
         self.add_parameters()
         self.V = 0.0
         self.real_output("V", lambda: self.V, "driving voltage [V]")
-        self._t0 = 0.0
 
     def add_parameters(self) -> None:
         pass
@@ -387,26 +503,23 @@ class DriverSlave(ConedeaSlave):
         pass
 
     def prepare(self) -> None:
-        """Called once at the end of initialisation (after ``check``)."""
+        """Called before the voltage at ``t0`` is computed (after ``check``)."""
 
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._t0 = float(start_time)
-
-    def exit_initialization_mode(self):
-        try:
-            if not math.isfinite(float(self.t_start)):
-                raise self.drives.DriveError(f"t_start = {self.t_start} s is not finite")
-            self.check()
-            self.prepare()
-            self.V = self.voltage(self._t0)
-        except (self.core.ConedeaError, ValueError) as exc:
-            self.fail(f"{self.instance_name}: initialisation failed: {exc}")
+    def compute_initial_outputs(self):
+        if not math.isfinite(float(self.t_start)):
+            raise self.drives.DriveError(f"t_start = {self.t_start} s is not finite")
+        self.check()
+        self.prepare()
+        self.V = self.voltage(self._t0)
 
     def do_step(self, current_time, step_size):
         if self.failed is not None:
             return self.refuse_step()
         self.V = self.voltage(current_time + step_size)
         return True
+
+    def initial_dependencies(self, name):
+        return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.parameter]
 
     def voltage(self, t: float) -> float:
         raise NotImplementedError

@@ -34,15 +34,14 @@ class ConeDEARadiator(ConedeaSlave):
         declare_pressure_output(self)
         self._rad = None
 
-    def exit_initialization_mode(self):
+    def compute_initial_outputs(self):
         problems = radiator_problems(self, self._specs)
         if problems:
-            self.fail(f"{self.instance_name}: initialisation failed: " + "; ".join(problems))
-            return
+            raise submodule(self.core, "parameters").ParameterError("; ".join(problems))
         self._streaming = streaming = submodule(self.core, "streaming")
         self._rad = streaming.StreamingRadiator(self.n_elements, self.h_r, self.rho0, self.c0,
                                                 bool(self.disc_radiation), self.r_i)
-        self.p = 0.0
+        self.p = 0.0  # at rest before t0: no sound has arrived
 
     def do_step(self, current_time, step_size):
         if self.failed is not None or self._rad is None:

@@ -41,23 +41,25 @@ class ConeDEASpeaker(ConedeaSlave):
 
     # ------------------------------------------------------------------ life cycle
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        super().setup_experiment(start_time, stop_time, tolerance)
         self._t = float(start_time)
 
-    def exit_initialization_mode(self):
-        try:
-            problems = radiator_problems(self, self._radiator_specs)
-            if problems:
-                raise submodule(self.core, "parameters").ParameterError("; ".join(problems))
-            _, integ = plant_setup(self, self._specs, self.n_elements)
-            fused = submodule(self.core, "fused")
-            self._integrator = submodule(self.core, "integrator")
-            self._speaker = fused.FusedSpeaker(integ, float(self.h_r), float(self.rho0), float(self.c0),
-                                               bool(self.disc_radiation), float(self.r_i), V=float(self.V))
-        except (self.core.ConedeaError, ValueError) as exc:
-            self.fail(f"{self.instance_name}: initialisation failed: {exc}")
-            return
+    def compute_initial_outputs(self):
+        self._speaker = None
+        problems = radiator_problems(self, self._radiator_specs)
+        if problems:
+            raise submodule(self.core, "parameters").ParameterError("; ".join(problems))
+        _, integ = plant_setup(self, self._specs, self.n_elements)
+        fused = submodule(self.core, "fused")
+        self._integrator = submodule(self.core, "integrator")
+        self._speaker = fused.FusedSpeaker(integ, float(self.h_r), float(self.rho0), float(self.c0),
+                                           bool(self.disc_radiation), float(self.r_i), V=float(self.V))
         self._y = self._speaker.outputs  # a view: the output getters read the block's own array
         self.p = 0.0
+
+    def initial_dependencies(self, name):
+        return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.input
+                or (v.causality == Fmi2Causality.parameter and v.name not in ("method", "rtol", "h_max"))]
 
     def do_step(self, current_time, step_size):
         speaker = self._speaker

@@ -10,8 +10,7 @@ Python needs numpy, scipy and numba.
 
 The FMUs are made deterministic and ``fmpy validate``-clean by rewriting each archive after
 pythonfmu has built it: entries sorted with a fixed time stamp; in ``modelDescription.xml`` the
-generation date dropped, the GUID derived from the archive's content, every output with
-``initial="calculated"`` listed under ``ModelStructure/InitialUnknowns``, and the unit that each
+generation date dropped, the GUID derived from the archive's content, and the unit that each
 slave writes at the end of a variable's description (``"... [Pa]"``) declared as the variable's
 ``unit`` and under ``UnitDefinitions``.
 """
@@ -68,9 +67,6 @@ def _fix_model_description(xml: bytes, payload_digest: str) -> bytes:
     root.attrib.pop("generationDateAndTime", None)
     root.set("guid", "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "conedea:" + payload_digest)) + "}")
     variables = root.find("ModelVariables")
-    structure = root.find("ModelStructure")
-    calculated = [i + 1 for i, v in enumerate(variables)
-                  if v.get("causality") == "output" and v.get("initial") == "calculated"]
     # units: pythonfmu cannot declare them; the slaves end each description with "[unit]"
     units = set()
     for v in variables:
@@ -88,12 +84,6 @@ def _fix_model_description(xml: bytes, payload_digest: str) -> bytes:
             ET.SubElement(definitions, "Unit", name=unit)
         position = list(root).index(root.find("CoSimulation")) + 1
         root.insert(position, definitions)
-    for old in structure.findall("InitialUnknowns"):
-        structure.remove(old)
-    if calculated:
-        unknowns = ET.SubElement(structure, "InitialUnknowns")
-        for index in calculated:
-            ET.SubElement(unknowns, "Unknown", index=str(index))
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 

@@ -11,8 +11,9 @@ Stepping (:meth:`CoSimulation.run`):
   outputs already updated in this step (so a driver's ``V(t_{k+1})`` drives the plant over
   ``[t_k, t_{k+1}]`` when the driver comes first); Jacobi: every input is read from the outputs at
   ``t_k`` before any component steps;
-- the FMI life cycle (instantiate, setup, initialisation in the stepping order with the inputs
-  from the components already initialised, steps, terminate, free) runs inside ``try/finally``;
+- the FMI life cycle (instantiate, setup, initialisation: every component in initialisation mode,
+  inputs set from the initial outputs in the stepping order, then all leave it; steps, terminate,
+  free) runs inside ``try/finally``;
 - recorded variables go into a NumPy structured array with ``time`` first (the layout of fmpy's own
   results, readable by ``fmpy.util.write_csv`` and ``plot_result``) and are streamed to a CSV file
   while the run goes on, so that a failure half-way keeps every row computed until then;
@@ -409,14 +410,18 @@ class Session:
                 comp.fmu.setupExperiment(startTime=self.start_time, stopTime=self.stop_time)
                 comp.set_start_values()
                 comp.fmu.enterInitializationMode()
-            # Initialisation in the stepping order: each component gets its inputs from the
-            # components before it, which have already left initialisation and so computed their
-            # outputs at t0 (a driver's V(t0) reaches the DEA before it solves its equilibrium).
+            # FMI 2.0 initialisation as standard masters do it: every component in initialisation
+            # mode, then in the stepping order each reads its inputs from the outputs of those before
+            # it (their initial unknowns, true in initialisation mode: a driver's V(t0) reaches the
+            # DEA before it solves its equilibrium), and only then do all leave initialisation.
             for comp, groups in self._wiring:
                 self._current = comp.name
                 for src, si, dj in groups:
                     comp.inputs[dj] = src.outputs[si]
                 _check(comp, comp.push_inputs(), "fmi2SetReal", t)
+                _check(comp, comp.pull_outputs(), "fmi2GetReal", t)
+            for comp in comps:
+                self._current = comp.name
                 comp.fmu.exitInitializationMode()
                 comp.initialized = True
                 _check(comp, comp.pull_outputs(), "fmi2GetReal", t)
