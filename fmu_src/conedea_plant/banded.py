@@ -2,7 +2,8 @@
 
 A :class:`Band` wraps the (7, N) LAPACK general band storage ``ab[3 + i - j, j] = A[i, j]`` and
 offers what the model needs: products, solves (LU with pivoting, or Cholesky for symmetric
-positive-definite matrices), a positive-definiteness test and the dense form. Every operation
+positive-definite matrices), a positive-definiteness test, the inertia (the number of negative
+eigenvalues, from ``L D L^T``), the dense and the sparse form. Every operation
 costs O(N).
 """
 
@@ -11,7 +12,31 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
+from numba import njit
+
 from .kernels import BANDWIDTH, band_matvec
+
+
+@njit(cache=True)
+def _negative_pivots(ab):
+    """Negative pivots of ``L D L^T`` (no pivoting) of the symmetric band matrix ``ab`` (3, 3)."""
+    N = ab.shape[1]
+    L = np.zeros((N, BANDWIDTH + 1))  # L[i, i - k] for i - k = 1..3
+    d = np.empty(N)
+    negative = 0
+    for j in range(N):
+        s = ab[BANDWIDTH, j]
+        for k in range(max(0, j - BANDWIDTH), j):
+            s -= L[j, j - k] ** 2 * d[k]
+        d[j] = s if s != 0.0 else 1e-300 * (abs(ab[BANDWIDTH, j]) + 1e-300)
+        if d[j] < 0.0:
+            negative += 1
+        for i in range(j + 1, min(N, j + BANDWIDTH + 1)):
+            a = ab[BANDWIDTH + i - j, j]
+            for k in range(max(0, i - BANDWIDTH), j):
+                a -= L[i, i - k] * L[j, j - k] * d[k]
+            L[i, i - j] = a / d[j]
+    return negative
 
 
 class Band:
@@ -48,6 +73,13 @@ class Band:
             A[i, i + d] = self.ab[BANDWIDTH - d, i + d]
         return A
 
+    def tosparse(self):
+        """The matrix as ``scipy.sparse`` CSR (O(N) memory), for solvers that want it."""
+        import scipy.sparse as sps
+
+        offsets = np.arange(BANDWIDTH, -BANDWIDTH - 1, -1)  # row r of ab holds the diagonal j - i = 3 - r
+        return sps.dia_matrix((self.ab, offsets), shape=(self.size, self.size)).tocsr()
+
     @classmethod
     def from_dense(cls, A: np.ndarray) -> "Band":
         N = A.shape[0]
@@ -71,6 +103,11 @@ class Band:
     def cholesky(self) -> "BandCholesky":
         """Cholesky factor of a symmetric positive-definite band matrix (raises LinAlgError if not)."""
         return BandCholesky(sla.cholesky_banded(self.ab[: BANDWIDTH + 1], lower=False, check_finite=False))
+
+    def negative_eigenvalues(self) -> int:
+        """How many eigenvalues of this symmetric matrix are negative: the negative pivots of its
+        ``L D L^T`` factorisation (Sylvester's law of inertia; the Sturm count of FE eigensolvers)."""
+        return int(_negative_pivots(np.ascontiguousarray(self.ab)))
 
     def is_positive_definite(self) -> bool:
         try:

@@ -12,7 +12,13 @@ About the equilibrium ``q0`` at the bias ``V0`` (and a constant disc force ``F0`
 The viscous force vanishes with ``qdot`` at the equilibrium, so its q-derivative drops out.
 
 Eigenmodes of the undamped system (Eq. 19): ``K phi_i = omega_i^2 M phi_i``, with mass-normalised
-shapes ``phi_i^T M phi_i = 1`` (sign: the largest component positive). Each is classified by how
+shapes ``phi_i^T M phi_i = 1`` (sign: the largest component positive). All of them, or the lowest
+``count``, or those below ``fmax``: by the dense symmetric solver (LAPACK, O(N^3) time and O(N^2)
+memory) for few coordinates, else by Lanczos in shift-invert mode about 0 (ARPACK ``eigsh`` with
+``OPinv = K^-1`` from the banded Cholesky factor of ``K``, O(N) per iteration and O(N k) memory for
+k modes; the number of modes below ``fmax`` is counted first by Sylvester's law of inertia, the
+negative pivots of ``K - (2 pi fmax)^2 M = L D L^T``). Requests whose
+eigenvectors would not fit in :data:`MODES_MEMORY_BUDGET` are refused with a :class:`ModesError`. Each is classified by how
 its kinetic energy ``phi^T M phi = 1`` splits:
 - ``pumping`` if the disc carries more than half of it (``M_e phi_zn^2 > 1/2``);
 - otherwise ``transverse`` if the motion normal to the equilibrium profile carries more kinetic
@@ -26,12 +32,24 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse.linalg as spla
 
 from .banded import Band
+from .errors import ConedeaError
 from .model import ConeDEA
 from .statics import Equilibrium, equilibrium
 
 PUMPING, TRANSVERSE, RADIAL = "pumping", "transverse", "radial"
+
+#: the largest memory [B] a modal solve may take for its eigenvectors (dense: N^2 matrices)
+MODES_MEMORY_BUDGET = 2.0e9
+#: below this many coordinates the dense solver is used (it is exact and fast there)
+DENSE_MODES_LIMIT = 600
+MODE_METHODS = ("auto", "dense", "sparse")
+
+
+class ModesError(ConedeaError, ValueError):
+    """An eigenmode request that cannot be met (unstable plant, or too large for memory)."""
 
 
 @dataclass(frozen=True)
@@ -112,19 +130,94 @@ def _tangential_part(model: ConeDEA, q: np.ndarray, dq: np.ndarray) -> np.ndarra
     return out
 
 
-def modes(lin: LinearModel, count: int | None = None) -> Modes:
-    """Solve ``K phi = omega^2 M phi`` (Eq. 19) and classify the shapes; only the ``count`` lowest
-    modes if given (much cheaper for many elements)."""
+def modes(lin: LinearModel, count: int | None = None, fmax: float | None = None, method: str = "auto") -> Modes:
+    """Solve ``K phi = omega^2 M phi`` (Eq. 19) and classify the shapes.
+
+    All modes by default; the ``count`` lowest if given; those below ``fmax`` [Hz] if given (at most
+    ``count`` of them if both). ``method``: ``"dense"``, ``"sparse"`` (shift-invert Lanczos) or
+    ``"auto"`` (dense below :data:`DENSE_MODES_LIMIT` coordinates or for all modes, else sparse).
+    """
     model = lin.model
+    N = model.N
+    if method not in MODE_METHODS:
+        raise ModesError(f"unknown modes method '{method}' (choose {', '.join(MODE_METHODS)})")
+    if count is not None and int(count) < 1:
+        raise ModesError(f"mode count = {count} must be >= 1")
+    if fmax is not None and not (np.isfinite(fmax) and fmax > 0):
+        raise ModesError(f"fmax = {fmax} Hz must be positive and finite")
+    wanted = N if count is None else min(int(count), N)
+    if method == "auto":
+        method = "dense" if (N <= DENSE_MODES_LIMIT or (fmax is None and wanted == N)) else "sparse"
+    if method == "dense":
+        _check_memory(N, 3 * N, f"the dense eigensolve of N = {N} coordinates")
+        w2, phi = _dense_modes(lin, wanted, fmax)
+    else:
+        w2, phi = _sparse_modes(lin, wanted, fmax)
+    return _classified(lin, w2, phi)
+
+
+def _check_memory(N: int, columns: int, what: str) -> None:
+    need = 8.0 * N * columns
+    if need > MODES_MEMORY_BUDGET:
+        raise ModesError(f"{what} needs {need / 1e9:.3g} GB, more than the bound of {MODES_MEMORY_BUDGET / 1e9:.3g} GB: "
+                         "ask for fewer modes (a count, or a lower fmax)")
+
+
+def _dense_modes(lin: LinearModel, wanted: int, fmax: float | None) -> tuple[np.ndarray, np.ndarray]:
     K = lin.stiffness.toarray()
     M = lin.mass.toarray()
-    subset = None if count is None else [0, min(int(count), model.N) - 1]
-    w2, phi = sla.eigh(K, M, subset_by_index=subset)
-    if w2[0] <= 0.0:
-        raise ValueError(f"the linearised plant is unstable (omega^2 = {w2[0]:.3g} rad^2/s^2)")
-    # eigh returns M-orthonormal shapes; fix the sign so that the largest component is positive
+    if fmax is not None and wanted == K.shape[0]:  # every mode below fmax (and any unstable one)
+        w2, phi = sla.eigh(K, M, subset_by_value=[-np.inf, (2 * np.pi * fmax) ** 2])
+    else:
+        w2, phi = sla.eigh(K, M, subset_by_index=[0, wanted - 1])
+    if w2.size and w2[0] <= 0.0:
+        raise ModesError(f"the linearised plant is unstable (omega^2 = {w2[0]:.3g} rad^2/s^2)")
+    if fmax is not None:
+        keep = np.sqrt(w2) / (2 * np.pi) < fmax
+        w2, phi = w2[keep], phi[:, keep]
+    return w2, phi
+
+
+def modes_below(lin: LinearModel, fmax: float) -> int:
+    """How many modes lie below ``fmax`` [Hz], without solving for them: the negative eigenvalues of
+    ``K - (2 pi fmax)^2 M`` (Sylvester's law of inertia, one banded ``L D L^T``, O(N))."""
+    return (lin.stiffness - lin.mass * (2 * np.pi * fmax) ** 2).negative_eigenvalues()
+
+
+def _sparse_modes(lin: LinearModel, wanted: int, fmax: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """The lowest modes by ARPACK in shift-invert mode about 0 (``OPinv = K^-1``, banded Cholesky);
+    with ``fmax`` their number comes from the Sturm count :func:`modes_below`."""
+    N = lin.model.N
+    try:
+        factor = lin.stiffness.cholesky()
+    except np.linalg.LinAlgError:
+        raise ModesError("the linearised plant is unstable (its stiffness K is not positive definite)") from None
+    k = wanted if fmax is None else min(wanted, modes_below(lin, fmax))
+    if k == 0:
+        return np.empty(0), np.empty((N, 0))
+    if 4 * k > N:  # Lanczos needs k < N and is slow for many; the dense solver is the tool here
+        _check_memory(N, 3 * N, f"the {k} lowest modes of N = {N} coordinates (a dense eigensolve)")
+        return _dense_modes(lin, k, fmax)
+    _check_memory(N, 3 * k + 2, f"the {k} lowest modes of N = {N} coordinates")
+    K, M = lin.stiffness.tosparse(), lin.mass.tosparse()
+    op = spla.LinearOperator((N, N), matvec=factor.solve, dtype=float)
+    w2, phi = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM", OPinv=op, tol=0.0)
+    order = np.argsort(w2)
+    w2, phi = w2[order], phi[:, order]
+    phi /= np.sqrt(np.einsum("ij,ij->j", phi, M @ phi))  # M-normalised (ARPACK's are, to round-off)
+    if fmax is not None:
+        keep = np.sqrt(w2) / (2 * np.pi) < fmax
+        w2, phi = w2[keep], phi[:, keep]
+    return w2, phi
+
+
+def _classified(lin: LinearModel, w2: np.ndarray, phi: np.ndarray) -> Modes:
+    """Modes with signs fixed (largest component positive) and kinds from the kinetic energy split."""
+    model = lin.model
+    M = lin.mass.tosparse()
     cols = np.arange(phi.shape[1])
-    phi *= np.sign(phi[np.argmax(np.abs(phi), axis=0), cols])
+    if cols.size:
+        phi = phi * np.sign(phi[np.argmax(np.abs(phi), axis=0), cols])
     disc = model.params.M_e * phi[model.disc] ** 2
     membrane = phi.copy()
     membrane[model.disc] = 0.0

@@ -295,6 +295,16 @@ class LinearPlant:
         """The undamped modes of Eq. 19 (core :func:`conedea_plant.linear.modes`)."""
         return modes(self.lin)
 
+    def modes_below(self, fmax: float) -> Modes:
+        """The undamped modes below ``fmax`` [Hz] (the top of an analysed band): a sparse solve at
+        large n, where every mode would cost O(N^3)."""
+        if "undamped_modes" in self.__dict__:
+            md = self.undamped_modes
+            keep = md.frequencies_hz < fmax
+            return Modes(md.frequencies_hz[keep], md.shapes[:, keep], tuple(k for k, c in zip(md.kinds, keep) if c),
+                         md.disc_energy_fraction[keep], md.normal_energy_fraction[keep])
+        return modes(self.lin, fmax=fmax)
+
     @cached_property
     def pumping_mode(self) -> Modes:
         """Mode 1 alone (all the SPL curve needs; far cheaper than every mode for large n)."""

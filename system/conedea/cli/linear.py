@@ -76,7 +76,7 @@ def run_spl(args, params):
         disc = "with" if args.disc else "without"
         if len(curves) == 1:
             c = curves[0]
-            md = plants[biases[0]].undamped_modes
+            md = plants[biases[0]].modes_below(float(np.max(freqs)))
             plots_linear.spl(args.plot, freqs, c.spl_db, c.spl_pumping_db,
                              f"SPL at {params.h_r:g} m, V0 = {c.bias_voltage:g} V, Va = {c.amplitude:g} V, "
                              f"n = {params.n}, {disc} disc (Fig. 4a)", md.frequencies_hz, md.kinds)
@@ -119,7 +119,7 @@ def run_bode(args, params):
     plant = LinearPlant.at_bias(ConeDEA(params), args.bias)
     bd = bode_data(plant, args.output, freqs, disc=args.disc, method=args.method)
     if args.plot:
-        md = plant.undamped_modes
+        md = plant.modes_below(float(np.max(freqs)))
         note = ", phase relative to h_r/c0" if bd.delay_removed else ""
         plots_linear.bode(args.plot, freqs, bd.magnitude, bd.phase_deg, f"|{bd.signal}/dV| [{bd.unit}]",
                           f"{WHAT[args.output]} / dV, V0 = {args.bias:g} V, n = {params.n}{note}",

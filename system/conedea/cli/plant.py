@@ -79,9 +79,16 @@ def run_force_displacement(args, params):
     return {"curves": curves}
 
 
+#: modes reported when neither --count nor --fmax is given
+DEFAULT_MODE_COUNT = 20
+
+
 def _modes_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bias", type=finite_float, default=0.0, help="bias voltage V0 [V] (default 0)")
-    p.add_argument("--fmax", type=finite_float, default=None, help="report only modes below this frequency [Hz]")
+    p.add_argument("--fmax", type=finite_float, default=None, help="report every mode below this frequency [Hz]")
+    p.add_argument("--count", type=positive_int, default=None,
+                   help=f"report the lowest COUNT modes (default {DEFAULT_MODE_COUNT} without --fmax; "
+                        "with --fmax: at most COUNT below it)")
 
 
 def _modes_text(res) -> str:
@@ -92,19 +99,19 @@ def _modes_text(res) -> str:
 
 @command("modes", "eigenfrequencies and mode shapes of the linearised plant at a bias (Eq. 19, Fig. 3)", _modes_args, _modes_text)
 def run_modes(args, params):
+    if args.fmax is not None and not args.fmax > 0:
+        raise UsageError(f"--fmax {args.fmax} Hz must be > 0")
     model = ConeDEA(params)
     lin = linearize(model, args.bias)
-    md = modes(lin)
-    keep = np.arange(md.frequencies_hz.size)
-    if args.fmax is not None:
-        keep = keep[md.frequencies_hz < args.fmax]
+    count = args.count if (args.count is not None or args.fmax is not None) else DEFAULT_MODE_COUNT
+    md = modes(lin, count=count, fmax=args.fmax)
     if args.plot:
         r0, z0 = lin.equilibrium.nodes
-        shapes = [model.edge_displacements(md.shapes[:, i]) for i in keep]
-        plots.mode_shapes(args.plot, r0, z0, shapes, md.frequencies_hz[keep], [md.kinds[i] for i in keep],
+        shapes = [model.edge_displacements(md.shapes[:, i]) for i in range(md.frequencies_hz.size)]
+        plots.mode_shapes(args.plot, r0, z0, shapes, md.frequencies_hz, list(md.kinds),
                           params.r_i, title=f"Mode shapes at V0 = {args.bias:g} V, n = {params.n} (Fig. 3)")
-    return {"frequencies_hz": md.frequencies_hz[keep], "kinds": [md.kinds[i] for i in keep],
-            "shapes": md.shapes[:, keep].T, "coordinates": model.state_names()}
+    return {"frequencies_hz": md.frequencies_hz, "kinds": list(md.kinds),
+            "shapes": md.shapes.T, "coordinates": model.state_names()}
 
 
 def _limits_args(p: argparse.ArgumentParser) -> None:
