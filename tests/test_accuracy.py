@@ -42,7 +42,7 @@ def test_modes_to_an_accuracy_report_the_settings_and_an_estimate(capsys):
     code = main(["modes", "--bias", "1500", "--accuracy", "1e-2", "--json"])
     res = json.loads(capsys.readouterr().out)
     acc = res["accuracy"]
-    assert code == 0 and acc["elements"] == len(res["frequencies_hz"]) // 2 + 1
+    assert code == 0 and 2 * acc["elements"] - 1 == len(res["coordinates"]) == len(res["shapes"][0])
     assert acc["measured_error"] <= 1e-2 and 0 < acc["estimate"] < 1e-2  # the finer run agrees to the target
     code = main(["modes", "--accuracy", "1e-2", "--elements", "5"])
     assert code == 2 and "not both" in capsys.readouterr().err
