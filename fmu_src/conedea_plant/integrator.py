@@ -57,6 +57,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .elements import (band_matvec_into, domain_code, element_area, element_capacitance,
+                       element_stretches, normal_acceleration, tension_message, yeoh_gradient)
+from .elements import least_stress as elements_least_stress
 from .kernels import assemble_energy, assemble_viscous, nodes_from_q
 from . import layout as lay
 from .layout import output_size  # noqa: F401  (re-exported: the plant_outputs array length)
@@ -169,16 +172,6 @@ def band_lu_solve(W, piv, b):
         b[k] = s / W[k, 3]
 
 
-@njit(cache=True)
-def _band_mv(ab, x, out):
-    N = x.shape[0]
-    for i in range(N):
-        out[i] = 0.0
-    for j in range(N):
-        for i in range(max(0, j - 3), min(N, j + 4)):
-            out[i] += ab[3 + i - j, j] * x[j]
-
-
 # ----------------------------------------------------------------------------- the plant (numba)
 @njit(cache=True)
 def force(q, v, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn,
@@ -206,21 +199,13 @@ def force(q, v, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e
         vza = v[d1] if d1 >= 0 else 0.0
         vrb = v[d2] if d2 >= 0 else 0.0
         vzb = v[d3] if d3 >= 0 else 0.0
-        dr = rb - ra
-        dz = zb - za
-        length = np.sqrt(dr * dr + dz * dz)
+        l1, l2, _, er, ez = element_stretches(ra, za, rb, zb, H[e], Sig[e], lam_p)  # Eq. 1
         c1 = lam_p / H[e]
         c2 = lam_p / Sig[e]
-        l1 = c1 * length
-        l2 = c2 * (ra + rb)
-        er = dr / length
-        ez = dz / length
-        # Yeoh (Eq. 16): dPsi/dl_i = Psi'(I) dI/dl_i
-        j = 1.0 / (l1 * l1 * l2 * l2)
-        x = l1 * l1 + l2 * l2 + j - 3.0
-        dpsi = C10 + 2.0 * C20 * x + 3.0 * C30 * x * x
-        w1 = Omega[e] * dpsi * (2.0 * l1 - 2.0 * j / l1) + a_cap * 2.0 * cap[e] * l1 * l2 * l2
-        w2 = Omega[e] * dpsi * (2.0 * l2 - 2.0 * j / l2) + a_cap * 2.0 * cap[e] * l1 * l1 * l2
+        # Yeoh (Eq. 16) and the capacitance (Eq. 6) as functions of the stretches
+        p1, p2 = yeoh_gradient(l1, l2, C10, C20, C30)
+        w1 = Omega[e] * p1 + a_cap * 2.0 * cap[e] * l1 * l2 * l2
+        w2 = Omega[e] * p2 + a_cap * 2.0 * cap[e] * l1 * l1 * l2
         # Kelvin-Voigt (Eqs. 8-9): eta Omega (ldot_i / l_i) g_i
         ld1 = c1 * (er * (vrb - vra) + ez * (vzb - vza))
         ld2 = c2 * (vra + vrb)
@@ -243,42 +228,23 @@ def force(q, v, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e
 @njit(cache=True)
 def geometry_code(q, n, r_o, r_i):
     """0 if ``q`` is in the model's domain; else ``-1`` (not finite), or ``k >= 1``: the first
-    element ``k`` that folded over or whose edge reached the axis (``ConeDEA.geometry_problem``)."""
+    element ``k`` that folded over or whose edge reached the axis
+    (:func:`conedea_plant.elements.domain_code`)."""
     for i in range(q.shape[0]):
         if not np.isfinite(q[i]):
             return -1
     r, z = nodes_from_q(q, n, r_o, r_i)
-    for k in range(1, n + 1):
-        if r[k] <= 0.0 or r[k] >= r[k - 1]:
-            return k
-    return 0
+    return domain_code(r)
 
 
 @njit(cache=True)
 def least_stress(q, V, H, Sig, c, out):
-    """The smallest true membrane stress [Pa] (Maxwell stress included, as
-    ``ConeDEA.element_stresses``) into ``out = [stress, element (1..n), direction (1 meridian,
-    2 circumferential)]``; ``c = [n, r_o, r_i, lambda_p, C10, C20, C30, epsilon / t0^2]`` (few
-    arguments: the call is made at every communication step)."""
-    n = int(c[0])
-    r_o, r_i, lam_p, C10, C20, C30, eps_over_t0_sq = c[1], c[2], c[3], c[4], c[5], c[6], c[7]
-    r, z = nodes_from_q(q, n, r_o, r_i)
-    out[0] = np.inf
-    for e in range(n):
-        dr = r[e + 1] - r[e]
-        dz = z[e + 1] - z[e]
-        l1 = lam_p * np.sqrt(dr * dr + dz * dz) / H[e]
-        l2 = lam_p * (r[e] + r[e + 1]) / Sig[e]
-        j = 1.0 / (l1 * l1 * l2 * l2)
-        x = l1 * l1 + l2 * l2 + j - 3.0
-        dpsi = C10 + 2.0 * C20 * x + 3.0 * C30 * x * x
-        maxwell = eps_over_t0_sq * (V * l1 * l2) ** 2
-        s1 = l1 * dpsi * (2.0 * l1 - 2.0 * j / l1) - maxwell
-        s2 = l2 * dpsi * (2.0 * l2 - 2.0 * j / l2) - maxwell
-        if s1 < out[0]:
-            out[0], out[1], out[2] = s1, e + 1, 1
-        if s2 < out[0]:
-            out[0], out[1], out[2] = s2, e + 1, 2
+    """The smallest true membrane stress [Pa] (:func:`conedea_plant.elements.least_stress`) into
+    ``out = [stress, element (1..n), direction (1 meridian, 2 circumferential)]``; ``c = [n, r_o,
+    r_i, lambda_p, C10, C20, C30, epsilon / t0^2]`` (few arguments: the call is made at every
+    communication step)."""
+    r, z = nodes_from_q(q, int(c[0]), c[1], c[2])
+    out[0], out[1], out[2] = elements_least_stress(r, z, V, H, Sig, c[3], c[4], c[5], c[6], c[7])
 
 
 @njit(cache=True)
@@ -379,7 +345,7 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
                         Yq[j] = Zq[j] + hg * Zv[j] + hg * hg * Ai[j]
                     force(Yq, Yv, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e,
                           l_e, eta, B_zn, dof, tmp)
-                    _band_mv(mass_ab, Ai, res)
+                    band_matvec_into(mass_ab, Ai, res)
                     for j in range(N):
                         res[j] = tmp[j] - res[j]  # -R(A)
                     band_lu_solve(W, piv, res)
@@ -439,8 +405,8 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
                 eq[j] = h * sq
                 ev[j] = h * sv
             # filter (I - h g J)^-1 e: ev' = LU^-1 (M ev + h g df/dq eq), eq' = eq + h g ev'
-            _band_mv(mass_ab, ev, tmp)
-            _band_mv(dfdq, eq, res)
+            band_matvec_into(mass_ab, ev, tmp)
+            band_matvec_into(dfdq, eq, res)
             for j in range(N):
                 tmp[j] += hg * res[j]
             band_lu_solve(W, piv, tmp)
@@ -507,11 +473,8 @@ def element_outputs(q, v, a, n, r_o, r_i, normal_acc, area, r_mid, z_mid, r_node
     for k in range(n):
         dr = r[k + 1] - r[k]
         dz = z[k + 1] - z[k]
-        length = np.sqrt(dr * dr + dz * dz)
-        nr = -dz / length
-        nz = dr / length
-        normal_acc[k] = 0.5 * (nr * (ar[k] + ar[k + 1]) + nz * (az[k] + az[k + 1]))
-        area[k] = np.pi * (r[k] + r[k + 1]) * length
+        normal_acc[k] = normal_acceleration(r[k], z[k], r[k + 1], z[k + 1], ar[k], az[k], ar[k + 1], az[k + 1])
+        area[k] = element_area(r[k], r[k + 1], np.sqrt(dr * dr + dz * dz))
         r_mid[k] = 0.5 * (r[k] + r[k + 1])
         z_mid[k] = 0.5 * (z[k] + z[k + 1])
 
@@ -533,11 +496,8 @@ def plant_outputs(q, v, a, n, r_o, r_i, H, Sig, Omega, cap, lam_p, y):
     z = y[o[5]:o[6]]
     cap_total = 0.0
     for k in range(n):
-        dr = r[k + 1] - r[k]
-        dz = z[k + 1] - z[k]
-        l1 = lam_p * np.sqrt(dr * dr + dz * dz) / H[k]
-        l2 = lam_p * (r[k] + r[k + 1]) / Sig[k]
-        cap_total += cap[k] * (l1 * l2) ** 2
+        l1, l2, _, _, _ = element_stretches(r[k], z[k], r[k + 1], z[k + 1], H[k], Sig[k], lam_p)
+        cap_total += element_capacitance(cap[k], l1, l2)
     y[o[8]] = cap_total
 
 
@@ -558,8 +518,7 @@ STATUS_TEXT = {
     FOLDED: "element {info} folded over or reached the axis",
     NOT_FINITE: "the state became non-finite",
     TOO_MANY_STEPS: f"more than {MAX_STEPS_PER_INTERVAL} internal steps in one interval",
-    LOST_TENSION: "loss of tension: the {{direction}} stress of element {info} is {{stress:.3g}} Pa "
-                  "(a membrane needs > 0)",
+    LOST_TENSION: "loss of tension in element {info} (a membrane needs a stress > 0)",  # step(): the full one
 }
 
 
@@ -666,8 +625,7 @@ class DeaIntegrator:
         if status != OK:
             text = STATUS_TEXT[status].format(info=int(info))
             if status == LOST_TENSION:
-                text = text.format(direction=("meridian", "circumferential")[int(self._stress[2]) - 1],
-                                   stress=self._stress[0])
+                text = tension_message(self._stress[2], info, self._stress[0])
             raise IntegrationError(f"at t = {st.t + dt if status == LOST_TENSION else st.t:.9g} s, "
                                    f"V = {V:.6g} V, F_ext = {F:.6g} N: " + text, status, int(info))
         st.t += dt

@@ -57,6 +57,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .elements import band_matvec_into, element_stretches, yeoh_energy, yeoh_gradient, yeoh_hessian
+
 BANDWIDTH = 3
 BAND_ROWS = 2 * BANDWIDTH + 1
 
@@ -94,7 +96,8 @@ def nodes_from_q(q, n, r_o, r_i):
 
 @njit(cache=True)
 def element_kinematics(r, z, H, Sig, lam_p):
-    """Stretches, their local gradients and the Hessian of lambda_1 for every element."""
+    """Stretches (Eq. 1, :func:`conedea_plant.elements.element_stretches`), their local gradients
+    and the Hessian of lambda_1 for every element."""
     n = H.shape[0]
     lam1 = np.empty(n)
     lam2 = np.empty(n)
@@ -102,15 +105,10 @@ def element_kinematics(r, z, H, Sig, lam_p):
     g2 = np.zeros((n, 4))
     h1 = np.zeros((n, 4, 4))
     for e in range(n):
-        dr = r[e + 1] - r[e]
-        dz = z[e + 1] - z[e]
-        length = np.sqrt(dr * dr + dz * dz)
+        lam1[e], lam2[e], length, er, ez = element_stretches(r[e], z[e], r[e + 1], z[e + 1], H[e],
+                                                             Sig[e], lam_p)
         c1 = lam_p / H[e]
         c2 = lam_p / Sig[e]
-        lam1[e] = c1 * length
-        lam2[e] = c2 * (r[e] + r[e + 1])
-        er = dr / length
-        ez = dz / length
         g1[e, 0] = -c1 * er
         g1[e, 1] = -c1 * ez
         g1[e, 2] = c1 * er
@@ -133,7 +131,8 @@ def element_kinematics(r, z, H, Sig, lam_p):
 
 @njit(cache=True)
 def yeoh_terms(lam1, lam2, C10, C20, C30):
-    """Yeoh strain energy Psi (Eq. 16) per element with its first and second stretch derivatives."""
+    """Yeoh strain energy Psi (Eq. 16) per element with its first and second stretch derivatives
+    (:mod:`conedea_plant.elements`)."""
     n = lam1.shape[0]
     psi = np.empty(n)
     d1 = np.empty((n, 2))
@@ -141,21 +140,9 @@ def yeoh_terms(lam1, lam2, C10, C20, C30):
     for e in range(n):
         l1 = lam1[e]
         l2 = lam2[e]
-        j = 1.0 / (l1 * l1 * l2 * l2)
-        x = l1 * l1 + l2 * l2 + j - 3.0
-        psi[e] = C10 * x + C20 * x * x + C30 * x * x * x
-        dpsi = C10 + 2.0 * C20 * x + 3.0 * C30 * x * x
-        ddpsi = 2.0 * C20 + 6.0 * C30 * x
-        i1 = 2.0 * l1 - 2.0 * j / l1
-        i2 = 2.0 * l2 - 2.0 * j / l2
-        i11 = 2.0 + 6.0 * j / (l1 * l1)
-        i22 = 2.0 + 6.0 * j / (l2 * l2)
-        i12 = 4.0 * j / (l1 * l2)
-        d1[e, 0] = dpsi * i1
-        d1[e, 1] = dpsi * i2
-        d2[e, 0, 0] = ddpsi * i1 * i1 + dpsi * i11
-        d2[e, 1, 1] = ddpsi * i2 * i2 + dpsi * i22
-        d2[e, 0, 1] = ddpsi * i1 * i2 + dpsi * i12
+        psi[e] = yeoh_energy(l1, l2, C10, C20, C30)
+        d1[e, 0], d1[e, 1] = yeoh_gradient(l1, l2, C10, C20, C30)
+        d2[e, 0, 0], d2[e, 0, 1], d2[e, 1, 1] = yeoh_hessian(l1, l2, C10, C20, C30)
         d2[e, 1, 0] = d2[e, 0, 1]
     return psi, d1, d2
 
@@ -298,10 +285,7 @@ def assemble_mass(R, mu, M_e, dof, N, disc):
 
 @njit(cache=True)
 def band_matvec(ab, x):
-    """``A @ x`` for a matrix in (3, 3) band storage."""
-    N = x.shape[0]
-    y = np.zeros(N)
-    for j in range(N):
-        for i in range(max(0, j - 3), min(N, j + 4)):
-            y[i] += ab[3 + i - j, j] * x[j]
+    """``A @ x`` for a matrix in (3, 3) band storage (:func:`conedea_plant.elements.band_matvec_into`)."""
+    y = np.empty(x.shape[0])
+    band_matvec_into(ab, x, y)
     return y

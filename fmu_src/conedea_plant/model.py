@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels
+from . import elements, kernels
 from .banded import Band, BandCholesky
 from .errors import GeometryError
 from .parameters import Parameters
@@ -162,9 +162,8 @@ class ConeDEA:
     def stretches(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Meridian and circumferential stretches ``lambda_1k``, ``lambda_2k`` (Eq. 1)."""
         r, z = self.nodes(q)
-        lam1 = self.params.lambda_p * np.hypot(np.diff(r), np.diff(z)) / self.H
-        lam2 = self.params.lambda_p * (r[:-1] + r[1:]) / self.Sig
-        return lam1, lam2
+        f = elements.element_fields(r, z, self.H, self.Sig, self.params.lambda_p)
+        return f["lambda_1"], f["lambda_2"]
 
     def stretch_jacobian(self, q: np.ndarray) -> np.ndarray:
         """``J = d lambda / dq`` (2n x N) with ``lambda = [lambda_11..lambda_1n, lambda_21..lambda_2n]``
@@ -192,19 +191,8 @@ class ConeDEA:
         element running inwards (``r_k < r_{k-1}``): an element whose meridian turns back outwards
         has folded over, and one of zero length has collapsed.
         """
-        if not np.all(np.isfinite(q)):
-            return "a coordinate is not finite"
-        r, z = self.nodes(q)
-        bad = np.flatnonzero(r <= 0.0)
-        if bad.size:
-            return f"edge {bad[0]} reached the axis (r_{bad[0]} = {r[bad[0]]:.3e} m, bound r > 0)"
-        dr = np.diff(r)
-        bad = np.flatnonzero(dr >= 0.0)
-        if bad.size:
-            k = bad[0] + 1
-            return (f"element {k} folded over (its inner edge r_{k} = {r[k]:.4e} m is not inside "
-                    f"its outer edge r_{k-1} = {r[k-1]:.4e} m)")
-        return None
+        finite = bool(np.all(np.isfinite(q)))
+        return elements.domain_problem(self.nodes(q)[0] if finite else np.zeros(0), finite)
 
     def check_geometry(self, q: np.ndarray) -> None:
         problem = self.geometry_problem(q)
@@ -218,15 +206,28 @@ class ConeDEA:
         a membrane carries no compression, so either going to zero means loss of tension.
         """
         p = self.params
-        lam1, lam2 = self.stretches(q)
-        _, dpsi, _ = kernels.yeoh_terms(lam1, lam2, p.C10, p.C20, p.C30)
-        maxwell = p.epsilon * (V * lam1 * lam2 / p.t0) ** 2
-        return lam1 * dpsi[:, 0] - maxwell, lam2 * dpsi[:, 1] - maxwell
+        r, z = self.nodes(q)
+        return elements.stresses(r, z, V, self.H, self.Sig, p.lambda_p, p.C10, p.C20, p.C30,
+                                 p.epsilon / p.t0**2)
+
+    def least_stress(self, q: np.ndarray, V: float) -> tuple[float, int, int]:
+        """``(stress [Pa], element 1..n, direction 1 meridian | 2 circumferential)`` of the smallest
+        true stress (:func:`conedea_plant.elements.least_stress`)."""
+        p = self.params
+        r, z = self.nodes(q)
+        return elements.least_stress(r, z, float(V), self.H, self.Sig, p.lambda_p, p.C10, p.C20, p.C30,
+                                     p.epsilon / p.t0**2)
+
+    def tension_problem(self, q: np.ndarray, V: float) -> str | None:
+        """The loss-of-tension message (:func:`conedea_plant.elements.tension_message`) of the
+        smallest stress if it is <= 0, else None."""
+        s, element, direction = self.least_stress(q, V)
+        return None if s > 0.0 else elements.tension_message(direction, element, s)
 
     def element_areas(self, q: np.ndarray) -> np.ndarray:
         """Lateral areas ``S_k = pi (r_{k-1} + r_k) L_k`` [m^2] (Eq. 6, misprint 2 corrected)."""
         r, z = self.nodes(q)
-        return np.pi * (r[:-1] + r[1:]) * np.hypot(np.diff(r), np.diff(z))
+        return elements.element_fields(r, z, self.H, self.Sig, self.params.lambda_p)["area"]
 
     # ---------------------------------------------------------------- energies and forces
     def _energy(self, q, a_elastic, a_cap, want_hessian):

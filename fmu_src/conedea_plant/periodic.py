@@ -41,6 +41,7 @@ from typing import Callable
 import numpy as np
 
 from .distortion import Harmonics, harmonics
+from .elements import longest_sound_delay, tension_message
 from .errors import ConedeaError
 from .model import ConeDEA
 from .periodic_newton import LINEAR_SOLVERS, Collocation
@@ -86,7 +87,7 @@ class PeriodicSolution:
         """On-axis pressure [Pa] over one period ``t in [0, T)``, exact retarded times."""
         p = self.model.params
         T = 1.0 / self.frequency
-        delay = np.hypot(p.r_o, p.h_r + abs(p.l_e) + p.r_o) / p.c0  # more than any source's delay
+        delay = longest_sound_delay(p.r_o, p.h_r, p.l_e, p.c0)
         periods_before = int(np.ceil(delay / T)) + 1
         dt = T / samples_per_period
         k = np.arange(-periods_before * samples_per_period, 2 * samples_per_period)
@@ -237,6 +238,4 @@ def _tension_problem(colloc: Collocation, C: np.ndarray, voltage: VoltageFunctio
     s, k, direction, j = colloc.least_stress(Q, V)
     if s > 0.0:
         return None
-    name = "meridian" if direction == 1 else "circumferential"
-    return (f"loss of tension: the {name} stress of element {k} falls to {s:.3g} Pa at t = {t[j]:.4g} s "
-            f"(V = {V[j]:.6g} V; a membrane needs > 0): the drive is too strong")
+    return tension_message(direction, k, s) + f" at t = {t[j]:.4g} s (V = {V[j]:.6g} V): the drive is too strong"

@@ -31,9 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from . import elements
+from .elements import P_REF  # noqa: F401  (Eq. 15, re-exported)
 from .model import ConeDEA
-
-P_REF = 20e-6  # Pa, Eq. 15
 
 
 @dataclass(frozen=True)
@@ -47,19 +47,16 @@ class RadiatorGeometry:
     z_disc: float  # [m]
 
 
-def _segments(r: np.ndarray, z: np.ndarray):
-    """Element quantities from edge coordinates (..., n+1): dr, dz, L, S (Eq. 6), rm, zm."""
-    dr, dz = np.diff(r, axis=-1), np.diff(z, axis=-1)
-    length = np.hypot(dr, dz)
-    return (dr, dz, length, np.pi * (r[..., :-1] + r[..., 1:]) * length,
-            0.5 * (r[..., :-1] + r[..., 1:]), 0.5 * (z[..., :-1] + z[..., 1:]))
+def _fields(model: ConeDEA, r, z, ar=None, az=None) -> dict[str, np.ndarray]:
+    """Element quantities (Eqs. 6, 12) from edge coordinates (..., n+1) (:mod:`conedea_plant.elements`)."""
+    return elements.element_fields(r, z, model.H, model.Sig, model.params.lambda_p, ar, az)
 
 
 def radiator_geometry(model: ConeDEA, q: np.ndarray) -> RadiatorGeometry:
     r, z = model.nodes(q)
-    dr, dz, length, area, r_mid, z_mid = _segments(r, z)
-    normal = np.column_stack([-dz, dr]) / length[:, None]  # Eq. 12
-    return RadiatorGeometry(area, r_mid, z_mid, normal, float(z[-1]))
+    f = _fields(model, r, z)
+    normal = np.column_stack([f["n_r"], f["n_z"]])  # Eq. 12
+    return RadiatorGeometry(f["area"], f["r_mid"], f["z_mid"], normal, float(z[-1]))
 
 
 @dataclass(frozen=True)
@@ -78,9 +75,8 @@ def element_histories(model: ConeDEA, Q: np.ndarray, Qddot: np.ndarray) -> Eleme
     geometry of each state (the same formulas as :func:`radiator_geometry`, vectorised)."""
     r, z = model.nodes_many(Q)
     ar, az = model.nodes_many(Qddot, fixed=False)
-    dr, dz, length, area, r_mid, z_mid = _segments(r, z)
-    a_normal = (-dz * 0.5 * (ar[:, :-1] + ar[:, 1:]) + dr * 0.5 * (az[:, :-1] + az[:, 1:])) / length
-    return ElementHistory(area, r_mid, z_mid, a_normal, z[:, -1])
+    f = _fields(model, r, z, ar, az)
+    return ElementHistory(f["area"], f["r_mid"], f["z_mid"], f["normal_acceleration"], z[:, -1])
 
 
 def normal_projection(model: ConeDEA, q: np.ndarray) -> np.ndarray:
@@ -97,7 +93,7 @@ def normal_projection(model: ConeDEA, q: np.ndarray) -> np.ndarray:
 
 def distances(geo: RadiatorGeometry, h_r: float) -> tuple[np.ndarray, np.ndarray]:
     """Direct and image distances ``d_k``, ``d'_k`` [m] (Eq. 14)."""
-    return np.hypot(geo.r_mid, h_r + geo.z_mid), np.hypot(geo.r_mid, h_r - geo.z_mid)
+    return elements.distances(geo.r_mid, geo.z_mid, h_r)
 
 
 def disc_kernel(omega: np.ndarray, h: float, radius: float, c0: float) -> np.ndarray:
@@ -149,12 +145,12 @@ def pressure_kernel(model: ConeDEA, q: np.ndarray, omega: np.ndarray, disc: bool
 
 def spl(p_amplitude: np.ndarray) -> np.ndarray:
     """SPL [dB re 20 uPa] of harmonic pressure amplitudes (Eq. 15, rms over a period)."""
-    return 20.0 * np.log10(np.abs(p_amplitude) / np.sqrt(2.0) / P_REF)
+    return elements.spl_of_amplitude(p_amplitude)
 
 
 def spl_of_signal(p: np.ndarray) -> float:
     """SPL [dB] of a sampled pressure signal [Pa] (Eq. 15 with the rms over the samples)."""
-    return float(20.0 * np.log10(np.sqrt(np.mean(np.square(p))) / P_REF))
+    return float(elements.spl_of_rms(np.sqrt(np.mean(np.square(p)))))
 
 
 def _interpolate(t_eval, arrival, value, cubic):
@@ -195,8 +191,9 @@ def retarded_pressure(times: np.ndarray, normal_acceleration: np.ndarray, area: 
     S, rm, zm = (np.broadcast_to(np.asarray(x, dtype=float), (m, n)) for x in (area, r_mid, z_mid))
     p = np.zeros(t_eval.shape)
     for k in range(n):
-        for dist in (np.hypot(rm[:, k], h_r + zm[:, k]), np.hypot(rm[:, k], h_r - zm[:, k])):
-            p += _interpolate(t_eval, times + dist / c0, rho0 * S[:, k] * a[:, k] / (4 * np.pi * dist), cubic)
+        for dist in elements.distances(rm[:, k], zm[:, k], h_r):
+            p += _interpolate(t_eval, times + dist / c0,
+                             elements.point_source_gain(rho0, S[:, k], dist) * a[:, k], cubic)
     if disc_velocity is not None:
         u = np.asarray(disc_velocity, dtype=float)
         zd = np.broadcast_to(np.asarray(z_disc, dtype=float), (m,))

@@ -137,13 +137,7 @@ def _stability_problem(model: ConeDEA, q: np.ndarray, V: float, F: float, fix_di
         K = K.submatrix(model.N - 1)
     if K.size and not K.is_positive_definite():
         return "the stiffness K is no longer positive definite (electromechanical instability)"
-    s1, s2 = model.element_stresses(q, V)
-    for name, s in (("meridian", s1), ("circumferential", s2)):
-        k = int(np.argmin(s))
-        if s[k] <= 0.0:
-            return (f"loss of tension: the {name} stress of element {k + 1} is {s[k]:.3g} Pa "
-                    "(a membrane needs > 0)")
-    return None
+    return model.tension_problem(q, V)
 
 
 def continuation(model: ConeDEA, q_start: np.ndarray, s_start: float, s_end: float,

@@ -22,34 +22,16 @@ arrival cannot be computed (the communication step exceeds the shortest delay): 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
+
+from .elements import source_list
 
 OK, BEYOND_HISTORY, NOT_FINITE, NOT_AFTER_LAST = 0, 1, 2, 3
 
 
-@njit(cache=True)
-def source_samples(a, S, rm, zm, z_disc, v_disc, h_r, rho0, c0, disc, r_disc, dist, weight):
-    """Distances [m] and contributions [Pa] of one sample of every source (see the module docstring)."""
-    n = a.shape[0]
-    for k in range(n):
-        d1 = math.sqrt(rm[k] * rm[k] + (h_r + zm[k]) ** 2)
-        d2 = math.sqrt(rm[k] * rm[k] + (h_r - zm[k]) ** 2)
-        dist[2 * k] = d1
-        dist[2 * k + 1] = d2
-        weight[2 * k] = rho0 * S[k] * a[k] / (4.0 * math.pi * d1)
-        weight[2 * k + 1] = rho0 * S[k] * a[k] / (4.0 * math.pi * d2)
-    if disc:
-        u = -v_disc
-        w = 0.5 * rho0 * c0 * u
-        for side in range(2):
-            h = h_r + z_disc if side == 0 else h_r - z_disc
-            dist[2 * n + 2 * side] = h
-            weight[2 * n + 2 * side] = w
-            dist[2 * n + 2 * side + 1] = math.sqrt(h * h + r_disc * r_disc)
-            weight[2 * n + 2 * side + 1] = -w
+#: one sample of every source: distances and contributions (Eqs. 11-14), written once
+source_samples = source_list
 
 
 @njit(cache=True)
