@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import as_completed
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Callable, Iterable
 
 import numpy as np
@@ -52,10 +53,14 @@ def run_tasks(tasks: list[tuple[dict[str, Any], QuantitySpec]], workers: int | N
     else:
         from conedea.analysis.distortion import process_pool
 
-        with process_pool(workers) as pool:
-            futures = {pool.submit(evaluation_task, t): i for i, t in enumerate(tasks)}
-            for future in as_completed(futures):
-                keep(futures[future], future.result())
+        try:
+            with process_pool(workers) as pool:
+                futures = {pool.submit(evaluation_task, t): i for i, t in enumerate(tasks)}
+                for future in as_completed(futures):
+                    keep(futures[future], future.result())
+        except BrokenProcessPool:
+            raise DesignError("a worker process ended abruptly (out of memory?); the finished evaluations are kept "
+                              "where an --out folder was given: run again to resume, or with --workers 1") from None
     return results  # type: ignore[return-value]
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 LABELS = {"spl": "SPL [dB re 20 µPa]", "thd": "THD [%]", "modes": "eigenfrequency [Hz]", "z_disc": "disc position z_disc [mm]"}
+TITLES = {"spl": "SPL", "thd": "THD", "modes": "the eigenfrequencies", "z_disc": "z_disc"}
 SCALE = {"spl": 1.0, "thd": 100.0, "modes": 1.0, "z_disc": 1e3}
 SENS_LABELS = {"spl": "dSPL / d ln p [dB]", "thd": "dTHD / d ln p [% points]", "modes": "df / d ln p [Hz]",
                "z_disc": "dz_disc / d ln p [mm]"}
@@ -21,13 +22,18 @@ def _axes(ax, figsize=(7.5, 4.5)):
     return ax.figure, ax
 
 
+AUDIO_TICKS = (10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000, 20000)
+
+
 def _log_frequency(ax):
-    from matplotlib.ticker import LogLocator, ScalarFormatter
+    """Log frequency axis with the audio engineer's ticks (20, 50, 100, 200, 500 Hz, 1, 2, 5 kHz...)."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 
     ax.set_xscale("log")
     ax.set_xlabel("frequency [Hz]")
-    ax.xaxis.set_major_formatter(ScalarFormatter())
-    ax.xaxis.set_minor_locator(LogLocator(subs="all"))
+    ax.xaxis.set_major_locator(FixedLocator(AUDIO_TICKS))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k" if x >= 1000 else f"{x:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="both", alpha=0.3)
 
 
@@ -54,7 +60,7 @@ def sensitivity_figure(sens, ax=None):
         ax.set_xlabel("parameter p")
         ax.grid(True, axis="y", alpha=0.3)
     ax.set_ylabel(SENS_LABELS[q])
-    ax.set_title(f"Sensitivity of {q} to the parameters, V0 = {sens.spec.bias:g} V ({sens.method} method)")
+    ax.set_title(f"Sensitivity of {TITLES[q]} to the parameters, V0 = {sens.spec.bias:g} V ({sens.method} method)")
     if q != "z_disc":
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize="small")
     return fig
