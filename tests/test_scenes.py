@@ -89,7 +89,14 @@ def test_play_writes_a_wav_of_the_right_length_and_rate(tmp_path, fmu_env, capsy
     assert code == 0
     got_rate, p = wavfile.read(out)
     assert got_rate == rate and p.size == tone.size and res["samples"] == tone.size
-    assert "pascal" in read_info_comment(out)
+    # the default plays as it is: float samples scaled to the peak, the scale in the metadata
+    assert p.dtype == np.float32 and np.max(np.abs(p)) == 1.0
+    assert f"= {res['pascal_per_full_scale']:.9g} Pa" in read_info_comment(out)
+    code = main(["play", str(src), str(tmp_path / "pa.wav"), "--scale", "pascal", "--json"])
+    assert code == 0 and json.loads(capsys.readouterr().out)["pascal_per_full_scale"] is None
+    _, pa = wavfile.read(tmp_path / "pa.wav")
+    assert "pascal" in read_info_comment(tmp_path / "pa.wav")
+    np.testing.assert_allclose(pa, p * res["pascal_per_full_scale"], rtol=1e-6, atol=1e-9)
     code = main(["play", str(src), str(tmp_path / "norm.wav"), "--normalise", "--json"])
     res = json.loads(capsys.readouterr().out)
     _, q = wavfile.read(tmp_path / "norm.wav")

@@ -43,7 +43,6 @@ of the driver and DEA FMUs (no radiator); ``pressure`` adds the radiator FMU and
 from __future__ import annotations
 
 import difflib
-import json
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -57,6 +56,9 @@ from conedea_plant.drives import SQUARE_ROOT_RANGE
 from conedea_plant.integrator import RTOL_RANGE
 from conedea_plant.options import Options
 from conedea_plant.parameters import apply_overrides
+
+from conedea.budget import MAX_STEPS, MAX_VALUES
+from conedea.io import dumps, ensure_folder, write_text
 
 STATIC, LINEAR, PERIODIC, COSIM = "static analysis", "linear analysis", "periodic solver", "co-simulation"
 #: result -> the path that delivers it (and, for the co-simulation, whether the radiator is needed)
@@ -219,6 +221,17 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
     if _number(sim["rtol"]) and not RTOL_RANGE[0] <= sim["rtol"] <= RTOL_RANGE[1]:
         problems.append(f"[simulation] rtol = {sim['rtol']!r} violates {RTOL_RANGE[0]:g} <= rtol <= {RTOL_RANGE[1]:g} "
                         "(the DEA integrator's relative tolerance)")
+    if _number(sim["duration"]) and _number(sim["sample_rate"]) and any(RESULT_PATHS[w][0] == COSIM for w in want
+                                                                        if w in RESULT_PATHS):
+        steps = sim["duration"] * sim["sample_rate"]
+        columns = 1 + 2 * ("disc_motion" in want) + 4 * (params.n + 1) * ("node_motion" in want) \
+            + 3 * ("current" in want) + ("pressure" in want)
+        if steps > MAX_STEPS:
+            problems.append(f"[simulation] duration x sample_rate = {steps:.4g} communication steps exceeds the "
+                            f"budget of {MAX_STEPS:.4g} (shorten the duration or lower the rate)")
+        elif steps * columns > MAX_VALUES:
+            problems.append(f"[simulation] {steps:.4g} steps x {columns} recorded columns = {steps * columns:.4g} "
+                            f"values exceeds the budget of {MAX_VALUES:.4g} (about 5 GB of CSV)")
     if sim["scheme"] not in ("gauss-seidel", "jacobi"):
         problems.append(f"[simulation] scheme = {sim['scheme']!r} must be 'gauss-seidel' or 'jacobi'")
     if not isinstance(sim["disc_radiation"], bool):
@@ -280,10 +293,8 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
               fmu_dir=None) -> dict[str, Any]:
     """Compute every result of ``scene`` into ``out``; return a summary (also written as scene.json)."""
     from conedea.report import plots
-    from conedea.report.audio import write_pressure_wav
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = ensure_folder(out)
     p = scene.params
     plan = scene.plan()
     summary: dict[str, Any] = {"scene": scene.source, "elements": p.n, "plan": plan, "results": {}, "files": [],
@@ -292,12 +303,13 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
     bias = float(scene.driver["bias"])
     results = summary["results"]
 
-    def keep(name: str) -> Path:
-        summary["files"].append(name)
-        return out / name
+    def keep(path: Path) -> Path:
+        """``path`` was written: list it (only files really written are listed)."""
+        summary["files"].append(Path(path).name)
+        return path
 
     # scene.json is written however the run ends: a failure in a later path (say the
-    # co-simulation) keeps the results of the earlier ones, with the error beside them
+    # co-simulation) or SIGINT keeps the results of the earlier ones, with the error beside them
     try:
         if "static" in scene.want:
             from conedea_plant.statics import equilibrium
@@ -307,7 +319,7 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
             r, z = eq.nodes
             results["static"] = {"voltage_V": bias, "z_disc_m": eq.z_disc, "capacitance_F": eq.capacitance,
                                  "r_m": r.tolist(), "z_m": z.tolist()}
-            plots.profiles(keep("static_profiles.png"), {"0 V": eq0.nodes, f"{bias:g} V": (r, z)}, p.r_i, p.r_o)
+            keep(plots.profiles(out / "static_profiles.png", {"0 V": eq0.nodes, f"{bias:g} V": (r, z)}, p.r_i, p.r_o))
         if "modes" in scene.want:
             from conedea_plant.linear import linearize, modes
 
@@ -322,8 +334,8 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
                                                                  disc=bool(scene.simulation["disc_radiation"]))
             results["spl"] = {"frequency_hz": f.tolist(), "spl_db": curve.spl_db.tolist(),
                               "spl_pumping_db": curve.spl_pumping_db.tolist()}
-            plot_spl(keep("spl.png"), f, curve.spl_db, curve.spl_pumping_db,
-                     f"SPL at {p.h_r:g} m, V0 = {bias:g} V, Va = {scene.driver['amplitude']:g} V, n = {p.n}")
+            keep(plot_spl(out / "spl.png", f, curve.spl_db, curve.spl_pumping_db,
+                          f"SPL at {p.h_r:g} m, V0 = {bias:g} V, Va = {scene.driver['amplitude']:g} V, n = {p.n}"))
         if "thd" in scene.want:
             from conedea.analysis.distortion import thd_periodic
 
@@ -337,17 +349,21 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
             results["thd"] = {k: v for k, v in point.as_dict().items() if k != "waveform"}
         timeseries = [w for w in scene.want if RESULT_PATHS[w][0] == COSIM]
         if timeseries:
-            results.update(_run_cosim(scene, timeseries, out, keep, progress, fmu_dir, write_pressure_wav))
+            _run_cosim(scene, timeseries, out, keep, progress, fmu_dir, results)
     except ConedeaError as exc:
         summary["error"] = str(exc)
         raise
+    except KeyboardInterrupt:
+        summary["interrupted"] = True
+        raise
     finally:
-        (out / "scene.json").write_text(json.dumps(summary, indent=1))
+        write_text(out / "scene.json", dumps(summary, indent=1))
     return summary
 
 
-def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, write_wav):
+def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, results):
     from conedea.report import plots
+    from conedea.report.audio import PressureWavWriter
     from conedea.cosim.master import CoSimulation
     from conedea.cosim.speaker import speaker_system
 
@@ -365,18 +381,65 @@ def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, write_wav):
         record += [("dea", "C"), ("dea", "Q"), ("dea", "i")]
     if "pressure" in wanted:
         record += [("radiator", "p")]
-    h = 1.0 / float(scene.simulation["sample_rate"])
-    csv = keep("timeseries.csv")
-    res = CoSimulation(system).run(float(scene.simulation["duration"]), h, record=record,
-                                   scheme=scene.simulation["scheme"], output=csv,
-                                   progress=(lambda frac: progress("co-simulation", frac)) if progress else None)
-    found: dict[str, Any] = {"timeseries": {"file": csv.name, "rows": int(res.size), "step_s": h,
-                                            "columns": list(res.dtype.names)}}
-    shown = ["driver.V", "radiator.p", "dea.z_disc", "dea.v_disc", "dea.i", "dea.C"]
-    shown += [n for n in res.dtype.names if n.startswith("dea.z[")]
-    curves = {name: (res["time"], res[name]) for name in shown if name in res.dtype.names}
-    plots.timeseries(keep("timeseries.png"), curves, f"{kind} drive, n = {p.n}")
+    rate = float(scene.simulation["sample_rate"])
+    h = 1.0 / rate
+    csv = out / "timeseries.csv"
+    names = ["time"] + [f"{c}.{v}" for c, v in record]
+    steps = int(round(float(scene.simulation["duration"]) / h))
+    # memory flat in the duration: the rows stream to the CSV, the pressure to the WAV writer, and
+    # at most PLOT_ROWS evenly spaced rows are kept for the figure
+    plot_rows = _Decimated(names, steps + 1, PLOT_ROWS)
+    sinks = [plot_rows.add]
+    wav = None
     if "pressure" in wanted:
-        wav = write_wav(keep("pressure.wav"), res["radiator.p"], float(scene.simulation["sample_rate"]))
-        found["pressure"] = {"wav": wav.path.name, "peak_pa": wav.peak_pa, "samples": wav.samples}
+        wav = PressureWavWriter(out / "pressure.wav", rate)
+        column = names.index("radiator.p")
+        sinks.append(lambda rows: wav.write(rows[:, column]))
+    found: dict[str, Any] = {}
+    try:
+        CoSimulation(system).run(float(scene.simulation["duration"]), h, record=record,
+                                 scheme=scene.simulation["scheme"], output=csv, keep=False, sinks=sinks,
+                                 progress=(lambda frac: progress("co-simulation", frac)) if progress else None)
+    finally:  # however the run ended, what it computed is kept: the CSV, the figure and the sound so far
+        if csv.is_file() and plot_rows.rows:
+            keep(csv)
+            found["timeseries"] = {"file": csv.name, "rows": plot_rows.rows, "step_s": h, "columns": names}
+            res = plot_rows.result()
+            shown = ["driver.V", "radiator.p", "dea.z_disc", "dea.v_disc", "dea.i", "dea.C"]
+            shown += [n for n in names if n.startswith("dea.z[")]
+            curves = {name: (res["time"], res[name]) for name in shown if name in names}
+            keep(plots.timeseries(out / "timeseries.png", curves, f"{kind} drive, n = {p.n}"))
+        if wav is not None and wav.frames:
+            written = wav.close()
+            keep(written.path)
+            found["pressure"] = {"wav": written.path.name, "peak_pa": written.peak_pa, "samples": written.samples,
+                                 "pascal_per_full_scale": written.pascal_per_full_scale}
+        elif wav is not None:
+            wav.discard()
+        results.update(found)
     return found
+
+
+#: rows of a co-simulation kept in memory for its figure
+PLOT_ROWS = 20000
+
+
+class _Decimated:
+    """Every k-th row of a run of ``total`` rows, so that at most ``limit`` are kept."""
+
+    def __init__(self, names: list[str], total: int, limit: int):
+        self.names, self.stride = names, max(1, -(-total // limit))
+        self.kept: list[np.ndarray] = []
+        self.rows = 0
+
+    def add(self, block: np.ndarray) -> None:
+        first = (-self.rows) % self.stride
+        self.kept.append(np.array(block[first::self.stride]))
+        self.rows += block.shape[0]
+
+    def result(self) -> np.ndarray:
+        rows = np.concatenate(self.kept) if self.kept else np.zeros((0, len(self.names)))
+        out = np.zeros(rows.shape[0], dtype=[(n, float) for n in self.names])
+        for j, n in enumerate(self.names):
+            out[n] = rows[:, j]
+        return out

@@ -41,6 +41,8 @@ from conedea_plant.periodic import periodic_steady_state
 from conedea_plant.predistortion import predistorted_drive
 from conedea_plant.radiator import P_REF, pressure_kernel
 
+from conedea.io import ensure_folder, locked, output_error, write_text
+
 HARMONICS = 10
 
 
@@ -222,31 +224,67 @@ def run_sweep(params: Parameters, bias: float, amplitude: float, frequencies: It
     drives_wanted = list(drives_wanted)
     for d in drives_wanted:
         check_drive_settings(bias, amplitude, min(frequencies) if frequencies else 1.0, d)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = ensure_folder(out_dir)
+    with locked(out, ".sweep.lock", wait=False, what="another thd-sweep"):
+        return _sweep_locked(params, bias, amplitude, frequencies, drives_wanted, out, harmonics_count, disc,
+                             workers, dask_address, progress)
+
+
+#: the entries every kept sweep point has (a record without them is computed again)
+POINT_KEYS = ("drive", "frequency_hz", "thd", "spl_db")
+
+
+def resume_points(points_file: Path) -> dict[tuple[str, float], dict[str, Any]]:
+    """The good points of ``points_file``, which is repaired first: a last line cut short by an
+    interruption (no newline at its end) is dropped, so that the next record starts on a line of
+    its own. Lines that are not JSON records with :data:`POINT_KEYS` (or not UTF-8) are skipped:
+    their points are computed again."""
+    done: dict[tuple[str, float], dict[str, Any]] = {}
+    if not points_file.exists():
+        return done
+    try:
+        data = points_file.read_bytes()
+        if data and not data.endswith(b"\n"):
+            with open(points_file, "r+b") as f:
+                f.truncate(data.rfind(b"\n") + 1)
+            data = data[: data.rfind(b"\n") + 1]
+    except OSError as exc:
+        raise output_error(points_file, exc, "the sweep's points") from None
+    for line in data.splitlines():
+        try:
+            point = json.loads(line.decode("utf-8"))
+            key = _key(point)
+        except (UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError):
+            continue
+        if "error" not in point and all(k in point for k in POINT_KEYS):
+            done[key] = point
+    return done
+
+
+def _sweep_locked(params, bias, amplitude, frequencies, drives_wanted, out, harmonics_count, disc,
+                  workers, dask_address, progress) -> list[dict[str, Any]]:
     settings = {"parameters": params.as_dict(), "bias_V": bias, "amplitude_V": amplitude,
                 "harmonics": harmonics_count, "disc_radiation": disc}
     settings_file, points_file = out / "sweep.json", out / "points.jsonl"
     if settings_file.exists():
-        previous = json.loads(settings_file.read_text())
+        try:
+            previous = json.loads(settings_file.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ThdError(f"{settings_file} is not a sweep's settings ({exc}); choose another --out or remove it") from None
         if previous != settings:
             raise ThdError(f"{out} holds a sweep with other settings; choose another --out or remove it")
     else:
-        settings_file.write_text(json.dumps(settings, indent=1))
-    done: dict[tuple[str, float], dict[str, Any]] = {}
-    if points_file.exists():
-        for line in points_file.read_text().splitlines():
-            try:
-                point = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a line cut short by an interruption: computed again
-            if "error" not in point:
-                done[_key(point)] = point
+        write_text(settings_file, json.dumps(settings, indent=1))
+    done = resume_points(points_file)
     todo = [(d, f) for d in drives_wanted for f in frequencies if (d, f) not in done]
     total = len(drives_wanted) * len(frequencies)
     values = params.as_dict()
     tasks = [(values, bias, amplitude, f, d, harmonics_count, disc) for d, f in todo]
-    with open(points_file, "a", encoding="utf-8") as sink:
+    try:
+        sink = open(points_file, "a", encoding="utf-8")
+    except OSError as exc:
+        raise output_error(points_file, exc, "the sweep's points") from None
+    with sink:
         def keep(point):
             sink.write(json.dumps(point) + "\n")
             sink.flush()

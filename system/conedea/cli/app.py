@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import sys
 import warnings
 from typing import Any
 
 from conedea_plant import ConedeaError, ConedeaWarning, Parameters
 
+from conedea.io import dumps
 from conedea.cli.common import _COMMANDS, Command, UsageError, _Parser, speaker_options, speaker_parameters
 
 #: commands that take --accuracy: the accuracy table's quantity and the result fields that a finer
@@ -79,16 +79,6 @@ def _run_to_accuracy(cmd: Command, args: argparse.Namespace, params: Parameters)
     return result
 
 
-def _jsonable(value: Any) -> Any:
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    return value
-
-
 def _one_line(exc: ConedeaError) -> str:
     """The error as one line. A co-simulation failure carries the FMU's log: its first error entry
     (which names the quantity) follows the failure's own first line."""
@@ -141,8 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     try:
         if args.json:
-            json.dump(_jsonable(result), sys.stdout)
-            sys.stdout.write("\n")
+            sys.stdout.write(dumps(result) + "\n")  # strict JSON: NaN and +-inf as null
         else:
             print(cmd.text(result))
             if args.accuracy is not None:

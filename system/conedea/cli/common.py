@@ -12,6 +12,8 @@ from typing import Any, Callable
 from conedea_plant import ConedeaError, Parameters, default_parameters, load_parameters
 from conedea_plant.parameters import apply_overrides
 
+from conedea.budget import MAX_POINTS
+
 
 class UsageError(ConedeaError, ValueError):
     """A bad command line."""
@@ -44,8 +46,9 @@ def command(name: str, help: str, add_arguments: Callable[[argparse.ArgumentPars
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, status 2, no usage dump
-        raise UsageError(f"{self.prog}: {message}")
+    def error(self, message: str):  # one line, status 2, no usage dump; the command once
+        where = self.prog.split(" ", 1)[1] if " " in self.prog else ""
+        raise UsageError(f"{where}: {message}" if where else message)
 
 
 def positive_int(text: str) -> int:
@@ -55,6 +58,14 @@ def positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
+def point_count(text: str) -> int:
+    """A number of points (>= 1, within :data:`conedea.budget.MAX_POINTS`)."""
+    value = positive_int(text)
+    if value > MAX_POINTS:
+        raise argparse.ArgumentTypeError(f"{value} points exceed the budget of {MAX_POINTS}")
     return value
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from conedea_plant import ConeDEA
 
 from conedea.report import plots_linear
-from conedea.cli.common import UsageError, command, finite_float, positive_int
+from conedea.cli.common import UsageError, command, finite_float, point_count
 from conedea.analysis.linear import BODE_OUTPUTS, SOLVERS, LinearPlant, bode_data, frequency_grid, parse_frequencies
 
 GRID_DEFAULTS = {"fmin": 20.0, "fmax": 3000.0, "points": 400}
@@ -23,7 +23,7 @@ GRID_DEFAULTS = {"fmin": 20.0, "fmax": 3000.0, "points": 400}
 def _frequency_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fmin", type=finite_float, help=f"lowest frequency [Hz] (default {GRID_DEFAULTS['fmin']:g})")
     p.add_argument("--fmax", type=finite_float, help=f"highest frequency [Hz] (default {GRID_DEFAULTS['fmax']:g})")
-    p.add_argument("--points", type=positive_int, help=f"number of log-spaced frequencies (default {GRID_DEFAULTS['points']})")
+    p.add_argument("--points", type=point_count, help=f"number of log-spaced frequencies (default {GRID_DEFAULTS['points']})")
     p.add_argument("--freqs", metavar="F1,F2,...", help="explicit frequencies [Hz] instead of a grid")
     p.add_argument("--disc", action="store_true", help="include the rigid disc's radiation (default: membrane only, Eq. 11)")
     p.add_argument("--method", choices=["auto", *SOLVERS], default="auto",

@@ -11,7 +11,7 @@ from conedea_plant.linear import linearize, modes
 from conedea_plant.statics import equilibrium, force_displacement
 
 from conedea.report import plots
-from conedea.cli.common import UsageError, command, finite_float, positive_int
+from conedea.cli.common import UsageError, command, finite_float, point_count
 
 
 def _static_args(p: argparse.ArgumentParser) -> None:
@@ -46,7 +46,7 @@ def _fd_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--voltage", type=finite_float, action="append", help="voltage V [V] (repeatable; default 0)")
     p.add_argument("--z-min", type=finite_float, default=0.005, help="smallest disc position [m]")
     p.add_argument("--z-max", type=finite_float, default=0.02, help="largest disc position [m]")
-    p.add_argument("--points", type=positive_int, default=21, help="number of disc positions")
+    p.add_argument("--points", type=point_count, default=21, help="number of disc positions")
 
 
 def _fd_text(res) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,8 +14,10 @@ from conedea_plant import ConedeaError
 from conedea_plant.options import Options
 from conedea_plant.drives import SINE, SQUARE_ROOTED, check_drive, read_wav
 
-from conedea.report.audio import AudioError, write_pressure_wav
+from conedea.report.audio import SAMPLE_FORMATS, SCALES, AudioError, PressureWavWriter
+from conedea.budget import MAX_STEPS, check_budget
 from conedea.cli.common import command, finite_float
+from conedea.io import check_not_input
 from conedea.report.progress import Progress
 
 
@@ -51,16 +54,21 @@ def _play_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--amplitude", type=finite_float, default=600.0, help="amplitude Va [V] at full scale (default 600)")
     p.add_argument("--drive", choices=["sine", "sqrt"], default="sqrt",
                    help="mapping of the signal onto the voltage: V0 + Va s (sine) or sqrt(V0^2 + Va^2 + 2 V0 Va s)")
-    p.add_argument("--normalise", action="store_true",
-                   help="16-bit PCM scaled to the peak (the scale goes into the WAV's metadata); default float Pa")
+    p.add_argument("--format", choices=SAMPLE_FORMATS, default="float", dest="sample_format",
+                   help="sample format of OUT.wav: 32-bit float or 16-bit PCM")
+    p.add_argument("--scale", choices=SCALES, default="peak",
+                   help="peak: the peak is full scale, as every player plays it (the pascal per full scale goes "
+                        "into the WAV's metadata and the result); pascal: float samples in Pa, which players clip "
+                        "beyond +-1 Pa (a warning says so)")
+    p.add_argument("--normalise", action="store_true", help="the same as --format pcm16 --scale peak")
     p.add_argument("--rtol", type=finite_float, default=1e-5, help="relative tolerance of the DEA integrator")
 
 
 def _play_text(res) -> str:
-    scale = (f"normalised: full scale = {res['pascal_per_full_scale']:.6g} Pa" if res["pascal_per_full_scale"]
+    scale = (f"full scale = {res['pascal_per_full_scale']:.6g} Pa" if res["pascal_per_full_scale"]
              else "float samples in Pa")
     return (f"{res['output']}: {res['samples']} samples at {res['sample_rate_hz']} Hz ({res['duration_s']:.3f} s), "
-            f"peak {res['peak_pa']:.4g} Pa, {scale}; SPL {res['spl_db']:.1f} dB over the file")
+            f"{res['format']}, peak {res['peak_pa']:.4g} Pa, {scale}; SPL {res['spl_db']:.1f} dB over the file")
 
 
 @command("play", "play a WAV file through the co-simulated speaker into a WAV of the predicted pressure",
@@ -69,6 +77,7 @@ def run_play(args, params):
     from conedea.cosim.master import CoSimulation
     from conedea.cosim.speaker import speaker_system
 
+    check_not_input(args.output, args.input)
     signal = read_wav(args.input)  # the driver FMU reads it again; this checks it first, clearly
     # the drive and the output place too, before the co-simulation (which is not to be thrown away)
     check_drive(args.bias, args.amplitude, SQUARE_ROOTED if args.drive == "sqrt" else SINE)
@@ -77,21 +86,49 @@ def run_play(args, params):
         raise AudioError(f"cannot write {args.output}: the folder {folder} does not exist or is not writable")
     rate = signal.sample_rate
     samples = signal.samples.size
+    check_budget("play: samples", samples, MAX_STEPS)
+    sample_format, scale = ("pcm16", "peak") if args.normalise else (args.sample_format, args.scale)
     start = {"V0": args.bias, "Va": args.amplitude, "t_start": 0.0, "file": str(Path(args.input).resolve()),
              "mapping": SQUARE_ROOTED if args.drive == "sqrt" else SINE}
     # the fused speaker FMU: the same pressure as the separate DEA and radiator, twice as fast
     system = speaker_system(params, "wav", start, Options(rtol=args.rtol, fmus="fused"))
-    with Progress("play", 1.0) as bar:
-        res = CoSimulation(system).run((samples - 1) / rate, 1.0 / rate, record=[("speaker", "p")],
-                                       progress=bar.fraction)
-    pressure = res["speaker.p"][:samples]
-    written = write_pressure_wav(args.output, pressure, rate, normalise=args.normalise)
-    rms = float(np.sqrt(np.mean(pressure**2)))
+    writer = PressureWavWriter(args.output, rate, sample_format, scale)
+    energy = [0.0]
+
+    def sink(rows):
+        p = rows[:, 1][: max(samples - writer.frames, 0)]
+        energy[0] += float(np.dot(p, p))
+        writer.write(p)
+
+    try:
+        with Progress("play", 1.0) as bar:
+            CoSimulation(system).run((samples - 1) / rate, 1.0 / rate, record=[("speaker", "p")],
+                                     progress=bar.fraction, keep=False, sinks=[sink])
+    except (ConedeaError, KeyboardInterrupt) as exc:
+        _keep_partial(writer, exc)
+        raise
+    written = writer.close()
+    rms = float(np.sqrt(energy[0] / max(written.samples, 1)))
     return {"output": str(written.path), "samples": written.samples, "sample_rate_hz": written.sample_rate,
-            "duration_s": samples / rate, "peak_pa": written.peak_pa,
+            "duration_s": samples / rate, "peak_pa": written.peak_pa, "format": sample_format, "scale": scale,
             "pascal_per_full_scale": written.pascal_per_full_scale,
             "spl_db": 20 * np.log10(max(rms, 1e-30) / 20e-6), "drive": args.drive, "bias_V": args.bias,
             "amplitude_V": args.amplitude, "elements": params.n}
+
+
+def _keep_partial(writer, exc: BaseException) -> None:
+    """After a failure or SIGINT: the samples computed so far into the WAV, said on one line."""
+    if writer.frames <= (0 if isinstance(exc, KeyboardInterrupt) else 1):  # a failure at t0: nothing to keep
+        writer.discard()
+        return
+    try:
+        written = writer.close()
+    except ConedeaError as err:
+        print(f"conedea: warning: the samples computed so far could not be kept: {err}", file=sys.stderr)
+        return
+    why = "interrupted" if isinstance(exc, KeyboardInterrupt) else "the run failed"
+    print(f"conedea: warning: {why}: the {written.samples} samples computed so far "
+          f"({written.samples / written.sample_rate:.3f} s) are in {written.path}", file=sys.stderr)
 
 
 def _build_args(p: argparse.ArgumentParser) -> None:

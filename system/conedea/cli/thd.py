@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from conedea.report import plots_thd
-from conedea.cli.common import UsageError, command, finite_float, positive_int
+from conedea.cli.common import UsageError, command, finite_float, point_count, positive_int
 from conedea.report.progress import Progress
 from conedea.analysis.distortion import DRIVES, run_sweep, thd_periodic, thd_voltage_part
 
@@ -71,7 +71,7 @@ def _sweep_args(p: argparse.ArgumentParser) -> None:
     _common(p)
     p.add_argument("--fmin", type=finite_float, default=100.0, help="lowest frequency [Hz]")
     p.add_argument("--fmax", type=finite_float, default=3000.0, help="highest frequency [Hz]")
-    p.add_argument("--points", type=positive_int, default=60, help="frequencies, log-spaced (default 60)")
+    p.add_argument("--points", type=point_count, default=60, help="frequencies, log-spaced (default 60)")
     p.add_argument("--drives", default="sine,sqrt", help="comma-separated drives (default sine,sqrt)")
     p.add_argument("--out", default="results/thd-sweep", help="folder of the resumable per-point results")
     p.add_argument("--workers", type=positive_int, default=None, help="parallel processes (default: every core)")

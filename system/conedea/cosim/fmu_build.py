@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import shutil
 import sys
 import tempfile
@@ -27,6 +28,8 @@ import uuid
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
+
+from conedea.io import atomic_path, locked
 
 def _sources() -> tuple[Path, Path]:
     """The slave scripts' folder and the physics core: a source tree's ``fmu_src`` if this module
@@ -102,45 +105,53 @@ def _rewrite(fmu: Path) -> None:
     probe.attrib.pop("generationDateAndTime", None)
     payload.update(ET.tostring(probe))
     entries["modelDescription.xml"] = _fix_model_description(md, payload.hexdigest())
-    tmp = fmu.with_suffix(".tmp")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zout:
+    with atomic_path(fmu) as tmp, zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zout:
         for name in sorted(entries):
             info = zipfile.ZipInfo(name, date_time=FIXED_DATE)
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = (0o755 if name.startswith("binaries/") else 0o644) << 16
             zout.writestr(info, entries[name])
-    tmp.replace(fmu)
 
 
 def build(elements: int = 5, out: Path | str = DEFAULT_OUT, quiet: bool = True) -> list[Path]:
-    """Build every FMU into ``out``; returns their paths."""
+    """Build every FMU into ``out``; returns their paths.
+
+    Each FMU is built in a private folder and moved into ``out`` atomically, under a lock on
+    ``out``: two builds into one folder take turns instead of racing over the same files.
+    """
+    sys.path.insert(0, str(FMU_SRC))
+    if elements < 1:
+        raise SystemExit(f"--elements {elements}: the number of elements must be >= 1")
+    out = Path(out)
+    with locked(out, what="another FMU build"):
+        return _build_locked(elements, out, quiet)
+
+
+def _build_locked(elements: int, out: Path, quiet: bool) -> list[Path]:
     import logging
 
     from pythonfmu import FmuBuilder
 
-    sys.path.insert(0, str(FMU_SRC))
     from conedea_fmu_common import core_hash
 
-    if elements < 1:
-        raise SystemExit(f"--elements {elements}: the number of elements must be >= 1")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     version = _core_version()
     config = {"elements": int(elements), "core_version": version, "core_hash": core_hash(CORE_DIR)}
     if quiet:
         logging.getLogger("pythonfmu").setLevel(logging.WARNING)
     built = []
-    with tempfile.TemporaryDirectory(prefix="conedea_build_") as tmp:
+    with tempfile.TemporaryDirectory(prefix="conedea_build_") as tmp, \
+            tempfile.TemporaryDirectory(prefix=".conedea_build_", dir=out) as staging:
         cfg = Path(tmp) / "conedea_fmu_build.json"
         cfg.write_text(json.dumps(config, indent=1, sort_keys=True) + "\n", encoding="utf-8")
         # a clean copy of the core without caches, so that the archive holds sources only
         core = Path(tmp) / "conedea_plant"
         shutil.copytree(CORE_DIR, core, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
         for script in SLAVES:
-            fmu = FmuBuilder.build_FMU(FMU_SRC / script, dest=out, project_files=[core, COMMON, cfg],
-                                       canGetAndSetFMUstate=True, needsExecutionTool=True)
-            _rewrite(Path(fmu))
-            built.append(Path(fmu))
+            fmu = Path(FmuBuilder.build_FMU(FMU_SRC / script, dest=staging, project_files=[core, COMMON, cfg],
+                                            canGetAndSetFMUstate=True, needsExecutionTool=True))
+            _rewrite(fmu)
+            os.replace(fmu, out / fmu.name)
+            built.append(out / fmu.name)
     return built
 
 

@@ -45,6 +45,9 @@ from fmpy import calloc, free
 
 from conedea_plant import ConedeaError
 
+from conedea import interrupt
+from conedea.io import AtomicFile, output_error
+
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 #: links from one source to one target up to this many are copied one by one (see Session._step_plan)
 SCALAR_COPY_LIMIT = 8
@@ -238,22 +241,24 @@ class _Component:
 
 
 class _CsvStream:
-    """Rows appended to a CSV file (fmpy's CSV layout: a header of names, ``time`` first)."""
+    """Rows appended to a CSV file (fmpy's CSV layout: a header of names, ``time`` first), written
+    beside it and moved into place when the run ends, however it ends: a file that is there is
+    never damaged, and the rows computed before a failure or an interrupt are kept."""
 
     def __init__(self, path: Path, names: list[str]):
         self.path = Path(path)
-        self.file = open(self.path, "w", encoding="utf-8")
+        self.sink = AtomicFile(self.path, "w", "the time series")
+        self.file = self.sink.file
         self.file.write(",".join(f'"{n}"' for n in names) + "\n")
-        self.last_flush = _time.perf_counter()
 
     def write(self, rows: np.ndarray) -> None:
-        np.savetxt(self.file, rows, delimiter=",", fmt="%.17g")
-        if _time.perf_counter() - self.last_flush > 0.5:
-            self.file.flush()
-            self.last_flush = _time.perf_counter()
+        try:
+            np.savetxt(self.file, rows, delimiter=",", fmt="%.17g")
+        except OSError as exc:
+            raise output_error(self.path, exc, "the time series") from None
 
     def close(self) -> None:
-        self.file.close()
+        self.sink.commit()
 
 
 class CoSimulation:
@@ -265,25 +270,50 @@ class CoSimulation:
 
     def session(self, step_size: float, start_time: float = 0.0, stop_time: float | None = None,
                 record: Iterable[tuple[str, str]] = (), scheme: str = "gauss-seidel",
-                output: str | Path | None = None, logging_on: bool = True, chunk: int = 4096) -> "Session":
-        """An instantiated and initialised system to be advanced step by step (a context manager)."""
-        return Session(self, step_size, start_time, stop_time, record, scheme, output, logging_on, chunk)
+                output: str | Path | None = None, logging_on: bool = True, chunk: int = 4096,
+                keep: bool = True, sinks: Iterable[Callable[[np.ndarray], None]] = ()) -> "Session":
+        """An instantiated and initialised system to be advanced step by step (a context manager).
+
+        ``keep=False``: recorded rows are not kept in memory (only passed to ``output`` and the
+        ``sinks``, each called with every block of rows, a 2-D array with ``time`` first)."""
+        return Session(self, step_size, start_time, stop_time, record, scheme, output, logging_on, chunk,
+                       keep, sinks)
 
     def run(self, stop_time: float, step_size: float, start_time: float = 0.0,
             record: Iterable[tuple[str, str]] = (), scheme: str = "gauss-seidel",
             output: str | Path | None = None, progress: Callable[[float], None] | None = None,
-            logging_on: bool = True, chunk: int = 4096) -> np.ndarray:
+            logging_on: bool = True, chunk: int = 4096, keep: bool = True,
+            sinks: Iterable[Callable[[np.ndarray], None]] = ()) -> np.ndarray:
         """Simulate from ``start_time`` to ``stop_time`` [s] with the step ``step_size`` [s].
 
         ``record``: (component, variable) pairs of Real variables, recorded after initialisation
         and after every step. ``output``: a CSV file streamed during the run. ``progress`` is called
         with the fraction done about ten times a second. ``logging_on`` is passed to every
-        instance (pythonfmu drops an FMU's log messages without it). Returns the structured array.
+        instance (pythonfmu drops an FMU's log messages without it). Returns the structured array
+        (empty with ``keep=False``: the rows went to ``output`` and ``sinks`` only, and the memory
+        used does not grow with the duration).
+
+        The steps are taken in blocks of ``chunk``; SIGINT is deferred for the run (it must not
+        reach Python code running inside an FMU, which pythonfmu would make fatal) and stops it
+        after the current block with :class:`conedea.interrupt.Interrupted`, whose ``result``
+        holds the rows kept so far (the CSV file is complete up to there).
         """
         if not (np.isfinite(stop_time) and np.isfinite(start_time) and stop_time >= start_time):
             raise SystemDescriptionError([f"stop time {stop_time} s must be finite and not before the start {start_time} s"])
-        with self.session(step_size, start_time, stop_time, record, scheme, output, logging_on, chunk) as s:
-            s.advance(int(round((stop_time - start_time) / step_size)), progress)
+        steps = int(round((stop_time - start_time) / step_size)) if np.isfinite(step_size) and step_size > 0 else 0
+        with interrupt.deferred() as stop, \
+                self.session(step_size, start_time, stop_time, record, scheme, output, logging_on, chunk,
+                             keep, sinks) as s:
+            done = 0
+            while done < steps:
+                stop.check(s.result, s.time)
+                piece = min(max(int(chunk), 1), steps - done)
+                s.advance(piece, None if progress is None else
+                          (lambda frac, d=done, k=piece: progress((d + frac * k) / steps)))
+                done += piece
+            stop.check(s.result, s.time)
+            if progress is not None:
+                progress(1.0)
             return s.result
 
 
@@ -293,7 +323,8 @@ class Session:
 
     def __init__(self, sim: CoSimulation, step_size: float, start_time: float, stop_time: float | None,
                  record: Iterable[tuple[str, str]], scheme: str, output: str | Path | None,
-                 logging_on: bool, chunk: int):
+                 logging_on: bool, chunk: int, keep: bool = True,
+                 sinks: Iterable[Callable[[np.ndarray], None]] = ()):
         self.system = sim.system
         self.descriptions = sim.descriptions
         self.record = list(record)
@@ -307,6 +338,7 @@ class Session:
         self.names = ["time"] + [f"{c}.{v}" for c, v in self.record]
         self.dtype = np.dtype([(n, np.float64) for n in self.names])
         self.output, self.logging_on, self.chunk = output, logging_on, chunk
+        self.keep, self.sinks = keep, list(sinks)
         self.k = 0  # steps taken
         self._rows: list[np.ndarray] = []  # blocks of recorded rows
         self._stream: _CsvStream | None = None
@@ -457,9 +489,12 @@ class Session:
             row[j] = buf[i] if slow is None else slow[0].fmu.getReal([slow[1]])[0]
 
     def _keep(self, rows: np.ndarray) -> None:
-        self._rows.append(rows)
+        if self.keep:
+            self._rows.append(rows)
         if self._stream is not None:
             self._stream.write(rows)
+        for sink in self.sinks:
+            sink(rows)
 
     def advance(self, steps: int, progress: Callable[[float], None] | None = None) -> np.ndarray:
         """Take ``steps`` communication steps; return their recorded rows (structured)."""
@@ -533,15 +568,17 @@ class Session:
         return {c.name: c.seconds for c in self._comps}
 
     def close(self) -> None:
-        if self._stream is not None:
-            self._stream.close()
-            self._stream = None
-        for comp in reversed(self._comps):
-            comp.close()
-        self._comps = []
-        if self._workdir is not None:
-            shutil.rmtree(self._workdir, ignore_errors=True)
-            self._workdir = None
+        try:
+            if self._stream is not None:
+                stream, self._stream = self._stream, None
+                stream.close()
+        finally:
+            for comp in reversed(self._comps):
+                comp.close()
+            self._comps = []
+            if self._workdir is not None:
+                shutil.rmtree(self._workdir, ignore_errors=True)
+                self._workdir = None
 
 
 def _check(comp: _Component, status: int, function: str, t: float) -> None:

@@ -21,6 +21,7 @@ from fmpy.ssp.ssd import read_ssd
 
 from conedea_plant import ConedeaError
 
+from conedea.io import atomic_path
 from conedea.cosim.master import ComponentSpec, Connection, SystemSpec, check_system
 
 NS = {
@@ -91,7 +92,7 @@ def pack_ssp(system: SystemSpec, path: str | Path, stop_time: float | None = Non
     path = Path(path)
     sources = {c.name: f"resources/{Path(c.fmu).name}" for c in system.components}
     text = ssd_xml(system, sources, stop_time)
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+    with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         zf.writestr(zipfile.ZipInfo("SystemStructure.ssd", (1980, 1, 1, 0, 0, 0)), text)
         for name in sorted(set(sources.values())):
             fmu = next(Path(c.fmu) for c in system.components if sources[c.name] == name)

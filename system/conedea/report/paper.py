@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import base64
 import csv
-import json
 import math
 import time
 import traceback
@@ -27,6 +26,7 @@ from conedea_plant.linear import linearize, modes
 from conedea_plant.options import Options
 from conedea_plant.statics import equilibrium, force_displacement
 
+from conedea.io import atomic_open, atomic_path, dumps, write_text
 from conedea.report import plots
 from conedea.report import plots_linear
 from conedea.report import plots_thd
@@ -71,7 +71,7 @@ class Context:
 
 
 def _write_csv(path: Path, header: list[str], columns: list) -> None:
-    with open(path, "w", newline="", encoding="utf-8") as f:
+    with atomic_open(path, "w") as f:
         w = csv.writer(f)
         w.writerow(header)
         for row in zip(*columns):
@@ -79,7 +79,7 @@ def _write_csv(path: Path, header: list[str], columns: list) -> None:
 
 
 def _write_json(path: Path, data: Any) -> None:
-    path.write_text(json.dumps(data, indent=1, default=lambda x: x.tolist() if hasattr(x, "tolist") else str(x)))
+    write_text(path, dumps(data, indent=1, default=str))
 
 
 # --------------------------------------------------------------------------------- Fig. 2
@@ -398,7 +398,8 @@ def sound(ctx: Context) -> Figure:
     with ctx.bar("sound", len(signals) * 2) as bar:
         for name, s in signals.items():
             src = ctx.out / f"sound_{name}_input.wav"
-            wavfile.write(src, rate, (s * 32767).astype(np.int16))
+            with atomic_path(src) as tmp:
+                wavfile.write(tmp, rate, (s * 32767).astype(np.int16))
             fig.files.append(src.name)
             for drive, mapping in (("sine", drives.SINE), ("sqrt", drives.SQUARE_ROOTED)):
                 system = speaker_system(ctx.params, "wav", {"V0": BIAS, "Va": 600.0, "t_start": 0.0,
@@ -511,13 +512,13 @@ def run_paper(params: Parameters, out: str | Path = "results", quick: bool = Fal
             fig = make(ctx)
         except Exception as exc:  # a failed figure is reported, the others are kept
             fig = Figure(make.__name__, f"{make.__name__}: failed", error=f"{type(exc).__name__}: {exc}")
-            (out / f"{make.__name__}_error.txt").write_text(traceback.format_exc())
+            write_text(out / f"{make.__name__}_error.txt", traceback.format_exc())
         fig.seconds = time.perf_counter() - t
         figures.append(fig)
     total = time.perf_counter() - start
     md = _markdown(figures, ctx, total)
-    (out / "report.md").write_text(md, encoding="utf-8")
-    (out / "report.html").write_text(_html(md, out), encoding="utf-8")
+    write_text(out / "report.md", md)
+    write_text(out / "report.html", _html(md, out))
     summary = {"out": str(out), "seconds": total, "quick": quick, "figures": [
         {"key": f.key, "title": f.title, "files": f.files, "error": f.error, "seconds": f.seconds,
          "statements": [s.__dict__ for s in f.statements]} for f in figures]}

@@ -13,20 +13,16 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from conedea_plant import ConedeaError  # noqa: E402
-
-
-class OutputError(ConedeaError, OSError):
-    """A result could not be written."""
+from conedea.io import OutputError, atomic_path  # noqa: E402,F401  (OutputError: re-exported)
 
 
 def save(fig, path: str | Path) -> Path:
-    """Write ``fig`` as PNG to ``path`` and close it; a clear error if the path is not writable."""
+    """Write ``fig`` as PNG to ``path`` (atomically) and close it; a clear error if the path is not
+    writable."""
     path = Path(path)
     try:
-        fig.savefig(path, dpi=130, bbox_inches="tight")
-    except OSError as exc:
-        raise OutputError(f"cannot write the figure {path}: {exc.strerror or exc}") from None
+        with atomic_path(path, "the figure") as tmp:
+            fig.savefig(tmp, dpi=130, bbox_inches="tight", format=path.suffix[1:] or "png")
     finally:
         plt.close(fig)
     return path
