@@ -11,7 +11,7 @@ from conedea_plant.linear import linearize, modes
 from conedea_plant.statics import equilibrium, force_displacement
 
 from conedea.report import plots
-from conedea.cli.common import UsageError, command, finite_float, point_count
+from conedea.cli.common import UsageError, command, finite_float, point_count, positive_int
 
 
 def _static_args(p: argparse.ArgumentParser) -> None:
