@@ -79,6 +79,7 @@ import scipy.linalg as sla
 import scipy.signal
 
 from conedea_plant import ConeDEA, ConedeaError, ConedeaWarning
+from conedea_plant.air_loading import AirLoad, air_load, modes_in_air
 from conedea_plant.linear import LinearModel, Modes, linearize, modes
 from conedea_plant.radiator import (distances, normal_projection, pressure_kernel, radiator_geometry,
                                     spl)
@@ -169,6 +170,13 @@ def _solve_banded(plant: "LinearPlant", omega: np.ndarray) -> np.ndarray:
     return out
 
 
+def _solve_air(plant: "LinearPlant", omega: np.ndarray) -> np.ndarray:
+    """With the air load: ``(K - w^2 M + j w B + j w A^T Z(w) A) x = [d_V, e_n]`` (dense; Z couples all)."""
+    K, M, B = (m.toarray() for m in (plant.lin.stiffness, plant.lin.mass, plant.lin.damping))
+    lhs = K[None] - (omega ** 2)[:, None, None] * M + (1j * omega)[:, None, None] * B
+    return np.linalg.solve(lhs + plant.air.dynamic_stiffness(omega), plant.lin.input_vectors()[None].astype(complex))
+
+
 def _solve_modal(plant: "LinearPlant", omega: np.ndarray) -> np.ndarray:
     lam, Vq, W = plant.first_order_modes
     # dq_hat(w) = V_q diag(1 / (j w - lambda)) W: O(N^2) per frequency after one eigendecomposition.
@@ -178,6 +186,14 @@ def _solve_modal(plant: "LinearPlant", omega: np.ndarray) -> np.ndarray:
 
 SOLVERS: dict[str, Callable[["LinearPlant", np.ndarray], np.ndarray]] = {
     "dense": _solve_dense, "banded": _solve_banded, "modal": _solve_modal}
+
+
+class _DenseSolve:
+    def __init__(self, M: np.ndarray):
+        self._lu = sla.lu_factor(M)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return sla.lu_solve(self._lu, b)
 
 
 # ---------------------------------------------------------------------------- results
@@ -261,15 +277,19 @@ class LinearPlant:
     on first use and kept.
     """
 
-    def __init__(self, lin: LinearModel):
+    def __init__(self, lin: LinearModel, air_loading: bool = False):
         self.lin = lin
         self.model: ConeDEA = lin.model
         self.q0 = lin.equilibrium.q
+        #: the air on the front face (:mod:`conedea_plant.air_loading`), or None (in vacuo, the paper)
+        self.air: AirLoad | None = air_load(self.model, self.q0) if air_loading else None
 
     @classmethod
-    def at_bias(cls, model: ConeDEA, bias_voltage: float, disc_force: float = 0.0) -> "LinearPlant":
-        """Linearise ``model`` about its equilibrium at ``bias_voltage`` [V] and ``disc_force`` [N]."""
-        return cls(linearize(model, bias_voltage, disc_force))
+    def at_bias(cls, model: ConeDEA, bias_voltage: float, disc_force: float = 0.0,
+                air_loading: bool = False) -> "LinearPlant":
+        """Linearise ``model`` about its equilibrium at ``bias_voltage`` [V] and ``disc_force`` [N]
+        (with the radiation impedance of the air on the membrane and disc if ``air_loading``)."""
+        return cls(linearize(model, bias_voltage, disc_force), air_loading)
 
     @property
     def bias_voltage(self) -> float:
@@ -292,8 +312,9 @@ class LinearPlant:
 
     @cached_property
     def undamped_modes(self) -> Modes:
-        """The undamped modes of Eq. 19 (core :func:`conedea_plant.linear.modes`)."""
-        return modes(self.lin)
+        """The undamped modes of Eq. 19 (core :func:`conedea_plant.linear.modes`), in air with the
+        added mass at each mode's frequency if air loading is on."""
+        return modes(self.lin) if self.air is None else modes_in_air(self.lin, self.air)
 
     def modes_below(self, fmax: float) -> Modes:
         """The undamped modes below ``fmax`` [Hz] (the top of an analysed band): a sparse solve at
@@ -310,12 +331,14 @@ class LinearPlant:
         """Mode 1 alone (all the SPL curve needs; far cheaper than every mode for large n)."""
         if "undamped_modes" in self.__dict__:
             return self.undamped_modes
-        return modes(self.lin, count=1)
+        return modes(self.lin, count=1) if self.air is None else modes_in_air(self.lin, self.air, count=1)
 
     @cached_property
     def _first_order(self) -> tuple[np.ndarray, np.ndarray]:
         N = self.model.N
-        mf = self.model.mass_factor
+        # with air loading: its added-mass limit M + M_a(0) (a dense mass), the frequency responses
+        # carry the full Z(w)
+        mf = self.model.mass_factor if self.air is None else _DenseSolve(self.lin.mass.toarray() + self.air.added_mass())
         A = np.zeros((2 * N, 2 * N))
         A[:N, N:] = np.eye(N)
         A[N:, :N] = -mf.solve(self.lin.stiffness.toarray())
@@ -375,6 +398,11 @@ class LinearPlant:
         solve per frequency: the reference) or ``"auto"`` (modal for small N, banded above).
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=float))
+        if self.air is not None:
+            if method not in ("auto", "dense"):
+                raise AnalysisInputError(f"method = {method} cannot carry the frequency-dependent air load "
+                                         f"(use auto or dense)")
+            return _solve_air(self, omega)
         if method == "auto":
             method = "modal" if self.model.N <= AUTO_MODAL_MAX_COORDINATES else "banded"
             if method == "modal":

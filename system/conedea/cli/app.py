@@ -28,7 +28,8 @@ ACCURACY = {"static": ("z_disc", "z_disc_m"), "modes": ("eigenfrequencies", "fre
             "spl": ("spl", "spl_db"), "thd": ("thd", "thd")}
 
 #: modules whose import registers commands (one per domain of results)
-COMMAND_MODULES = ["conedea.cli.plant", "conedea.cli.linear", "conedea.cli.thd", "conedea.cli.system", "conedea.cli.paper", "conedea.cli.design"]
+COMMAND_MODULES = ["conedea.cli.plant", "conedea.cli.linear", "conedea.cli.thd", "conedea.cli.system", "conedea.cli.paper",
+                   "conedea.cli.design", "conedea.cli.acoustic"]
 
 
 def build_parser() -> argparse.ArgumentParser:

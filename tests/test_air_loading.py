@@ -1,0 +1,133 @@
+"""Air loading (issue 15, item 1) against independent references: the baffled piston's radiation
+impedance (Struve H1) and added mass 8 rho0 a^3 / 3, the far-field radiated power, reciprocity of the
+quadrature and the Courant-Fischer bound of the added mass."""
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from conedea_plant import ConeDEA, default_parameters
+from conedea_plant.air_loading import (Segments, _static_block, air_load, dynamic_matrix, impedance_sum,
+                                       modes_in_air, piston_added_mass, piston_impedance, static_matrix)
+from conedea_plant.directivity import ring_kernel
+from conedea_plant.linear import linearize, modes
+
+RHO0, C0, A = 1.2, 343.0, 0.036
+
+
+def _disc(rings):
+    return Segments.polyline(np.linspace(A, 0.0, rings + 1), np.zeros(rings + 1))
+
+
+@pytest.mark.parametrize("rings, tol", [(1, 1e-4), (3, 1e-5), (8, 2e-6)])
+def test_piston_impedance_of_a_flat_disc_in_uniform_motion(rings, tol):
+    ka = np.array([0.05, 0.3, 1.0, 2.0, 3.0])
+    omega = ka * C0 / A
+    Z = impedance_sum(_disc(rings), omega, RHO0, C0).sum(axis=(1, 2))  # every ring at unit velocity
+    ref = piston_impedance(omega, A, RHO0, C0)
+    assert np.max(np.abs(Z / ref - 1)) < tol
+
+
+def test_piston_impedance_converges_with_the_sub_rings():
+    omega = np.array([3.0 * C0 / A])
+    ref = piston_impedance(omega, A, RHO0, C0)[0]
+    seg = _disc(2)
+    D0 = static_matrix(seg)
+    errors = [abs(1j * omega[0] * RHO0 * (D0 + dynamic_matrix(seg, omega, C0, ns=ns)[0]).sum() / ref - 1)
+              for ns in (4, 8, 16, 32)]
+    assert all(b < a / 4 for a, b in zip(errors, errors[1:]))  # about third order
+    assert errors[-1] < 1e-6
+
+
+def test_piston_added_mass_converges_with_the_quadrature():
+    ref = piston_added_mass(A, RHO0)  # 8 rho0 a^3 / 3
+    errors = [abs(RHO0 * static_matrix(_disc(4), ns=ns).sum() / ref - 1) for ns in (4, 8, 16)]
+    assert errors[-1] < 1e-8
+    assert errors[0] > errors[1] > errors[2]
+
+
+def _cone_geometry(n=5, V0=1500.0):
+    model = ConeDEA(default_parameters().replace(n=n))
+    lin = linearize(model, V0)
+    return model, lin, air_load(model, lin.equilibrium.q)
+
+
+def test_static_quadrature_is_reciprocal_on_the_cone():
+    """Receiver-on-k and receiver-on-l quadratures of int_k int_l 1/d are independent computations
+    of the same number (the singular self, neighbour, image and frame-corner terms included)."""
+    _, _, air = _cone_geometry()
+    seg = air.segments
+    for src in (seg, seg.mirrored()):
+        D = _static_block(seg, src, 16, 11)
+        assert np.max(np.abs(D - D.T)) < 1e-7 * np.max(np.abs(D))
+    fine = static_matrix(seg, ns=32, nt=15)
+    assert np.max(np.abs(air.static - fine)) < 1e-7 * np.max(np.abs(fine))
+
+
+def test_many_frequencies_are_interpolated_to_round_off():
+    _, _, air = _cone_geometry()
+    omega = 2 * np.pi * np.geomspace(20, 3000, 200)
+    direct = dynamic_matrix(air.segments, omega[::19], air.c0)
+    assert np.max(np.abs(air.dynamic(omega)[::19] - direct)) < 1e-12 * np.max(np.abs(direct))
+
+
+def _far_field_power(seg: Segments, v, omega, distance=200.0, n_theta=64, n_sub=12):
+    """The power through a far hemisphere of the surfaces' Rayleigh field (sub-rings of each segment)."""
+    xs, ws = np.polynomial.legendre.leggauss(n_sub)
+    s, ws = 0.5 * (xs + 1), 0.5 * ws
+    r, z = seg.points(s)
+    area = (2 * np.pi * seg.length[:, None] * r * ws)
+    x, w = np.polynomial.legendre.leggauss(n_theta)
+    th, wt = 0.25 * np.pi * (x + 1), 0.25 * np.pi * w
+    total = 0.0
+    for t, wi in zip(th, wt):
+        G = ring_kernel(r.ravel(), z.ravel(), [omega], distance, t, C0, n_phi=48)[0].reshape(r.shape)
+        p = 1j * omega * RHO0 * np.sum(G * area * v[:, None])
+        total += wi * np.sin(t) * abs(p) ** 2 / (2 * RHO0 * C0)
+    return 2 * np.pi * distance ** 2 * total
+
+
+def test_radiation_resistance_is_the_far_field_power_of_the_cone():
+    _, _, air = _cone_geometry()
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=air.segments.size) + 1j * rng.normal(size=air.segments.size)
+    for f in (300.0, 2500.0):
+        omega = 2 * np.pi * f
+        Z = impedance_sum(air.segments, [omega], RHO0, C0)[0]
+        near = 0.5 * np.real(np.conj(v) @ Z @ v)
+        far = _far_field_power(air.segments, v, omega)
+        assert near == pytest.approx(far, rel=2e-4)
+
+
+def test_power_balance_of_the_air_loaded_linear_response():
+    """Electrical-mechanical input power = viscous loss + the far field's power (independent)."""
+    from conedea.analysis.linear import LinearPlant
+
+    model = ConeDEA(default_parameters())
+    plant = LinearPlant.at_bias(model, 1500.0, air_loading=True)
+    for f in (450.0, 1800.0):
+        omega = 2 * np.pi * f
+        dq = plant.node_response([omega])[0, :, 0]
+        v = 1j * omega * dq
+        p_in = 0.5 * np.real(plant.lin.d_voltage @ np.conj(v))
+        p_visc = 0.5 * np.real(np.conj(v) @ plant.lin.damping.toarray() @ v)
+        p_rad = _far_field_power(plant.air.segments, plant.air.projection @ v, omega)
+        assert p_in - p_visc == pytest.approx(p_rad, rel=3e-4)
+
+
+def test_modes_in_air_solve_the_frequency_dependent_problem_and_lie_below_in_vacuo():
+    model, lin, air = _cone_geometry()
+    assert np.all(np.linalg.eigvalsh(air.static) > 0)  # the added mass is positive definite
+    vac = modes(lin)
+    wet = modes_in_air(lin, air)
+    K, M = lin.stiffness.toarray(), lin.mass.toarray()
+    Ma, _ = air.mass_and_resistance(wet.angular_frequencies)
+    for i, w in enumerate(wet.angular_frequencies):
+        phi = wet.shapes[:, i]
+        res = K @ phi - w ** 2 * (M + Ma[i]) @ phi
+        assert np.linalg.norm(res) < 1e-8 * np.linalg.norm(K @ phi)
+    # Courant-Fischer: a positive semi-definite added mass lowers every eigenvalue (here M_a(w) >= M_a(0)
+    # would not be needed: the bound is checked against the added-mass limit, then the iterate)
+    w2_limit = sla.eigh(K, M + air.added_mass(), eigvals_only=True)
+    assert np.all(np.sqrt(w2_limit) <= vac.angular_frequencies * (1 + 1e-12))
+    assert np.all(wet.frequencies_hz < vac.frequencies_hz)
