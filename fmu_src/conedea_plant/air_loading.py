@@ -366,20 +366,25 @@ def air_load(model: ConeDEA, q: np.ndarray, ns: int = 16, nt: int = 11) -> AirLo
     return AirLoad(seg, A, static_matrix(seg, True, ns, nt), float(p.rho0), float(p.c0))
 
 
-def modes_in_air(lin: "LinearModel", air: AirLoad, count: int | None = None, rtol: float = 1e-10,
-                 max_iter: int = 50) -> "Modes":
+def modes_in_air(lin: "LinearModel", air: AirLoad, count: int | None = None, fmax: float | None = None,
+                 rtol: float = 1e-10, max_iter: int = 50) -> "Modes":
     """The natural frequencies in air: ``K phi = w^2 (M + M_a(w)) phi`` for each mode at its own
     frequency (the radiation resistance, a damping, left out as Eq. 19 leaves out ``B``).
 
     Start from the added-mass problem ``M + M_a(0)``; then for every mode ``i`` the fixed point
     ``w_i <- i-th eigenvalue of (K, M + M_a(w_i))`` (all modes at once per sweep; ``M_a`` changes
     slowly with ``w``, so a few sweeps reach ``rtol``). Shapes are normalised with ``M + M_a(w_i)``.
+    With ``fmax`` [Hz] only the modes below it (the added-mass limit bounds their number: ``M_a(w)``
+    falls with ``w``, as the piston's reactance ``X1(2ka)/w`` does).
     """
     from .linear import _classified
 
     model = lin.model
     K, M = lin.stiffness.toarray(), lin.mass.toarray()
     top = model.N if count is None else min(int(count), model.N)
+    if fmax is not None:
+        below = sla.eigh(K, M + air.added_mass(), eigvals_only=True, subset_by_value=[-np.inf, (2 * np.pi * fmax) ** 2])
+        top = max(1, min(top, below.size))
     w2, phi = sla.eigh(K, M + air.added_mass(), subset_by_index=[0, top - 1])
     if w2[0] <= 0.0:
         raise AirLoadingError(f"the linearised plant in air is unstable (omega^2 = {w2[0]:.3g} rad^2/s^2)")
@@ -395,4 +400,7 @@ def modes_in_air(lin: "LinearModel", air: AirLoad, count: int | None = None, rto
             break
     else:
         raise AirLoadingError(f"the frequencies in air did not settle to rtol = {rtol:g} in {max_iter} sweeps")
+    if fmax is not None:
+        keep = np.sqrt(w2) / (2 * np.pi) < fmax
+        w2, phi = w2[keep], phi[:, keep]
     return _classified(lin, w2, phi)

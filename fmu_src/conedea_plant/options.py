@@ -128,6 +128,9 @@ OPTIONS: Mapping[str, Option] = _table(
            values=("retarded", "far-field", "none")),
     Option("disc_radiation", False, "include the rigid disc's own radiation (Eq. 11 sums over the membrane only)",
            kind=bool),
+    Option("air_loading", False, "couple the air's radiation impedance into the motion (the Rayleigh kernel on the "
+           "membrane and disc): Z(w) in the frequency domain, its added mass in the time domain (the paper: off)",
+           kind=bool),
     Option("dynamics", "nonlinear", "the mechanics: nonlinear (Eqs. 1-10), or linear about the equilibrium at "
            "the drive's rms voltage under the exact load (V^2/2) dC/dq (Eq. 18)",
            values=("nonlinear", "linear")),

@@ -324,7 +324,7 @@ class LinearPlant:
             keep = md.frequencies_hz < fmax
             return Modes(md.frequencies_hz[keep], md.shapes[:, keep], tuple(k for k, c in zip(md.kinds, keep) if c),
                          md.disc_energy_fraction[keep], md.normal_energy_fraction[keep])
-        return modes(self.lin, fmax=fmax)
+        return modes(self.lin, fmax=fmax) if self.air is None else modes_in_air(self.lin, self.air, fmax=fmax)
 
     @cached_property
     def pumping_mode(self) -> Modes:

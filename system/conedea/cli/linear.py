@@ -28,6 +28,8 @@ def _frequency_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--disc", action="store_true", help="include the rigid disc's radiation (default: membrane only, Eq. 11)")
     p.add_argument("--method", choices=["auto", *SOLVERS], default="auto",
                    help="frequency-response solver (default auto: modal for small n, banded above)")
+    p.add_argument("--air-loading", action="store_true",
+                   help="couple the air's radiation impedance Z(w) into the motion (dense solve; default: in vacuo, the paper)")
 
 
 def _frequencies(args) -> np.ndarray:
@@ -51,7 +53,8 @@ def _spl_args(p: argparse.ArgumentParser) -> None:
 
 def _spl_text(res) -> str:
     curves = res.get("curves") or [res]
-    lines = [f"disc radiation: {'on' if res['disc_radiation'] else 'off'}"]
+    lines = [f"disc radiation: {'on' if res['disc_radiation'] else 'off'}, "
+             f"air loading: {'on' if res.get('air_loading') else 'off'}"]
     for c in curves:
         lines.append(f"V0 = {c['bias_V']:g} V, Va = {c['amplitude_V']:g} V")
         lines.append("  f [Hz]     SPL [dB]  pumping [dB]")
@@ -68,10 +71,11 @@ def run_spl(args, params):
     model = ConeDEA(params)
     curves, plants = [], {}
     for V0 in biases:
-        plants[V0] = plant = plants.get(V0) or LinearPlant.at_bias(model, V0)
+        plants[V0] = plant = plants.get(V0) or LinearPlant.at_bias(model, V0, air_loading=args.air_loading)
         for Va in amplitudes:
             curves.append(plant.spl_curve(freqs, Va, disc=args.disc, method=args.method))
-    meta = {"disc_radiation": bool(args.disc), "receptor_distance_m": params.h_r, "elements": params.n}
+    meta = {"disc_radiation": bool(args.disc), "air_loading": bool(args.air_loading),
+            "receptor_distance_m": params.h_r, "elements": params.n}
     if args.plot:
         disc = "with" if args.disc else "without"
         if len(curves) == 1:
@@ -116,7 +120,7 @@ def _bode_text(res) -> str:
          _bode_args, _bode_text)
 def run_bode(args, params):
     freqs = _frequencies(args)
-    plant = LinearPlant.at_bias(ConeDEA(params), args.bias)
+    plant = LinearPlant.at_bias(ConeDEA(params), args.bias, air_loading=args.air_loading)
     bd = bode_data(plant, args.output, freqs, disc=args.disc, method=args.method)
     if args.plot:
         md = plant.modes_below(float(np.max(freqs)))
@@ -127,4 +131,4 @@ def run_bode(args, params):
     return {"output": args.output, "signal": bd.signal, "unit": bd.unit, "bias_V": args.bias,
             "frequency_hz": freqs, "magnitude": bd.magnitude, "phase_deg": bd.phase_deg,
             "phase_delay_removed_s": bd.delay_removed, "disc_radiation": bd.disc_radiation,
-            "elements": params.n}
+            "air_loading": bool(args.air_loading), "elements": params.n}

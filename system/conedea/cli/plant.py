@@ -7,6 +7,7 @@ import argparse
 import numpy as np
 
 from conedea_plant import ConeDEA
+from conedea_plant.air_loading import air_load, modes_in_air
 from conedea_plant.linear import linearize, modes
 from conedea_plant.statics import equilibrium, force_displacement
 
@@ -89,6 +90,9 @@ def _modes_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--count", type=positive_int, default=None,
                    help=f"report the lowest COUNT modes (default {DEFAULT_MODE_COUNT} without --fmax; "
                         "with --fmax: at most COUNT below it)")
+    p.add_argument("--air-loading", action="store_true",
+                   help="natural frequencies in air: K phi = w^2 (M + M_a(w)) phi with the radiation impedance "
+                        "of the front face (default: in vacuo, Eq. 19)")
 
 
 def _modes_text(res) -> str:
@@ -104,14 +108,17 @@ def run_modes(args, params):
     model = ConeDEA(params)
     lin = linearize(model, args.bias)
     count = args.count if (args.count is not None or args.fmax is not None) else DEFAULT_MODE_COUNT
-    md = modes(lin, count=count, fmax=args.fmax)
+    if args.air_loading:
+        md = modes_in_air(lin, air_load(model, lin.equilibrium.q), count=count, fmax=args.fmax)
+    else:
+        md = modes(lin, count=count, fmax=args.fmax)
     if args.plot:
         r0, z0 = lin.equilibrium.nodes
         shapes = [model.edge_displacements(md.shapes[:, i]) for i in range(md.frequencies_hz.size)]
         plots.mode_shapes(args.plot, r0, z0, shapes, md.frequencies_hz, list(md.kinds),
                           params.r_i, title=f"Mode shapes at V0 = {args.bias:g} V, n = {params.n} (Fig. 3)")
     return {"frequencies_hz": md.frequencies_hz, "kinds": list(md.kinds),
-            "shapes": md.shapes.T, "coordinates": model.state_names()}
+            "shapes": md.shapes.T, "coordinates": model.state_names(), "air_loading": bool(args.air_loading)}
 
 
 def _limits_args(p: argparse.ArgumentParser) -> None:
