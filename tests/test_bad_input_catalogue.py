@@ -70,9 +70,9 @@ CLI = [
     (["spl", "--freqs", "100,abc"], "the frequency 'abc' in '100,abc' is not a number"),
     (["spl", "--freqs", "100", "--fmin", "20"], "--freqs cannot be combined with --fmin"),
     (["bode", "--output", "speed"], "invalid choice: 'speed'"),
-    (["thd", "--frequency", "0"], "frequency = 0.0 Hz must be > 0"),
-    (["thd", "--bias", "0"], "bias V0 = 0.0 V must be > 0"),
-    (["thd", "--drive", "sqrt", "--amplitude", "2000"], "the sqrt drive needs Va <= V0"),
+    (["thd", "--frequency", "0"], "frequency = 0.0 Hz violates frequency > 0"),
+    (["thd", "--bias", "0"], "bias = 0.0 V violates bias > 0 (the THD needs a fundamental)"),
+    (["thd", "--drive", "sqrt", "--amplitude", "2000"], "the square-rooted drive (Eq. 22) needs Va <= V0"),
     (["thd", "--drive", "sine", "--amplitude", "3000"], "loss of tension"),
     (["thd", "--harmonics", "0"], "0 must be >= 1"),
     (["thd-sweep", "--fmin", "0"], "need 0 < --fmin <= --fmax"),
@@ -154,16 +154,16 @@ DRIVER = '[driver]\nkind = "sine"\nbias = 1500.0\namplitude = 600.0\nfrequency =
 WANT = '[results]\nwant = ["spl"]\n'
 SCENES = [
     ("this = [not toml", "is not valid TOML"),
-    (WANT, "[driver] kind = None is not one of sine, sqrt, sweep, wav"),
+    (WANT, "[driver] kind = None is not one of sine, sqrt, sweep, wav, predistorted"),
     ("driver = 3\n" + WANT, "'driver' must be a table"),
     (DRIVER.replace('"sine"', '"saw"') + WANT, "[driver] kind = 'saw' is not one of"),
-    (DRIVER.replace("bias = 1500.0", "bias = -1.0") + WANT, "[driver] bias = -1.0 must be a number >= 0 [V]"),
-    (DRIVER.replace("frequency = 400.0", 'frequency = "loud"') + WANT, "[driver] frequency = 'loud' must be > 0"),
+    (DRIVER.replace("bias = 1500.0", "bias = -1.0") + WANT, "[driver] bias = -1.0 V violates bias >= 0"),
+    (DRIVER.replace("frequency = 400.0", 'frequency = "loud"') + WANT, "[driver] frequency = 'loud' violates frequency > 0"),
     (DRIVER.replace("frequency", "frequncy") + WANT, "unknown key 'frequncy' in [driver] of kind 'sine' (did you mean frequency"),
     (DRIVER.replace('"sine"', '"sqrt"').replace("600.0", "2000.0") + WANT, "the square-rooted drive (Eq. 22) needs Va <= V0"),
-    ('[driver]\nkind = "sweep"\nbias = 1500.0\namplitude = 600.0\nduration = 0.0\n' + WANT, "[driver] duration = 0.0 must be a number > 0"),
-    ('[driver]\nkind = "sweep"\nbias = 1500.0\namplitude = 600.0\nmapping = "sqr"\n' + WANT, "[driver] mapping = 'sqr' must be one of sine, sqrt"),
-    ('[driver]\nkind = "wav"\nbias = 1500.0\namplitude = 600.0\n' + WANT, "[driver] of kind 'wav' needs file"),
+    ('[driver]\nkind = "sweep"\nbias = 1500.0\namplitude = 600.0\nduration = 0.0\n' + WANT, "[driver] duration = 0.0 s violates duration > 0"),
+    ('[driver]\nkind = "sweep"\nbias = 1500.0\namplitude = 600.0\nmapping = "sqr"\n' + WANT, "[driver] mapping = 'sqr' violates mapping in (sine, sqrt)"),
+    ('[driver]\nkind = "wav"\nbias = 1500.0\namplitude = 600.0\n' + WANT, "[driver] file is missing (file: the path of a WAV file)"),
     (DRIVER, "[results] want = [...] names no result"),
     (DRIVER + '[results]\nwant = "spl"\n', "[results] want = 'spl' must be a list of result names"),
     (DRIVER + '[results]\nwant = ["spll"]\n', "unknown result 'spll' (did you mean spl"),
@@ -177,7 +177,7 @@ SCENES = [
     (DRIVER + WANT + "[spl]\npoints = 2.5\n", "[spl] points = 2.5 must be an integer >= 1"),
     (DRIVER + WANT + '[thd]\nmethod = "guess"\n', "[thd] method = 'guess' must be"),
     (DRIVER.replace('"sine"', '"sweep"').replace("frequency = 400.0\n", "") + '[results]\nwant = ["thd"]\n',
-     "result 'thd' needs a sine or sqrt driver"),
+     "result 'thd' needs a single-tone drive (sine, sqrt, predistorted"),
     (DRIVER + WANT + '[speaker]\nparams = "nowhere.toml"\n', "cannot read parameter file"),
     (DRIVER + WANT + "[speaker]\nset = { t0 = -1.0 }\n", "t0 = -1 m violates t0 > 0"),
     (DRIVER + WANT + "[speaker]\nset = 3\n", "[speaker] set = 3 must be a table"),
@@ -219,13 +219,13 @@ FMU_CASES = [
     ("ConeDEARadiator", {"h_r": 0.0}, {}, "h_r = 0 m violates h_r > 0"),
     ("ConeDEARadiator", {}, {"a_n[3]": float("nan")}, "the input a_n[3] = nan is not finite"),
     ("ConeDEADriverSine", {"V0": -1.0}, {}, "V0 = -1.0 V violates V0 >= 0"),
-    ("ConeDEADriverSine", {"f": 0.0}, {}, "f = 0.0 violates f > 0"),
+    ("ConeDEADriverSine", {"f": 0.0}, {}, "f = 0.0 Hz violates f > 0"),
     ("ConeDEADriverSine", {"Va": float("nan")}, {}, "Va = nan V violates Va >= 0"),
     ("ConeDEADriverSqrtSine", {"V0": 1500.0, "Va": 2000.0}, {}, "the square-rooted drive (Eq. 22) needs Va <= V0"),
-    ("ConeDEADriverSweep", {"duration": 0.0}, {}, "duration = 0.0 violates duration > 0"),
-    ("ConeDEADriverSweep", {"mapping": 3}, {}, "mapping = 3 is not one of"),
+    ("ConeDEADriverSweep", {"duration": 0.0}, {}, "duration = 0.0 s violates duration > 0"),
+    ("ConeDEADriverSweep", {"mapping": 3}, {}, "mapping = 3 violates mapping in (1 = sine (Eq. 21), 2 = square-rooted sine (Eq. 22))"),
     ("ConeDEADriverSweep", {"mapping": 2, "Va": 2000.0}, {}, "needs Va <= V0"),
-    ("ConeDEADriverWav", {"file": ""}, {}, "no audio file given"),
+    ("ConeDEADriverWav", {"file": ""}, {}, "file = '' violates file: the path of a WAV file"),
     ("ConeDEADriverWav", {"file": "/nonexistent.wav"}, {}, "audio file '/nonexistent.wav' does not exist"),
 ]
 
@@ -254,7 +254,7 @@ def test_fmu_problems_under_the_master_name_component_and_quantity(fmus, tmp_pat
     with pytest.raises(CoSimulationError) as err:
         CoSimulation(system).run(1e-3, H48, record=[("dea", "z_disc")])
     assert err.value.component == "driver" and err.value.status == 2
-    assert any("f = -400.0 violates f > 0" in line for line in err.value.log)
+    assert any("f = -400.0 Hz violates f > 0" in line for line in err.value.log)
 
 
 # ------------------------------------------------------------------------------ audio files (play)
@@ -298,7 +298,7 @@ def test_play_audio_file(capsys, tmp_path, kind, fragment):
 
 @pytest.mark.parametrize("argv,fragment", [
     (["--drive", "sqrt", "--amplitude", "2000"], "the square-rooted drive (Eq. 22) needs Va <= V0"),
-    (["--bias", "-100"], "V0 = -100.0 V violates V0 >= 0"),
+    (["--bias", "-100"], "bias = -100.0 V violates bias >= 0"),
     (["--rtol", "5"], "rtol = 5.0 violates 1e-14 <= rtol <= 0.1"),
 ])
 def test_play_drive_settings(capsys, tmp_path, fmu_env, argv, fragment):

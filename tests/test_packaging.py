@@ -15,7 +15,8 @@ def test_every_subpackage_is_listed_in_pyproject():
         base = ROOT / folder
         for init in base.rglob("__init__.py"):
             rel = init.parent.relative_to(base)
-            if init.parent.resolve() in roots - {base.resolve()}:
+            if any(root == init.parent.resolve() or root in init.parent.resolve().parents
+                   for root in roots - {base.resolve()}):
                 continue  # a package of its own mapping (conedea_plant inside the slaves' folder)
             name = ".".join((top, *rel.parts))
             assert name in listed, f"{name} ({init.parent}) is not in pyproject's [tool.setuptools] packages"

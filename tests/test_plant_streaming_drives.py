@@ -64,10 +64,10 @@ def test_sweep_instantaneous_frequency():
 
 def test_drive_parameter_errors_name_the_quantity():
     with pytest.raises(drives.DriveError, match="Va = -1"):
-        drives.check_drive(1500.0, -1.0)
+        drives.Sine(V0=1500.0, Va=-1.0)
     with pytest.raises(drives.DriveError, match="mapping = 3"):
-        drives.check_drive(1500.0, 1.0, 3)
+        drives.Sweep(V0=1500.0, Va=1.0, mapping=3)
     with pytest.raises(drives.DriveError, match="f_stop = 0"):
-        drives.check_drive(1500.0, 1.0, 1, f_stop=0.0)
+        drives.Sweep(V0=1500.0, Va=1.0, mapping=1, f_stop=0.0)
     with pytest.raises(drives.DriveError, match="beyond full scale"):
         drives.AudioSignal(np.array([0.0, 1.5]), 8000.0)

@@ -10,7 +10,7 @@ from conedea.cli import main
 from conedea.analysis.distortion import ThdError, run_sweep, thd_periodic, thd_voltage_part, voltage_part
 from conedea_plant import ConeDEA
 from conedea_plant.periodic import periodic_steady_state
-from conedea_plant.predistortion import predistorted_drive, swept_volume
+from conedea_plant.drives.predistorted import predistorted_drive, swept_volume
 
 
 def run(capsys, *argv):
@@ -82,7 +82,7 @@ def test_predistortion_beats_the_square_root_below_the_first_membrane_mode(model
 
 def test_bad_drive_settings(capsys):
     code, out, err = run(capsys, "thd", "--drive", "sqrt", "--bias", "500", "--amplitude", "600")
-    assert code == 2 and "exceeds the bias" in err
+    assert code == 2 and "Va = 600 V exceeds V0 = 500 V" in err
     code, out, err = run(capsys, "thd-sweep", "--drives", "sine,square", "--points", "2")
     assert code == 2 and "unknown drive(s) square" in err
 

@@ -7,7 +7,7 @@ A scene is a TOML file::
     elements = 5
     set = { M_e = 0.006 }
 
-    [driver]                   # the voltage: sine | sqrt | sweep | wav
+    [driver]                   # the voltage: a drive of conedea_plant.drives (sine | sqrt | sweep | wav | ...)
     kind = "sine"
     bias = 1500.0              # V0 [V]
     amplitude = 600.0          # Va [V]
@@ -52,7 +52,6 @@ from typing import Any, Callable
 import numpy as np
 
 from conedea_plant import ConeDEA, ConedeaError, Parameters, default_parameters, drives, load_parameters
-from conedea_plant.drives import SQUARE_ROOT_RANGE
 from conedea_plant.integrator import RTOL_RANGE
 from conedea_plant.options import Options
 from conedea_plant.parameters import apply_overrides
@@ -72,14 +71,6 @@ RESULT_PATHS: dict[str, tuple[str, bool]] = {
     "current": (COSIM, False),
     "pressure": (COSIM, True),
 }
-DRIVER_KEYS = {
-    "sine": {"bias", "amplitude", "frequency", "t_start"},
-    "sqrt": {"bias", "amplitude", "frequency", "t_start"},
-    "sweep": {"bias", "amplitude", "f_start", "f_stop", "duration", "mapping", "t_start"},
-    "wav": {"bias", "amplitude", "file", "mapping", "t_start"},
-}
-#: [driver] mapping of the sweep and wav drivers -> the FMU's Integer parameter
-MAPPINGS = {"sine": drives.SINE, "sqrt": drives.SQUARE_ROOTED}
 SECTIONS = {"speaker": {"params", "elements", "set"}, "driver": None, "results": {"want"},
             "simulation": {"duration", "sample_rate", "scheme", "rtol", "disc_radiation"},
             "spl": {"fmin", "fmax", "points"}, "thd": {"method"}, "accuracy": {"target"}}
@@ -175,35 +166,7 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
             params = apply_overrides(params, overrides)
     except ConedeaError as exc:
         problems += getattr(exc, "problems", [str(exc)])
-    driver = dict(data.get("driver", {}))
-    kind = driver.pop("kind", None)
-    if kind not in DRIVER_KEYS:
-        problems.append(f"[driver] kind = {kind!r} is not one of {', '.join(DRIVER_KEYS)}")
-    else:
-        for key in driver:
-            if key not in DRIVER_KEYS[kind]:
-                problems.append(f"unknown key '{key}' in [driver] of kind '{kind}'{_suggest(key, DRIVER_KEYS[kind])}")
-        for key in ("bias", "amplitude"):
-            if not (_number(driver.get(key)) and driver[key] >= 0):
-                problems.append(f"[driver] {key} = {driver.get(key)!r} must be a number >= 0 [V]")
-        if kind in ("sine", "sqrt") and not (_number(driver.get("frequency")) and driver["frequency"] > 0):
-            problems.append(f"[driver] frequency = {driver.get('frequency')!r} must be > 0 [Hz]")
-        for key in ("f_start", "f_stop", "duration"):
-            if key in driver and not (_number(driver[key]) and driver[key] > 0):
-                problems.append(f"[driver] {key} = {driver[key]!r} must be a number > 0")
-        if "t_start" in driver and not _number(driver["t_start"]):
-            problems.append(f"[driver] t_start = {driver['t_start']!r} must be a number [s]")
-        if "mapping" in driver and driver["mapping"] not in MAPPINGS:
-            problems.append(f"[driver] mapping = {driver['mapping']!r} must be one of {', '.join(MAPPINGS)}")
-        square_rooted = kind == "sqrt" or driver.get("mapping") == "sqrt"
-        if square_rooted and not problems and driver["amplitude"] > driver["bias"]:
-            problems.append("[driver] " + SQUARE_ROOT_RANGE.format(Va=driver["amplitude"], V0=driver["bias"]))
-        if kind == "wav":
-            if not isinstance(driver.get("file"), str) or not driver["file"].strip():
-                problems.append("[driver] of kind 'wav' needs file = \"...\" (the path of a WAV file)")
-            else:
-                driver["file"] = str((base / driver["file"]).resolve())
-    driver["kind"] = kind
+    driver, kind = _driver(data.get("driver", {}), base, problems)
     want = data.get("results", {}).get("want", [])
     if not isinstance(want, list) or not all(isinstance(w, str) for w in want):
         problems.append(f"[results] want = {want!r} must be a list of result names, e.g. want = [\"spl\"]")
@@ -246,8 +209,13 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
     thd.update(data.get("thd", {}))
     if thd["method"] not in ("periodic", "cosim"):
         problems.append(f"[thd] method = {thd['method']!r} must be 'periodic' or 'cosim'")
-    if "thd" in want and kind not in ("sine", "sqrt"):
-        problems.append(f"result 'thd' needs a sine or sqrt driver (the scene has '{kind}')")
+    if "thd" in want and kind in drives.DRIVES and not drives.DRIVES[kind].tone:
+        problems.append(f"result 'thd' needs a single-tone drive ({', '.join(drives.names('tone'))}; "
+                        f"the scene has '{kind}')")
+    timed = [w for w in want if RESULT_PATHS.get(w, ("",))[0] == COSIM] + (["thd"] if thd["method"] == "cosim" else [])
+    if timed and kind in drives.DRIVES and not drives.DRIVES[kind].fmu_model:
+        problems.append(f"result(s) {', '.join(timed)} need a driver FMU; the {kind} drive has none "
+                        f"(choose {', '.join(drives.names('fmu'))})")
     chosen: dict[str, Any] = {}
     target = data.get("accuracy", {}).get("target")
     if target is not None and not problems:
@@ -273,20 +241,40 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
                  {"target": target, "chosen": chosen} if target is not None else None)
 
 
+def _driver(table: Any, base: Path, problems: list[str]) -> tuple[dict[str, Any], Any]:
+    """A scene's [driver] table checked by its drive (:mod:`conedea_plant.drives`): its keys are
+    the drive's settings; paths of files are taken relative to the scene file."""
+    driver = dict(table)
+    kind = driver.pop("kind", None)
+    cls = drives.DRIVES.get(kind) if isinstance(kind, str) else None
+    if cls is None:
+        problems.append(f"[driver] kind = {kind!r} is not one of {', '.join(drives.DRIVES)}")
+    else:
+        valid = cls.keys()
+        for key in driver:
+            if key not in valid:
+                problems.append(f"unknown key '{key}' in [driver] of kind '{kind}'{_suggest(key, valid)}")
+        known = {k: v for k, v in driver.items() if k in valid}
+        problems += [f"[driver] {m}" for m in cls.problems(known, "key")]
+        for setting in cls.all_settings():
+            if setting.bound == "file" and isinstance(driver.get(setting.key), str) and driver[setting.key].strip():
+                driver[setting.key] = str((base / driver[setting.key]).resolve())
+    driver["kind"] = kind
+    return driver, kind
+
+
+def scene_drive(driver: dict[str, Any], model=None) -> drives.Drive:
+    """The drive of a scene's (checked) [driver] table."""
+    return drives.DRIVES[driver["kind"]].from_keys({k: v for k, v in driver.items() if k != "kind"}, model)
+
+
 def driver_start_values(driver: dict[str, Any]) -> tuple[str, dict[str, Any]]:
-    """The driver FMU and its start values for a scene's [driver] table."""
-    kind = driver["kind"]
-    start = {"V0": float(driver["bias"]), "Va": float(driver["amplitude"]), "t_start": float(driver.get("t_start", 0.0))}
-    if kind in ("sine", "sqrt"):
-        start["f"] = float(driver["frequency"])
-    if kind == "sweep":
-        start.update(f_start=float(driver.get("f_start", 20.0)), f_stop=float(driver.get("f_stop", 20000.0)),
-                     duration=float(driver.get("duration", 1.0)))
-    if kind in ("sweep", "wav"):
-        start["mapping"] = MAPPINGS[driver.get("mapping", "sine")]
-    if kind == "wav":
-        start["file"] = driver["file"]
-    return kind, start
+    """The drive's name and its driver FMU's start values for a scene's [driver] table."""
+    cls = drives.DRIVES[driver["kind"]]
+    values = cls.problems({k: v for k, v in driver.items() if k != "kind"}, "key")
+    if values:
+        raise SceneError([f"[driver] {m}" for m in values])
+    return cls.name, cls.values_from_keys({k: v for k, v in driver.items() if k != "kind"})
 
 
 def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], None] | None = None,

@@ -4,8 +4,9 @@ A point is the steady state under a periodic drive at bias ``V0``, amplitude ``V
 ``f``: the THD of Eq. 20 (first 10 harmonics, referred to the fundamental), the harmonic amplitudes
 ``P_1..P_10`` [Pa] and the SPL of the fundamental, ``20 log10(P_1 / sqrt 2 / 20 uPa)``.
 
-Drives (a registry, :data:`DRIVES`): ``sine`` (Eq. 21), ``sqrt`` (Eq. 22) and ``predistorted`` (the
-quasi-static inverse of :mod:`conedea_plant.predistortion`), all with the peak voltage ``V0 + Va``.
+Drives: the single-tone drives of the registry (:mod:`conedea_plant.drives`, :data:`DRIVES`):
+``sine`` (Eq. 21), ``sqrt`` (Eq. 22) and ``predistorted`` (the quasi-static inverse of
+:mod:`conedea_plant.drives.predistorted`), all with the peak voltage ``V0 + Va``.
 
 Distortion by cause: the square-rooted drive feeds the membrane a pure-tone load, so its THD is the
 part due to the mechanics; the part due to the quadratic voltage term is the THD of the *linear*
@@ -38,7 +39,6 @@ from conedea_plant.distortion import Harmonics, harmonics as fit_harmonics
 from conedea_plant.linear import linearize
 from conedea_plant.parameters import parameters_from_mapping
 from conedea_plant.periodic import periodic_steady_state
-from conedea_plant.predistortion import predistorted_drive
 from conedea_plant.radiator import P_REF, pressure_kernel
 
 from conedea.io import ensure_folder, locked, output_error, write_text
@@ -50,38 +50,30 @@ class ThdError(ConedeaError, ValueError):
     """Bad settings of a distortion computation."""
 
 
-def _sine(model: ConeDEA, V0: float, Va: float, f: float) -> Callable[[np.ndarray], np.ndarray]:
-    return np.vectorize(lambda t: drives.sine(t, V0, Va, f), otypes=[float])
-
-
-def _sqrt(model: ConeDEA, V0: float, Va: float, f: float) -> Callable[[np.ndarray], np.ndarray]:
-    return np.vectorize(lambda t: drives.square_rooted_sine(t, V0, Va, f), otypes=[float])
-
-
-#: drive name -> builder(model, V0, Va, f) of a vectorised V(t) [V]
-DRIVES: dict[str, Callable[..., Callable[[np.ndarray], np.ndarray]]] = {
-    "sine": _sine,
-    "sqrt": _sqrt,
-    "predistorted": predistorted_drive,
-}
+#: the drives whose THD is defined (single periodic tones of the registry, conedea_plant.drives)
+DRIVES = drives.names("tone")
 
 
 def check_drive_settings(bias: float, amplitude: float, frequency: float, drive: str) -> None:
+    """The drive's own checks (one set of bounds, :mod:`conedea_plant.drives`) and the THD's: it
+    refers to the fundamental, which a drive without bias or amplitude does not have."""
     problems = []
-    if drive not in DRIVES:
-        problems.append(f"unknown drive '{drive}' (choose {', '.join(DRIVES)})")
-    if not (math.isfinite(bias) and bias > 0):
-        problems.append(f"bias V0 = {bias} V must be > 0")
-    if not (math.isfinite(amplitude) and amplitude > 0):
-        problems.append(f"amplitude Va = {amplitude} V must be > 0")
-    elif drive in ("sqrt", "predistorted") and amplitude > bias:
-        problems.append(f"amplitude Va = {amplitude} V exceeds the bias V0 = {bias} V: the {drive} drive "
-                        "needs Va <= V0 (only then does it span the sine drive's range of V^2, "
-                        "from (V0 - Va)^2 to (V0 + Va)^2)")
-    if not (math.isfinite(frequency) and frequency > 0):
-        problems.append(f"frequency = {frequency} Hz must be > 0")
+    try:
+        cls = drives.drive_class(drive, "tone")
+    except drives.DriveError as exc:
+        raise ThdError(str(exc)) from None
+    problems = cls.problems({"bias": bias, "amplitude": amplitude, "frequency": frequency}, "key")
+    for key, x in (("bias", bias), ("amplitude", amplitude)):
+        if drives.is_number(x) and x == 0:
+            problems.append(f"{key} = {float(x)!r} V violates {key} > 0 (the THD needs a fundamental)")
     if problems:
         raise ThdError("; ".join(problems))
+
+
+def make_drive(model: ConeDEA, bias: float, amplitude: float, frequency: float, drive: str) -> drives.Drive:
+    """The checked drive of a THD point."""
+    check_drive_settings(bias, amplitude, frequency, drive)
+    return drives.DRIVES[drive].from_keys({"bias": bias, "amplitude": amplitude, "frequency": frequency}, model)
 
 
 @dataclass(frozen=True)
@@ -104,10 +96,9 @@ class ThdPoint:
 def thd_periodic(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
                  harmonics_count: int = 16, disc: bool = False, waveform: bool = False) -> ThdPoint:
     """One THD point by the harmonic-balance periodic steady state."""
-    check_drive_settings(bias, amplitude, frequency, drive)
     model = ConeDEA(params)
-    volts = DRIVES[drive](model, bias, amplitude, frequency)
-    sol = periodic_steady_state(model, volts, frequency, harmonics_count=harmonics_count)
+    form = make_drive(model, bias, amplitude, frequency, drive).periodic_form()
+    sol = periodic_steady_state(model, form.voltage, form.frequency, harmonics_count=harmonics_count)
     t, p = sol.pressure(disc=disc)
     h = fit_harmonics(t, p, frequency, HARMONICS)
     return ThdPoint(drive, bias, amplitude, frequency, h.thd, h.amplitudes.tolist(),
@@ -122,9 +113,8 @@ def voltage_part(params: Parameters, bias: float, amplitude: float, frequency: f
     """Pressure harmonics of the linear plant under the drive's exact electrostatic load: the
     distortion due to the quadratic voltage term alone (phases in the sine basis of
     :class:`~conedea_plant.distortion.Harmonics`)."""
-    check_drive_settings(bias, amplitude, frequency, drive)
     model = ConeDEA(params)
-    volts = DRIVES[drive](model, bias, amplitude, frequency)
+    volts = make_drive(model, bias, amplitude, frequency, drive).periodic_form().voltage
     t = np.arange(samples) / (samples * frequency)
     v2 = volts(t) ** 2
     lin = linearize(model, math.sqrt(float(np.mean(v2))))

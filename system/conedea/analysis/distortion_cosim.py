@@ -14,16 +14,15 @@ import math
 
 import numpy as np
 
-from conedea_plant import ConedeaError, Parameters
+from conedea_plant import ConedeaError, Parameters, drives
 from conedea_plant.distortion import harmonics as fit_harmonics
 from conedea_plant.options import Options
 from conedea_plant.radiator import P_REF
 
 from conedea.cosim.master import CoSimulation
 from conedea.cosim.speaker import speaker_system
-from conedea.analysis.distortion import HARMONICS, ThdPoint, check_drive_settings
+from conedea.analysis.distortion import DRIVES, HARMONICS, ThdPoint, check_drive_settings
 
-COSIM_DRIVERS = {"sine": "sine", "sqrt": "sqrt"}
 
 
 class SteadyStateNotReached(ConedeaError, RuntimeError):
@@ -35,14 +34,15 @@ def thd_cosim(params: Parameters, bias: float, amplitude: float, frequency: floa
               sample_rate: float = 48000.0, waveform: bool = False, fmu_dir=None,
               method: str = "esdirk3") -> ThdPoint:
     check_drive_settings(bias, amplitude, frequency, drive)
-    if drive not in COSIM_DRIVERS:
-        raise ConedeaError(f"the co-simulation has driver FMUs for {', '.join(COSIM_DRIVERS)}, not '{drive}'")
+    if drives.DRIVES[drive].fmu_model is None:
+        raise ConedeaError(f"the co-simulation needs a driver FMU; the {drive} drive has none "
+                           f"(drives with one: {', '.join(d for d in DRIVES if drives.DRIVES[d].fmu_model)})")
     m = int(round(sample_rate / frequency))
     if m < 2 * HARMONICS + 1:
         raise ConedeaError(f"a sample rate of {sample_rate:g} Hz gives {m} samples per period of {frequency:g} Hz; "
                            f"{HARMONICS} harmonics need at least {2 * HARMONICS + 1} (>= {(2 * HARMONICS + 1) * frequency:g} Hz)")
     h = 1.0 / (frequency * m)
-    system = speaker_system(params, COSIM_DRIVERS[drive], {"V0": bias, "Va": amplitude, "f": frequency},
+    system = speaker_system(params, drive, {"V0": bias, "Va": amplitude, "f": frequency},
                             Options(disc_radiation=disc, rtol=rtol, integrator=method), fmu_dir=fmu_dir)
     delay = math.hypot(params.r_o, params.h_r + abs(params.l_e)) / params.c0 + 2 * h
     previous = None

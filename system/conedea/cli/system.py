@@ -12,7 +12,7 @@ import numpy as np
 
 from conedea_plant import ConedeaError
 from conedea_plant.options import Options
-from conedea_plant.drives import SINE, SQUARE_ROOTED, check_drive, read_wav
+from conedea_plant.drives import MAPPING_NAMES, Wav
 
 from conedea.report.audio import SAMPLE_FORMATS, SCALES, AudioError, PressureWavWriter
 from conedea.budget import MAX_STEPS, check_budget
@@ -52,7 +52,7 @@ def _play_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("output", metavar="OUT.wav", help="the predicted on-axis sound pressure, at the input's rate")
     p.add_argument("--bias", type=finite_float, default=1500.0, help="bias V0 [V] (default 1500)")
     p.add_argument("--amplitude", type=finite_float, default=600.0, help="amplitude Va [V] at full scale (default 600)")
-    p.add_argument("--drive", choices=["sine", "sqrt"], default="sqrt",
+    p.add_argument("--drive", choices=list(MAPPING_NAMES), default="sqrt",
                    help="mapping of the signal onto the voltage: V0 + Va s (sine) or sqrt(V0^2 + Va^2 + 2 V0 Va s)")
     p.add_argument("--format", choices=SAMPLE_FORMATS, default="float", dest="sample_format",
                    help="sample format of OUT.wav: 32-bit float or 16-bit PCM")
@@ -78,9 +78,11 @@ def run_play(args, params):
     from conedea.cosim.speaker import speaker_system
 
     check_not_input(args.output, args.input)
-    signal = read_wav(args.input)  # the driver FMU reads it again; this checks it first, clearly
-    # the drive and the output place too, before the co-simulation (which is not to be thrown away)
-    check_drive(args.bias, args.amplitude, SQUARE_ROOTED if args.drive == "sqrt" else SINE)
+    # the drive (its settings and the file; the driver FMU reads it again) and the output place,
+    # checked before the co-simulation (which is not to be thrown away)
+    drive = Wav.from_keys({"bias": args.bias, "amplitude": args.amplitude, "mapping": args.drive,
+                           "file": str(Path(args.input).resolve())})
+    signal = drive.signal
     folder = Path(args.output).resolve().parent
     if not folder.is_dir() or not os.access(folder, os.W_OK):
         raise AudioError(f"cannot write {args.output}: the folder {folder} does not exist or is not writable")
@@ -88,10 +90,8 @@ def run_play(args, params):
     samples = signal.samples.size
     check_budget("play: samples", samples, MAX_STEPS)
     sample_format, scale = ("pcm16", "peak") if args.normalise else (args.sample_format, args.scale)
-    start = {"V0": args.bias, "Va": args.amplitude, "t_start": 0.0, "file": str(Path(args.input).resolve()),
-             "mapping": SQUARE_ROOTED if args.drive == "sqrt" else SINE}
     # the fused speaker FMU: the same pressure as the separate DEA and radiator, twice as fast
-    system = speaker_system(params, "wav", start, Options(rtol=args.rtol, fmus="fused"))
+    system = speaker_system(params, drive.name, drive.values(), Options(rtol=args.rtol, fmus="fused"))
     writer = PressureWavWriter(args.output, rate, sample_format, scale)
     energy = [0.0]
 

@@ -28,22 +28,16 @@ from pathlib import Path
 from typing import Any
 
 from conedea_plant import ConedeaError, Parameters
+from conedea_plant.drives import drive_class
 from conedea_plant.integrator import METHOD_CODES
 from conedea_plant.options import DEFAULT, Options
 
 from conedea.cosim import fmu_build
 from conedea.cosim.master import ComponentSpec, Connection, SystemSpec
 
-#: driver name -> (FMU model name, how its parameters are named)
-DRIVERS = {
-    "sine": "ConeDEADriverSine",
-    "sqrt": "ConeDEADriverSqrtSine",
-    "sweep": "ConeDEADriverSweep",
-    "wav": "ConeDEADriverWav",
-}
 DEA, RADIATOR, SPEAKER = "ConeDEADynamics", "ConeDEARadiator", "ConeDEASpeaker"
-#: every FMU model a build makes (``fmu_build.SLAVES``), as ``fmu_directory`` expects them
-FMU_MODELS = (DEA, RADIATOR, SPEAKER, *DRIVERS.values())
+#: every FMU model a build makes (``fmu_build.SLAVES`` and a driver per drive with a driver FMU)
+FMU_MODELS = (DEA, RADIATOR, SPEAKER, *fmu_build.driver_models().values())
 ELEMENT_SIGNALS = ("a_n", "S", "r_mid", "z_mid")
 #: integrator name -> the DEA FMU's Integer parameter "method" (1 + its index in the core's list)
 INTEGRATOR_METHODS = dict(METHOD_CODES)  # the DEA FMU's fixed code of each integrator
@@ -102,8 +96,7 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
     component ``"speaker"``; its ``p`` and DEA outputs equal the separate chain's); it always
     computes the pressure, so ``radiator = "none"`` with it is refused.
     """
-    if driver not in DRIVERS:
-        raise ConedeaError(f"unknown driver '{driver}' (choose {', '.join(DRIVERS)})")
+    model = drive_class(driver, "fmu").fmu_model
     options = options.with_defaults(**DEFAULTS)
     where = "the co-simulation (its FMUs)"
     options.require("dynamics", ("nonlinear",), where)
@@ -119,13 +112,13 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
                  "h_max": options.h_max}
     if fused:
         # one block: the driver first, so that V(t_{k+1}) drives [t_k, t_{k+1}] as in the separate chain
-        components = (ComponentSpec("driver", folder / f"{DRIVERS[driver]}.fmu", dict(driver_settings)),
+        components = (ComponentSpec("driver", folder / f"{model}.fmu", dict(driver_settings)),
                       ComponentSpec("speaker", folder / f"{SPEAKER}.fmu",
                                     {**dea_start, "disc_radiation": bool(disc_radiation)}))
         return SystemSpec(f"cone_dea_speaker_fused_n{params.n}", components,
                           (Connection(("driver", "V"), ("speaker", "V")),))
     components = [
-        ComponentSpec("driver", folder / f"{DRIVERS[driver]}.fmu", dict(driver_settings)),
+        ComponentSpec("driver", folder / f"{model}.fmu", dict(driver_settings)),
         ComponentSpec("dea", folder / f"{DEA}.fmu", dea_start),
     ]
     connections = [Connection(("driver", "V"), ("dea", "V"))]

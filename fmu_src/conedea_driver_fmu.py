@@ -1,0 +1,91 @@
+"""The one driver slave: a voltage source whose waveform is a drive of the core's registry
+(``conedea_plant.drives``), parameterised by the drive's name.
+
+The FMU of a drive is a thin script generated at build time (``conedea.cosim.fmu_build``), one per
+drive with a unique module name (two FMUs whose scripts share a module name clash in one process)::
+
+    from conedea_driver_fmu import DriverSlave
+
+    class ConeDEADriverSine(DriverSlave):
+        drive_name = "sine"
+
+Variables: the drive's settings as parameters (by their FMU symbols: ``V0``, ``Va``, ``t_start``,
+then the drive's own, e.g. ``f``), and the output ``V`` [V]. The settings are checked at the end of
+initialisation by the drive itself (one set of bounds and messages); a bad one is logged and every
+later step is discarded.
+"""
+
+import sys
+
+from conedea_fmu_common import ConedeaSlave, Fmi2Causality, Fmi2Variability, Integer, String, submodule
+
+#: pythonfmu 0.7's loader (findClass in PySlaveInstance.cpp) executes the slave script once more and
+#: then releases a reference to the script module's globals that it never took. A thin script
+#: without functions has nothing else holding its globals: they were freed at the first instance
+#: (measured: the second instance in a process failed with "module has no attribute
+#: 'ConeDEADriverSine'"). Each definition of a driver class (the import, and each of the loader's
+#: executions) takes one reference here, so the loader's release leaves the globals alive.
+_LOADER_REFERENCES: list = []
+
+
+class DriverSlave(ConedeaSlave):
+    """A voltage driver: parameters from the drive's settings, output ``V``."""
+
+    drive_name = ""
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        module = sys.modules.get(cls.__module__)
+        if module is not None:
+            _LOADER_REFERENCES.append(vars(module))
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.drives = submodule(self.core, "drives")
+        self.drive_class = self.drives.drive_class(self.drive_name, "fmu")
+        self.description = f"Cone DEA loudspeaker driver: {self.drive_class.title}"
+        for setting in self.drive_class.all_settings():
+            self._declare(setting)
+        self.V = 0.0
+        self.real_output("V", lambda: self.V, "driving voltage [V]")
+        self._drive = None
+
+    def _declare(self, setting) -> None:
+        name = setting.symbol
+        if setting.bound == "mapping":
+            kind, convert = Integer, int
+        elif setting.bound == "file":
+            kind, convert = String, str
+        else:
+            self.parameter(name, float(setting.default), setting.fmu_description(), setting.unit or None)
+            return
+        setattr(self, name, setting.default)
+        self.register_variable(kind(
+            name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+            description=setting.fmu_description(),
+            getter=lambda: getattr(self, name), setter=lambda v: self._assign(name, convert(v))))
+
+    def _settings(self) -> dict:
+        return {s.symbol: getattr(self, s.symbol) for s in self.drive_class.all_settings()}
+
+    def compute_initial_outputs(self):
+        self._drive = self.drive_class(**self._settings())  # the drive's checks raise its DriveError
+        self.V = self._drive.voltage(self._t0)
+
+    def initial_dependencies(self, name):
+        return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.parameter]
+
+    def do_step(self, current_time, step_size):
+        if self.failed is not None:
+            return self.refuse_step()
+        self.V = self._drive.voltage(current_time + step_size)
+        return True
+
+    def _get_fmu_state(self):
+        return {"values": self._settings(), "V": self.V, "failed": self.failed, "t0": self._t0,
+                "drive": self._drive}
+
+    def _set_fmu_state(self, state):
+        for name, value in state["values"].items():
+            setattr(self, name, value)
+        self.V, self.failed, self._t0, self._drive = state["V"], state["failed"], state["t0"], state["drive"]
