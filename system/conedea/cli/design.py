@@ -79,9 +79,10 @@ def _save(result, path) -> None:
 
 
 def _write_parameters(params, path: str, header: str) -> None:
-    from conedea.design.files import parameters_toml, write_text_atomic
+    from conedea.design.files import parameters_toml
+    from conedea.io import write_text
 
-    write_text_atomic(path, parameters_toml(params, header))
+    write_text(path, parameters_toml(params, header), "the parameter file")
 
 
 # ------------------------------------------------------------------------------------ sensitivity

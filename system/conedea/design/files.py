@@ -1,35 +1,6 @@
-"""Writing results so that no file is half-written: a temporary file in the same folder, then an
-atomic rename over the target."""
+"""A parameter set as a complete TOML parameter file (what fit and design write with --out)."""
 
 from __future__ import annotations
-
-import os
-import tempfile
-from pathlib import Path
-
-from conedea_plant import ConedeaError
-
-
-class OutputFileError(ConedeaError, OSError):
-    """A result file could not be written."""
-
-
-def write_text_atomic(path: str | Path, text: str) -> Path:
-    path = Path(path)
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-    except OSError as exc:
-        raise OutputFileError(f"cannot write {path}: {exc.strerror or exc}") from None
-    return path
 
 
 def parameters_toml(params, header: str) -> str:

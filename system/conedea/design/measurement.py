@@ -113,10 +113,10 @@ def _column(header: list[str], names: tuple[str, ...], path: Path, what: str) ->
 
 def write_rew(path: str | Path, frequency_hz, value, phase_deg=None, note: str = "") -> None:
     """A REW-style text export (what :func:`read_measurement` reads), written atomically."""
-    from conedea.design.files import write_text_atomic
+    from conedea.io import write_text
 
     lines = ["* Measurement data exported by conedea", f"* {note}" if note else "*", "* Freq(Hz) SPL(dB) Phase(degrees)"]
     for i, f in enumerate(frequency_hz):
         ph = f" {phase_deg[i]:.4f}" if phase_deg is not None else ""
         lines.append(f"{f:.6f} {value[i]:.6f}{ph}")
-    write_text_atomic(path, "\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")

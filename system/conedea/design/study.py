@@ -17,6 +17,7 @@ cut short by an interruption is dropped first). A lock file keeps two runs off o
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import re
@@ -28,7 +29,7 @@ import numpy as np
 
 from conedea_plant import Parameters
 
-from conedea.design.files import write_text_atomic
+from conedea.io import ensure_folder, locked, output_error, write_text
 from conedea.design.parallel import run_tasks
 from conedea.design.quantities import DesignError, QuantitySpec, evaluate
 from conedea.design.sensitivity import check_parameters
@@ -134,22 +135,21 @@ def run_study(params: Parameters, spec: QuantitySpec, tolerances: list[Tolerance
     rows = draw(params, tolerances, samples, seed)
     base = params.as_dict()
     tasks = [({**base, **row}, spec) for row in rows]
-    done: dict[int, dict[str, Any]] = {}
-    sink = None
-    lock = None
-    if out is not None:
-        folder = Path(out)
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise DesignError(f"cannot create the study folder {folder}: {exc.strerror or exc}") from None
-        lock = _lock(folder)
-        settings = {"parameters": base, "spec": spec.as_dict(), "tolerances": [t.describe() for t in tolerances],
-                    "samples": samples, "seed": seed}
-        done = _resume(folder, settings)
-        sink = open(folder / "samples.jsonl", "a", encoding="utf-8")
-    todo = [i for i in range(samples) if i not in done]
-    try:
+    with contextlib.ExitStack() as stack:
+        done: dict[int, dict[str, Any]] = {}
+        sink = None
+        if out is not None:
+            folder = ensure_folder(out)
+            stack.enter_context(locked(folder, ".study.lock", wait=False, what="another study"))
+            settings = {"parameters": base, "spec": spec.as_dict(), "tolerances": [t.describe() for t in tolerances],
+                        "samples": samples, "seed": seed}
+            done = _resume(folder, settings)
+            try:
+                sink = stack.enter_context(open(folder / "samples.jsonl", "a", encoding="utf-8"))
+            except OSError as exc:
+                raise output_error(folder / "samples.jsonl", exc) from None
+        todo = [i for i in range(samples) if i not in done]
+
         def keep(j: int, result: dict[str, Any]) -> None:
             i = todo[j]
             done[i] = result
@@ -162,28 +162,11 @@ def run_study(params: Parameters, spec: QuantitySpec, tolerances: list[Tolerance
         if progress:
             progress(len(done), samples)
         run_tasks([tasks[i] for i in todo], workers, dask_address, keep)
-    finally:
-        if sink:
-            sink.close()
-        if lock:
-            lock.close()
     ok = [done[i]["values"] for i in range(samples) if "values" in done[i]]
     errors = [done[i]["error"] for i in range(samples) if "error" in done[i]]
     nominal = evaluate(params, spec)
     values = np.array(ok, dtype=float).reshape(len(ok), nominal.size)
     return StudyResult(spec, tolerances, seed, samples, nominal, values, len(errors), errors[0] if errors else None)
-
-
-def _lock(folder: Path):
-    import fcntl
-
-    handle = open(folder / ".study.lock", "w")
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        handle.close()
-        raise DesignError(f"another study is running in {folder}; wait for it or choose another --out") from None
-    return handle
 
 
 def _resume(folder: Path, settings: dict) -> dict[int, dict[str, Any]]:
@@ -196,7 +179,7 @@ def _resume(folder: Path, settings: dict) -> dict[int, dict[str, Any]]:
         if previous != json.loads(json.dumps(settings)):
             raise DesignError(f"{folder} holds a study with other settings; choose another --out or remove it")
     else:
-        write_text_atomic(settings_file, json.dumps(settings, indent=1))
+        write_text(settings_file, json.dumps(settings, indent=1))
     done: dict[int, dict[str, Any]] = {}
     if samples_file.exists():
         text = samples_file.read_text(encoding="utf-8")
@@ -212,5 +195,5 @@ def _resume(folder: Path, settings: dict) -> dict[int, dict[str, Any]]:
             except (ValueError, KeyError, TypeError):
                 continue  # a line cut short by an interruption: computed again
         if len(good) != len([ln for ln in lines if ln]):
-            write_text_atomic(samples_file, "".join(g + "\n" for g in good))
+            write_text(samples_file, "".join(g + "\n" for g in good))
     return done
