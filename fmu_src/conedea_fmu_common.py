@@ -179,7 +179,7 @@ class ConedeaSlave(Fmi2Slave):
         try:
             self.compute_initial_outputs()
             self.failed = None
-        except (self.core.ConedeaError, ValueError, ArithmeticError) as exc:
+        except self.core.ConedeaError as exc:
             self.fail(f"{self.instance_name}: initialisation failed: {exc}")
 
     def exit_initialization_mode(self):
@@ -188,7 +188,7 @@ class ConedeaSlave(Fmi2Slave):
         if self.failed is None:
             try:
                 self.start()
-            except (self.core.ConedeaError, ValueError, ArithmeticError) as exc:
+            except self.core.ConedeaError as exc:
                 self.fail(f"{self.instance_name}: initialisation failed: {exc}")
 
     def changed(self) -> None:

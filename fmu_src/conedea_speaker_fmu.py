@@ -78,10 +78,9 @@ class ConeDEASpeaker(ConedeaSlave):
             return True
         if part == "radiator":
             return radiator_failure(self, code, current_time, step_size, speaker.last_time)
-        integrator = self._integrator
         return self.error(f"{self.instance_name}: step of {step_size:.6g} s discarded: at t = "
                           f"{current_time:.9g} s, V = {V:.6g} V, F_ext = {F:.6g} N: "
-                          + integrator.STATUS_TEXT[code].format(info=info))
+                          + speaker.dea_failure(code, info))
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):

@@ -71,3 +71,53 @@ def test_integrator_codes_are_the_published_ones(model5):
     eq = equilibrium(model5, 0.0)
     for name in METHOD_CODES:
         assert DeaIntegrator(model5, eq.q, method=name).method == name
+
+
+def test_packed_state_segments_follow_the_table(model5):
+    """The integrator's packed state: every segment where the table puts it, of the table's size."""
+    from conedea_plant.integrator import state_views
+
+    eq = equilibrium(model5, 1500.0)
+    it = DeaIntegrator(model5, eq.q, method="trbdf2")
+    n, N, s = model5.n, model5.N, 3
+    sl = layout.state_slices(it.ib)
+    assert [k for k in sl] == [seg.name for seg in layout.STATE]
+    for seg in layout.STATE:
+        assert sl[seg.name].stop - sl[seg.name].start == seg.size(n, s), seg.name
+    assert it.fb.size == sl["stress"].stop
+    views = state_views(it.fb, it.ib)
+    np.testing.assert_array_equal(views.q, eq.q)
+    np.testing.assert_array_equal(views.mass_ab, model5.mass.ab)
+    np.testing.assert_array_equal(views.dof, model5.dof)
+    assert views.A.shape == (s, s) and views.y.size == layout.output_size(n, charge=True)
+    assert np.shares_memory(views.q, it.fb) and np.shares_memory(it.state.q, it.fb)
+
+
+def test_fused_block_commits_like_the_integrator(model5):
+    """The fused speaker steps the DEA with the integrator's committed step: a drive that compresses
+    the membrane (3000 V about 1500 V at 400 Hz, cf. test_extremes) is refused by both at the same
+    communication point with the same message, and neither keeps the refused state."""
+    from conedea_plant.fused import FusedSpeaker
+    from conedea_plant.integrator import LOST_TENSION, IntegrationError
+
+    eq = equilibrium(model5, 1500.0)
+    it = DeaIntegrator(model5, eq.q, rtol=1e-6)
+    p = model5.params
+    fused = FusedSpeaker(DeaIntegrator(model5, eq.q, rtol=1e-6), p.h_r, p.rho0, p.c0, V=1500.0)
+    h = 1 / 48000
+    volts = lambda t: 1500.0 + 3000.0 * np.sin(2 * np.pi * 400.0 * t)  # noqa: E731
+    for k in range(240):
+        V = float(volts((k + 1) * h))
+        before = fused.state_vector
+        part, code, info = fused.step(k * h, h, V)
+        try:
+            it.step(h, V)
+        except IntegrationError as exc:
+            assert (part, code, info) == ("dea", LOST_TENSION, exc.element)
+            assert fused.dea_failure(code, info) in str(exc)
+            np.testing.assert_array_equal(fused.state_vector, before)
+            np.testing.assert_array_equal(before, np.concatenate([it.state.q, it.state.v]))
+            break
+        assert part is None
+    else:
+        raise AssertionError("the compressed membrane was not refused")

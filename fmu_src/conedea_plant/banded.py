@@ -127,3 +127,65 @@ class BandCholesky:
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         return sla.cho_solve_banded((self.factor, False), b, check_finite=False)
+
+
+# ----------------------------------------------------------------------------- band LU (numba)
+@njit(cache=True)
+def band_lu(ab, W, piv):
+    """LU with partial pivoting of the (3, 3) band matrix ``ab`` into ``W`` (N, 10), LINPACK style.
+
+    ``W[i, j - i + 3]`` holds row i, column j for ``j`` in ``i-3 .. i+6`` (pivoting fills up to
+    6 super-diagonals). Returns False if a pivot is zero.
+    """
+    N = ab.shape[1]
+    for i in range(N):
+        for c in range(10):
+            W[i, c] = 0.0
+        for j in range(max(0, i - 3), min(N, i + 4)):
+            W[i, j - i + 3] = ab[3 + i - j, j]
+    for k in range(N):
+        last = min(N - 1, k + 3)
+        p = k
+        best = abs(W[k, 3])
+        for i in range(k + 1, last + 1):
+            a = abs(W[i, k - i + 3])
+            if a > best:
+                best = a
+                p = i
+        piv[k] = p
+        if best == 0.0 or not np.isfinite(best):
+            return False
+        jend = min(N - 1, k + 6)
+        if p != k:
+            for j in range(k, jend + 1):
+                t = W[k, j - k + 3]
+                W[k, j - k + 3] = W[p, j - p + 3] if j - p + 3 <= 9 else 0.0
+                if j - p + 3 <= 9:
+                    W[p, j - p + 3] = t
+        pivot = W[k, 3]
+        for i in range(k + 1, last + 1):
+            m = W[i, k - i + 3] / pivot
+            W[i, k - i + 3] = m
+            if m != 0.0:
+                for j in range(k + 1, jend + 1):
+                    W[i, j - i + 3] -= m * W[k, j - k + 3]
+    return True
+
+
+@njit(cache=True)
+def band_lu_solve(W, piv, b):
+    """Solve in place with the factors of :func:`band_lu`."""
+    N = b.shape[0]
+    for k in range(N):
+        p = piv[k]
+        if p != k:
+            t = b[k]
+            b[k] = b[p]
+            b[p] = t
+        for i in range(k + 1, min(N, k + 4)):
+            b[i] -= W[i, k - i + 3] * b[k]
+    for k in range(N - 1, -1, -1):
+        s = b[k]
+        for j in range(k + 1, min(N, k + 7)):
+            s -= W[k, j - k + 3] * b[j]
+        b[k] = s / W[k, 3]

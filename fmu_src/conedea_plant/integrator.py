@@ -52,16 +52,19 @@ The inputs ``V`` and ``F`` are held constant over an interval (zero-order hold).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
-from .elements import (band_matvec_into, domain_code, element_area, element_capacitance,
-                       element_stretches, normal_acceleration, tension_message, yeoh_gradient)
-from .elements import least_stress as elements_least_stress
-from .kernels import assemble_energy, assemble_viscous, nodes_from_q
 from . import layout as lay
+from .banded import band_lu, band_lu_solve
+from .dynamics import (charge_outputs, element_outputs, force, geometry_code,  # noqa: F401
+                       least_stress, plant_outputs)  # (least_stress, geometry_code: re-exported)
+from .elements import band_matvec_into, tension_message
+from .elements import least_stress as elements_least_stress
+from .errors import ConedeaError, ParameterError
+from .kernels import assemble_energy, assemble_viscous, nodes_from_q
 from .layout import output_size  # noqa: F401  (re-exported: the plant_outputs array length)
 from .model import ConeDEA
 
@@ -110,191 +113,214 @@ METHOD_CODES = {name: code for name, code, _ in _METHOD_TABLE}
 METHOD_NAMES = tuple(METHODS)
 
 
-# ----------------------------------------------------------------------------- band LU (numba)
-@njit(cache=True)
-def band_lu(ab, W, piv):
-    """LU with partial pivoting of the (3, 3) band matrix ``ab`` into ``W`` (N, 10), LINPACK style.
-
-    ``W[i, j - i + 3]`` holds row i, column j for ``j`` in ``i-3 .. i+6`` (pivoting fills up to
-    6 super-diagonals). Returns False if a pivot is zero.
-    """
-    N = ab.shape[1]
-    for i in range(N):
-        for c in range(10):
-            W[i, c] = 0.0
-        for j in range(max(0, i - 3), min(N, i + 4)):
-            W[i, j - i + 3] = ab[3 + i - j, j]
-    for k in range(N):
-        last = min(N - 1, k + 3)
-        p = k
-        best = abs(W[k, 3])
-        for i in range(k + 1, last + 1):
-            a = abs(W[i, k - i + 3])
-            if a > best:
-                best = a
-                p = i
-        piv[k] = p
-        if best == 0.0 or not np.isfinite(best):
-            return False
-        jend = min(N - 1, k + 6)
-        if p != k:
-            for j in range(k, jend + 1):
-                t = W[k, j - k + 3]
-                W[k, j - k + 3] = W[p, j - p + 3] if j - p + 3 <= 9 else 0.0
-                if j - p + 3 <= 9:
-                    W[p, j - p + 3] = t
-        pivot = W[k, 3]
-        for i in range(k + 1, last + 1):
-            m = W[i, k - i + 3] / pivot
-            W[i, k - i + 3] = m
-            if m != 0.0:
-                for j in range(k + 1, jend + 1):
-                    W[i, j - i + 3] -= m * W[k, j - k + 3]
-    return True
+# ----------------------------------------------------------------------------- the packed state (numba)
+#: views of the packed state (:data:`conedea_plant.layout.STATE`), what every step below takes
+DeaState = namedtuple("DeaState", ["q", "v", "a", "stats", "W", "dfdq", "jac_info", "mass_ab", "mass_W",
+                                   "A", "b", "bhat", "H", "Sig", "Omega", "cap", "y", "sc", "saved",
+                                   "stress", "piv", "mass_piv", "dof", "n"])
+#: the work arrays of one interval
+Work = namedtuple("Work", ["kq", "ka", "Zq", "Zv", "Yq", "Yv", "Ai", "res", "tmp", "eq", "ev", "newton_ab"])
 
 
 @njit(cache=True)
-def band_lu_solve(W, piv, b):
-    """Solve in place with the factors of :func:`band_lu`."""
-    N = b.shape[0]
-    for k in range(N):
-        p = piv[k]
-        if p != k:
-            t = b[k]
-            b[k] = b[p]
-            b[p] = t
-        for i in range(k + 1, min(N, k + 4)):
-            b[i] -= W[i, k - i + 3] * b[k]
-    for k in range(N - 1, -1, -1):
-        s = b[k]
-        for j in range(k + 1, min(N, k + 7)):
-            s -= W[k, j - k + 3] * b[j]
-        b[k] = s / W[k, 3]
+def state_views(fb, ib):
+    """:class:`DeaState`: views of the float array ``fb`` and the integer array ``ib`` of
+    :func:`conedea_plant.layout.state_arrays` (offsets read from its header; no copy)."""
+    n, s = ib[0], ib[1]
+    N = 2 * n - 1
+    o = ib[lay.FLOAT_OFFSETS:lay.INT_OFFSETS]
+    p = ib[lay.INT_OFFSETS:lay.HEADER]
+    f = lambda k: fb[o[k]:o[k + 1]]  # noqa: E731
+    return DeaState(f(lay.SQ), f(lay.SV), f(lay.SA), f(lay.SSTATS), f(lay.SW).reshape((N, 10)),
+                    f(lay.SDFDQ).reshape((7, N)), f(lay.SJAC), f(lay.SMASS_AB).reshape((7, N)),
+                    f(lay.SMASS_W).reshape((N, 10)), f(lay.SA_TAB).reshape((s, s)), f(lay.SB), f(lay.SBHAT),
+                    f(lay.SH), f(lay.SSIG), f(lay.SOMEGA), f(lay.SCAP), f(lay.SY), f(lay.SSCALARS),
+                    f(lay.SSAVED), f(lay.SSTRESS), ib[p[lay.IPIV]:p[lay.IPIV + 1]],
+                    ib[p[lay.IMASS_PIV]:p[lay.IMASS_PIV + 1]], ib[p[lay.IDOF]:p[lay.IDOF + 1]].reshape((n, 4)), n)
 
 
-# ----------------------------------------------------------------------------- the plant (numba)
-@njit(cache=True)
-def force(q, v, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn,
-          dof, out):
-    """``f(q, v, V, F)`` of Eq. 10 into ``out``, without allocating (the per-stage residual).
-
-    The sum of ``ConeDEA.generalized_force`` (``-grad(U_m - V^2 C/2) - J^T D J v - B_zn zdot_n e_n
-    + F e_n``) written element by element with the formulas of :mod:`conedea_plant.kernels` (stretches
-    Eq. 1, Yeoh Eq. 16, capacitance Eq. 6, Kelvin-Voigt Eqs. 8-9), fused into one loop: the kernels
-    allocate their Hessian work arrays at every call, which costs more than the arithmetic at
-    n = 5. Tested against ``generalized_force`` to round-off.
-    """
-    N = q.shape[0]
-    a_cap = -0.5 * V * V
-    for i in range(N):
-        out[i] = 0.0
-    for e in range(n):
-        # local coordinates (r_a, z_a, r_b, z_b) and rates, fixed ones filled in
-        d0, d1, d2, d3 = dof[e, 0], dof[e, 1], dof[e, 2], dof[e, 3]
-        ra = q[d0] if d0 >= 0 else r_o
-        za = q[d1] if d1 >= 0 else 0.0
-        rb = q[d2] if d2 >= 0 else r_i
-        zb = q[d3] if d3 >= 0 else 0.0
-        vra = v[d0] if d0 >= 0 else 0.0
-        vza = v[d1] if d1 >= 0 else 0.0
-        vrb = v[d2] if d2 >= 0 else 0.0
-        vzb = v[d3] if d3 >= 0 else 0.0
-        l1, l2, _, er, ez = element_stretches(ra, za, rb, zb, H[e], Sig[e], lam_p)  # Eq. 1
-        c1 = lam_p / H[e]
-        c2 = lam_p / Sig[e]
-        # Yeoh (Eq. 16) and the capacitance (Eq. 6) as functions of the stretches
-        p1, p2 = yeoh_gradient(l1, l2, C10, C20, C30)
-        w1 = Omega[e] * p1 + a_cap * 2.0 * cap[e] * l1 * l2 * l2
-        w2 = Omega[e] * p2 + a_cap * 2.0 * cap[e] * l1 * l1 * l2
-        # Kelvin-Voigt (Eqs. 8-9): eta Omega (ldot_i / l_i) g_i
-        ld1 = c1 * (er * (vrb - vra) + ez * (vzb - vza))
-        ld2 = c2 * (vra + vrb)
-        cv = eta * Omega[e]
-        s1 = w1 + cv * ld1 / l1  # coefficient of g1
-        s2 = w2 + cv * ld2 / l2  # coefficient of g2
-        fr = s1 * c1 * er
-        fz = s1 * c1 * ez
-        if d0 >= 0:
-            out[d0] += fr - s2 * c2
-        if d1 >= 0:
-            out[d1] += fz
-        if d2 >= 0:
-            out[d2] += -fr - s2 * c2
-        if d3 >= 0:
-            out[d3] += -fz
-    out[N - 1] += k_e * (l_e - q[N - 1]) + F - B_zn * v[N - 1]
+@njit(inline="always")
+def _force(st, q, v, V, F, out):
+    """:func:`conedea_plant.dynamics.force` with the constants of the state ``st``."""
+    sc = st.sc
+    force(q, v, V, F, st.n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig, st.Omega, st.cap, sc[lay.LAMBDA_P],
+          sc[lay.C10], sc[lay.C20], sc[lay.C30], sc[lay.K_E], sc[lay.L_E], sc[lay.ETA], sc[lay.B_ZN],
+          st.dof, out)
 
 
 @njit(cache=True)
-def geometry_code(q, n, r_o, r_i):
-    """0 if ``q`` is in the model's domain; else ``-1`` (not finite), or ``k >= 1``: the first
-    element ``k`` that folded over or whose edge reached the axis
-    (:func:`conedea_plant.elements.domain_code`)."""
-    for i in range(q.shape[0]):
-        if not np.isfinite(q[i]):
-            return -1
-    r, z = nodes_from_q(q, n, r_o, r_i)
-    return domain_code(r)
+def acceleration_into(st, V, F):
+    """``a = M^-1 f(q, v, V, F)`` of the state ``st``, in place."""
+    _force(st, st.q, st.v, V, F, st.a)
+    band_lu_solve(st.mass_W, st.mass_piv, st.a)
+
+
+# ----------------------------------------------------------------------------- the named steps
+@njit(cache=True)
+def newton_matrix(st, V, hg, newton_ab):
+    """Form ``M - h g df/dv - (h g)^2 df/dq`` at the step's start and factor it into ``st.W``,
+    ``st.piv`` (keeping ``df/dq`` for the error filter); returns False if a pivot is zero."""
+    sc = st.sc
+    q, n, N = st.q, st.n, st.q.shape[0]
+    _, _, hess = assemble_energy(q, 1.0, -0.5 * V * V, True, n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig,
+                                 st.Omega, st.cap, sc[lay.LAMBDA_P], sc[lay.C10], sc[lay.C20], sc[lay.C30],
+                                 sc[lay.K_E], sc[lay.L_E], st.dof)
+    _, b_ab, dq_ab = assemble_viscous(q, st.v, sc[lay.ETA], n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig,
+                                      st.Omega, sc[lay.LAMBDA_P], st.dof)
+    st.stats[3] += 1
+    for r in range(7):
+        for j in range(N):
+            st.dfdq[r, j] = -(hess[r, j] + dq_ab[r, j])
+            newton_ab[r, j] = st.mass_ab[r, j] + hg * b_ab[r, j] - hg * hg * st.dfdq[r, j]
+    newton_ab[3, N - 1] += hg * sc[lay.B_ZN]
+    ok = band_lu(newton_ab, st.W, st.piv)
+    st.jac_info[0] = 1.0 if ok else 0.0
+    st.jac_info[1] = hg
+    return ok
 
 
 @njit(cache=True)
-def least_stress(q, V, H, Sig, c, out):
-    """The smallest true membrane stress [Pa] (:func:`conedea_plant.elements.least_stress`) into
-    ``out = [stress, element (1..n), direction (1 meridian, 2 circumferential)]``; ``c = [n, r_o,
-    r_i, lambda_p, C10, C20, C30, epsilon / t0^2]`` (few arguments: the call is made at every
-    communication step)."""
-    r, z = nodes_from_q(q, int(c[0]), c[1], c[2])
-    out[0], out[1], out[2] = elements_least_stress(r, z, V, H, Sig, c[3], c[4], c[5], c[6], c[7])
+def _newton(st, w, V, F, hg, eta_newton, atol_q, atol_v):
+    """The simplified Newton iteration of one stage (the stage acceleration ``w.Ai``); returns
+    ``(converged, eta_newton)`` (the contraction estimate carried to the next stage)."""
+    N = st.q.shape[0]
+    rtol = st.sc[lay.RTOL]
+    prev = 0.0
+    for it in range(NEWTON_MAX):
+        st.stats[2] += 1
+        for j in range(N):
+            w.Yv[j] = w.Zv[j] + hg * w.Ai[j]
+            w.Yq[j] = w.Zq[j] + hg * w.Zv[j] + hg * hg * w.Ai[j]
+        _force(st, w.Yq, w.Yv, V, F, w.tmp)
+        band_matvec_into(st.mass_ab, w.Ai, w.res)
+        for j in range(N):
+            w.res[j] = w.tmp[j] - w.res[j]  # -R(A)
+        band_lu_solve(st.W, st.piv, w.res)
+        norm = 0.0
+        finite = True
+        for j in range(N):
+            w.Ai[j] += w.res[j]
+            dq = hg * hg * w.res[j] / (atol_q + rtol * abs(w.Zq[j]))
+            dv = hg * w.res[j] / (atol_v + rtol * abs(w.Zv[j]))
+            norm += dq * dq + dv * dv
+            if not np.isfinite(w.res[j]):
+                finite = False
+        if not finite:
+            return False, eta_newton
+        norm = np.sqrt(norm / (2 * N))
+        if it > 0:
+            rate = norm / prev
+            if rate >= 1.0:
+                return False, eta_newton
+            eta_newton = max(rate / (1.0 - rate), 1e-2)
+        if eta_newton * norm <= NEWTON_KAPPA:
+            return True, eta_newton
+        prev = norm
+    return False, eta_newton
 
 
 @njit(cache=True)
-def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, r_i, H, Sig,
-            Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn, dof, mass_ab, mass_W, mass_piv,
-            stats, W, piv, dfdq, jac_info):
-    """Integrate over ``t_span`` [s] at constant ``V``, ``F``; ``q``, ``v``, ``a`` are updated in place.
+def stage_solve(st, w, V, F, h, hg, eta_newton, atol_q, atol_v):
+    """Every implicit stage of one step of size ``h`` (explicit first stage); the last stage, the
+    new state, is left in ``w.Yq``, ``w.Yv``, ``w.Ai``. Returns ``(status, element that folded,
+    eta_newton)``."""
+    N, s, A = st.q.shape[0], st.A.shape[0], st.A
+    for j in range(N):
+        w.kq[0, j] = st.v[j]
+        w.ka[0, j] = st.a[j]
+        w.Ai[j] = st.a[j]
+    for i in range(1, s):
+        for j in range(N):
+            sq = 0.0
+            sv = 0.0
+            for m in range(i):
+                sq += A[i, m] * w.kq[m, j]
+                sv += A[i, m] * w.ka[m, j]
+            w.Zq[j] = st.q[j] + h * sq
+            w.Zv[j] = st.v[j] + h * sv
+        converged, eta_newton = _newton(st, w, V, F, hg, eta_newton, atol_q, atol_v)
+        if not converged:
+            return NEWTON_FAILED, 0, eta_newton
+        for j in range(N):
+            w.Yv[j] = w.Zv[j] + hg * w.Ai[j]
+            w.Yq[j] = w.Zq[j] + hg * w.Zv[j] + hg * hg * w.Ai[j]
+            w.kq[i, j] = w.Yv[j]
+            w.ka[i, j] = w.Ai[j]
+        fold = geometry_code(w.Yq, st.n, st.sc[lay.R_O], st.sc[lay.R_I])  # the last: the new state
+        if fold != 0:
+            return (FOLDED if fold > 0 else NOT_FINITE), fold, eta_newton
+    return OK, 0, eta_newton
 
-    ``a`` is the acceleration at ``(q, v)`` on entry; ``h`` the internal step to try first.
-    ``W``, ``piv`` (the factored Newton matrix), ``dfdq`` (its df/dq band, for the error filter) and
-    ``jac_info`` = (valid, h g of the factor) persist between calls: the factor is reused while the
-    step is the same and Newton contracts fast (``theta < REUSE_THETA``), and refreshed otherwise
-    or when Newton fails with it (before the step is shortened). Returns
-    ``(status, h_next, info)``: ``info`` is the element that folded (status FOLDED) or 0. ``stats``
-    (5,) accumulates accepted steps, rejected steps, Newton iterations and Jacobian evaluations, and
-    keeps the last Newton contraction estimate in ``stats[4]``.
-    """
-    N = q.shape[0]
-    s = A.shape[0]
-    g = A[1, 1]
-    L = r_o - r_i
-    atol_q = rtol * ATOL_LENGTH_FRACTION * L
+
+@njit(cache=True)
+def error_norm(st, w, h, hg, atol_q, atol_v):
+    """The weighted RMS norm of the local error estimate ``h sum (b_i - bhat_i) k_i`` filtered by
+    ``(I - h g J)^-1`` (Hosea & Shampine): ``ev' = LU^-1 (M ev + h g df/dq eq)``, ``eq' = eq + h g ev'``."""
+    N, s = st.q.shape[0], st.A.shape[0]
+    rtol = st.sc[lay.RTOL]
+    for j in range(N):
+        sq = 0.0
+        sv = 0.0
+        for m in range(s):
+            sq += (st.b[m] - st.bhat[m]) * w.kq[m, j]
+            sv += (st.b[m] - st.bhat[m]) * w.ka[m, j]
+        w.eq[j] = h * sq
+        w.ev[j] = h * sv
+    band_matvec_into(st.mass_ab, w.ev, w.tmp)
+    band_matvec_into(st.dfdq, w.eq, w.res)
+    for j in range(N):
+        w.tmp[j] += hg * w.res[j]
+    band_lu_solve(st.W, st.piv, w.tmp)
+    err = 0.0
+    for j in range(N):
+        e_v = w.tmp[j]
+        e_q = w.eq[j] + hg * e_v
+        wq = atol_q + rtol * max(abs(st.q[j]), abs(w.Yq[j]))
+        wv = atol_v + rtol * max(abs(st.v[j]), abs(w.Yv[j]))
+        err += (e_q / wq) ** 2 + (e_v / wv) ** 2
+    return np.sqrt(err / (2 * N))
+
+
+@njit(inline="always")
+def next_step(err, h, err_exp, h_max):
+    """Step control after an accepted step: ``h min(2, max(0.2, 0.9 err^-err_exp))``, <= ``h_max``."""
+    fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(0.2, 0.9 * err ** (-err_exp)))
+    return min(h * fac, h_max)
+
+
+@njit(inline="always")
+def retry_step(status, err, h, err_exp):
+    """Step control after a rejected step: by the error estimate, or halved after a failure."""
+    fac = max(0.2, 0.9 * err ** (-err_exp)) if status == OK else 0.5
+    return h * min(fac, 0.9)
+
+
+@njit(inline="always")
+def _work(N, s):
+    return Work(np.empty((s, N)), np.empty((s, N)), np.empty(N), np.empty(N), np.empty(N), np.empty(N),
+                np.empty(N), np.empty(N), np.empty(N), np.empty(N), np.empty(N), np.empty((7, N)))
+
+
+@njit(cache=True)
+def advance(st, t_span, V, F):
+    """Integrate the state ``st`` over ``t_span`` [s] at constant ``V``, ``F`` (in place), starting
+    with the internal step ``st.sc[H_NEXT]``. Returns ``(status, h_next, info)``: ``info`` is the
+    element that folded (status FOLDED) or 0. The Newton factor (``W``, ``piv``, ``dfdq``,
+    ``jac_info``) is reused while the step is the same and Newton contracts fast (``theta <
+    REUSE_THETA``), refreshed otherwise or when Newton fails with it. ``stats`` accumulates accepted
+    and rejected steps, Newton iterations and Jacobians and keeps the last contraction estimate."""
+    N, s = st.q.shape[0], st.A.shape[0]
+    sc, stats = st.sc, st.stats
+    g, err_exp, h_max = st.A[1, 1], sc[lay.ERR_EXP], sc[lay.H_MAX]
+    atol_q = sc[lay.RTOL] * ATOL_LENGTH_FRACTION * (sc[lay.R_O] - sc[lay.R_I])
     atol_v = atol_q * 2.0 * np.pi * VELOCITY_FREQUENCY
     h_min = 1e-14 * max(t_span, 1e-9)
-    kq = np.empty((s, N))
-    ka = np.empty((s, N))
-    Zq = np.empty(N)
-    Zv = np.empty(N)
-    Yq = np.empty(N)
-    Yv = np.empty(N)
-    Ai = np.empty(N)
-    res = np.empty(N)
-    tmp = np.empty(N)
-    eq = np.empty(N)
-    ev = np.empty(N)
-    qn = np.empty(N)
-    vn = np.empty(N)
-    newton_ab = np.empty((7, N))
-    # eta = theta / (1 - theta) of the last Newton iteration, kept across stages and intervals:
-    # a first correction that small times eta is converged (Hairer & Wanner IV.8)
+    w = _work(N, s)
+    # theta / (1 - theta) of the last Newton iteration, kept across stages and intervals
     eta_newton = stats[4] if stats[4] > 0.0 else 1e3
-    t = 0.0
-    steps = 0
-    last_fold = 0
-    last_status = OK
-    # the acceleration at the start is recomputed: V, F may have changed since the last interval
-    force(q, v, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn,
-          dof, a)
-    band_lu_solve(mass_W, mass_piv, a)
-    h = min(h, h_max, t_span)
+    t, steps, last_fold, last_status = 0.0, 0, 0, OK
+    acceleration_into(st, V, F)  # V, F may have changed since the last interval
+    h = min(sc[lay.H_NEXT], h_max, t_span)
     while t < t_span:
         steps += 1
         if steps > MAX_STEPS_PER_INTERVAL:
@@ -303,213 +329,84 @@ def advance(q, v, a, t_span, V, F, h, rtol, h_max, A, b, bhat, err_exp, n, r_o, 
         if h >= 0.99 * rest:
             h = rest
         hg = h * g
-        reused = (jac_info[0] == 1.0 and jac_info[1] == hg
+        reused = (st.jac_info[0] == 1.0 and st.jac_info[1] == hg
                   and eta_newton <= REUSE_THETA / (1.0 - REUSE_THETA))
-        if reused:
-            ok = True
-        else:
-            # Newton matrix at the start of the step: M - h g df/dv - (h g)^2 df/dq
-            _, _, hess = assemble_energy(q, 1.0, -0.5 * V * V, True, n, r_o, r_i, H, Sig, Omega,
-                                         cap, lam_p, C10, C20, C30, k_e, l_e, dof)
-            _, b_ab, dq_ab = assemble_viscous(q, v, eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
-            stats[3] += 1
-            for r in range(7):
-                for j in range(N):
-                    dfdq[r, j] = -(hess[r, j] + dq_ab[r, j])
-                    newton_ab[r, j] = mass_ab[r, j] + hg * b_ab[r, j] - hg * hg * dfdq[r, j]
-            newton_ab[3, N - 1] += hg * B_zn
-            ok = band_lu(newton_ab, W, piv)
-            jac_info[0] = 1.0 if ok else 0.0
-            jac_info[1] = hg
-        status = OK
+        ok = reused or newton_matrix(st, V, hg, w.newton_ab)
+        status, fold, err = NEWTON_FAILED, 0, 2.0
         if ok:
-            for j in range(N):
-                kq[0, j] = v[j]
-                ka[0, j] = a[j]
-                Ai[j] = a[j]
-            for i in range(1, s):
-                for j in range(N):
-                    sq = 0.0
-                    sv = 0.0
-                    for m in range(i):
-                        sq += A[i, m] * kq[m, j]
-                        sv += A[i, m] * ka[m, j]
-                    Zq[j] = q[j] + h * sq
-                    Zv[j] = v[j] + h * sv
-                converged = False
-                prev = 0.0
-                for it in range(NEWTON_MAX):
-                    stats[2] += 1
-                    for j in range(N):
-                        Yv[j] = Zv[j] + hg * Ai[j]
-                        Yq[j] = Zq[j] + hg * Zv[j] + hg * hg * Ai[j]
-                    force(Yq, Yv, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e,
-                          l_e, eta, B_zn, dof, tmp)
-                    band_matvec_into(mass_ab, Ai, res)
-                    for j in range(N):
-                        res[j] = tmp[j] - res[j]  # -R(A)
-                    band_lu_solve(W, piv, res)
-                    norm = 0.0
-                    finite = True
-                    for j in range(N):
-                        Ai[j] += res[j]
-                        dq = hg * hg * res[j] / (atol_q + rtol * abs(Zq[j]))
-                        dv = hg * res[j] / (atol_v + rtol * abs(Zv[j]))
-                        norm += dq * dq + dv * dv
-                        if not np.isfinite(res[j]):
-                            finite = False
-                    if not finite:
-                        break
-                    norm = np.sqrt(norm / (2 * N))
-                    if it > 0:
-                        rate = norm / prev
-                        if rate >= 1.0:
-                            break
-                        eta_newton = max(rate / (1.0 - rate), 1e-2)
-                        if eta_newton * norm <= NEWTON_KAPPA:
-                            converged = True
-                            break
-                    elif eta_newton * norm <= NEWTON_KAPPA:
-                        converged = True
-                        break
-                    prev = norm
-                if not converged:
-                    status = NEWTON_FAILED
-                    break
-                for j in range(N):
-                    Yv[j] = Zv[j] + hg * Ai[j]
-                    Yq[j] = Zq[j] + hg * Zv[j] + hg * hg * Ai[j]
-                    kq[i, j] = Yv[j]
-                    ka[i, j] = Ai[j]
-                if i < s - 1:
-                    fold = geometry_code(Yq, n, r_o, r_i)
-                    if fold != 0:
-                        status = FOLDED if fold > 0 else NOT_FINITE
-                        last_fold = fold
-                        break
-        else:
-            status = NEWTON_FAILED
-        err = 2.0
+            status, fold, eta_newton = stage_solve(st, w, V, F, h, hg, eta_newton, atol_q, atol_v)
         if status == OK:
-            fold = geometry_code(Yq, n, r_o, r_i)  # Yq, Yv: the last stage = the new state
-            if fold != 0:
-                status = FOLDED if fold > 0 else NOT_FINITE
-                last_fold = fold
-        if status == OK:
-            for j in range(N):
-                sq = 0.0
-                sv = 0.0
-                for m in range(s):
-                    sq += (b[m] - bhat[m]) * kq[m, j]
-                    sv += (b[m] - bhat[m]) * ka[m, j]
-                eq[j] = h * sq
-                ev[j] = h * sv
-            # filter (I - h g J)^-1 e: ev' = LU^-1 (M ev + h g df/dq eq), eq' = eq + h g ev'
-            band_matvec_into(mass_ab, ev, tmp)
-            band_matvec_into(dfdq, eq, res)
-            for j in range(N):
-                tmp[j] += hg * res[j]
-            band_lu_solve(W, piv, tmp)
-            err = 0.0
-            for j in range(N):
-                e_v = tmp[j]
-                e_q = eq[j] + hg * e_v
-                wq = atol_q + rtol * max(abs(q[j]), abs(Yq[j]))
-                wv = atol_v + rtol * max(abs(v[j]), abs(Yv[j]))
-                err += (e_q / wq) ** 2 + (e_v / wv) ** 2
-            err = np.sqrt(err / (2 * N))
+            err = error_norm(st, w, h, hg, atol_q, atol_v)
             if not np.isfinite(err):
                 status = NOT_FINITE
+        if fold != 0:
+            last_fold = fold
         if status == OK and err <= 1.0:
             t = t_span if h == rest else t + h
             for j in range(N):
-                q[j] = Yq[j]
-                v[j] = Yv[j]
-                a[j] = Ai[j]
+                st.q[j] = w.Yq[j]
+                st.v[j] = w.Yv[j]
+                st.a[j] = w.Ai[j]
             stats[0] += 1
-            fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(0.2, 0.9 * err ** (-err_exp)))
-            h = min(h * fac, h_max)
+            h = next_step(err, h, err_exp, h_max)
             last_status = OK
         elif status == NEWTON_FAILED and reused:
-            jac_info[0] = 0.0  # an old factor: refresh it and try the same step again
+            st.jac_info[0] = 0.0  # an old factor: refresh it and try the same step again
             eta_newton = 1e3
         else:
             stats[1] += 1
-            if status == OK:
-                fac = max(0.2, 0.9 * err ** (-err_exp))
-            else:
-                fac = 0.5
+            if status != OK:
                 last_status = status
-            h = h * min(fac, 0.9)
+            h = retry_step(status, err, h, err_exp)
             if h < h_min:
-                if last_status == OK:
-                    last_status = NEWTON_FAILED
-                return last_status, h, last_fold
+                return (NEWTON_FAILED if last_status == OK else last_status), h, last_fold
     stats[4] = eta_newton
-    # the acceleration at the end (the last stage solves M A = f up to the Newton tolerance)
-    force(q, v, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn,
-          dof, a)
-    band_lu_solve(mass_W, mass_piv, a)
+    acceleration_into(st, V, F)  # the last stage solves M A = f up to the Newton tolerance
     return OK, h, 0
 
 
 @njit(cache=True)
-def element_outputs(q, v, a, n, r_o, r_i, normal_acc, area, r_mid, z_mid, r_nodes, z_nodes,
-                    vr_nodes, vz_nodes):
-    """What the radiator needs per element, and the node motion (Eqs. 6, 11-14).
-
-    ``normal_acc[k] = n_k . (a_{k-1} + a_k)/2`` with ``n_k = [z_{k-1} - z_k, r_k - r_{k-1}] / L_k``
-    (towards the listener; the rows of ``radiator.normal_projection``), ``area = pi (r_{k-1} + r_k) L_k``,
-    the mid-point ``(r_mid, z_mid)``.
-    """
-    r, z = nodes_from_q(q, n, r_o, r_i)
-    vr, vz = nodes_from_q(v, n, 0.0, 0.0)
-    ar, az = nodes_from_q(a, n, 0.0, 0.0)
-    for j in range(n + 1):
-        r_nodes[j] = r[j]
-        z_nodes[j] = z[j]
-        vr_nodes[j] = vr[j]
-        vz_nodes[j] = vz[j]
-    for k in range(n):
-        dr = r[k + 1] - r[k]
-        dz = z[k + 1] - z[k]
-        normal_acc[k] = normal_acceleration(r[k], z[k], r[k + 1], z[k + 1], ar[k], az[k], ar[k + 1], az[k + 1])
-        area[k] = element_area(r[k], r[k + 1], np.sqrt(dr * dr + dz * dz))
-        r_mid[k] = 0.5 * (r[k] + r[k + 1])
-        z_mid[k] = 0.5 * (z[k] + z[k + 1])
-
-
-@njit(cache=True)
-def plant_outputs(q, v, a, n, r_o, r_i, H, Sig, Omega, cap, lam_p, y):
-    """Every output of the plant in one flat array ``y`` (one call per communication step).
-
-    Layout: the plant fields of :data:`conedea_plant.layout.OUTPUTS` (``a_n``, ``S``, ``r_mid``,
-    ``z_mid`` per element, see :func:`element_outputs`; the edges' ``r``, ``z``, ``vr``, ``vz``; the
-    capacitance ``C = sum cap_k (lambda_1k lambda_2k)^2`` [F], Eq. 6).
-    """
-    o = (lay.y_offset(lay.A_N, n), lay.y_offset(lay.S, n), lay.y_offset(lay.R_MID, n),
-         lay.y_offset(lay.Z_MID, n), lay.y_offset(lay.R, n), lay.y_offset(lay.Z, n),
-         lay.y_offset(lay.VR, n), lay.y_offset(lay.VZ, n), lay.y_offset(lay.C, n))
-    element_outputs(q, v, a, n, r_o, r_i, y[o[0]:o[1]], y[o[1]:o[2]], y[o[2]:o[3]], y[o[3]:o[4]],
-                    y[o[4]:o[5]], y[o[5]:o[6]], y[o[6]:o[7]], y[o[7]:o[8]])
-    r = y[o[4]:o[5]]
-    z = y[o[5]:o[6]]
-    cap_total = 0.0
-    for k in range(n):
-        l1, l2, _, _, _ = element_stretches(r[k], z[k], r[k + 1], z[k + 1], H[k], Sig[k], lam_p)
-        cap_total += element_capacitance(cap[k], l1, l2)
-    y[o[8]] = cap_total
+def step(fb, ib, dt, V, F):
+    """One communication interval of the packed state, committed only if it succeeds: advance
+    ``dt`` [s], then (with ``check_tension``) refuse an end state with a stress <= 0 (the least
+    stress is left in the ``stress`` segment). On failure the state (``q``, ``v``, ``a``, ``stats``,
+    ``t``, ``h``) is as before the call (the Newton factor may have changed: a stale one is only
+    slower). Returns ``(status, info)``."""
+    st = state_views(fb, ib)
+    N = st.q.shape[0]
+    sv = st.saved
+    for j in range(N):
+        sv[j], sv[N + j], sv[2 * N + j] = st.q[j], st.v[j], st.a[j]
+    for j in range(5):
+        sv[3 * N + j] = st.stats[j]
+    status, h, info = advance(st, dt, V, F)
+    sc = st.sc
+    if status == OK and sc[lay.CHECK_TENSION] != 0.0:
+        r, z = nodes_from_q(st.q, st.n, sc[lay.R_O], sc[lay.R_I])
+        st.stress[0], st.stress[1], st.stress[2] = elements_least_stress(
+            r, z, V, st.H, st.Sig, sc[lay.LAMBDA_P], sc[lay.C10], sc[lay.C20], sc[lay.C30], sc[lay.EPS_T0])
+        if not st.stress[0] > 0.0:
+            status, info = LOST_TENSION, int(st.stress[1])
+    if status != OK:
+        for j in range(N):
+            st.q[j], st.v[j], st.a[j] = sv[j], sv[N + j], sv[2 * N + j]
+        for j in range(5):
+            st.stats[j] = sv[3 * N + j]
+        return status, info
+    sc[lay.T] += dt
+    sc[lay.H_NEXT] = h
+    return OK, 0
 
 
 @njit(cache=True)
-def charge_outputs(y, n, V, dt):
-    """The charge ``Q = C V`` [C] of the output array ``y`` (its ``C`` filled by
-    :func:`plant_outputs`) and the mean current ``(Q - Q_before) / dt`` [A] over the last
-    communication step (0 if ``dt`` is 0: at initialisation)."""
-    iQ = lay.y_offset(lay.Q, n)
-    Q = y[lay.y_offset(lay.C, n)] * V
-    y[lay.y_offset(lay.I, n)] = (Q - y[iQ]) / dt if dt > 0.0 else 0.0
-    y[iQ] = Q
+def update_outputs(fb, ib, V, dt):
+    """The output segment ``y`` of the packed state at its current state (``plant_outputs``), the
+    charge at ``V`` and the mean current over the last ``dt`` (:func:`charge_outputs`)."""
+    st = state_views(fb, ib)
+    sc = st.sc
+    plant_outputs(st.q, st.v, st.a, st.n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig, st.Omega, st.cap,
+                  sc[lay.LAMBDA_P], st.y)
+    charge_outputs(st.y, st.n, V, dt)
 
 
 # ----------------------------------------------------------------------------- Python wrapper
@@ -522,7 +419,7 @@ STATUS_TEXT = {
 }
 
 
-class IntegrationError(RuntimeError):
+class IntegrationError(ConedeaError, RuntimeError):
     """An interval could not be integrated; ``status`` is one of the codes of this module."""
 
     def __init__(self, message: str, status: int, element: int = 0):
@@ -531,105 +428,118 @@ class IntegrationError(RuntimeError):
         super().__init__(message)
 
 
-@dataclass
-class IntegratorState:
-    """Everything :class:`DeaIntegrator` needs to continue: a copy can be restored exactly."""
+def status_text(status: int, info: int, stress: np.ndarray) -> str:
+    """What went wrong in an interval (``stress``: the packed state's least stress, for LOST_TENSION)."""
+    if status == LOST_TENSION:
+        return tension_message(stress[2], info, stress[0])
+    return STATUS_TEXT[status].format(info=int(info))
 
-    t: float
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    h: float
-    stats: np.ndarray
-    #: the factored Newton matrix reused from step to step: LU rows, pivots, df/dq, (valid, h g)
-    W: np.ndarray
-    piv: np.ndarray
-    dfdq: np.ndarray
-    jac_info: np.ndarray
+
+class IntegratorState:
+    """Everything :class:`DeaIntegrator` needs to continue, the packed arrays ``fb``, ``ib`` of
+    :data:`conedea_plant.layout.STATE` (the attributes are views): a copy can be restored exactly."""
+
+    def __init__(self, fb: np.ndarray, ib: np.ndarray):
+        self.fb, self.ib = fb, ib
+        self._slices = lay.state_slices(ib)
+
+    def segment(self, name: str) -> np.ndarray:
+        return self.fb[self._slices[name]]
+
+    q = property(lambda self: self.segment("q"))
+    v = property(lambda self: self.segment("v"))
+    a = property(lambda self: self.segment("a"))
+    stats = property(lambda self: self.segment("stats"))
+    jac_info = property(lambda self: self.segment("jac_info"))
+    def _scalar(index: int, doc: str):
+        def get(self):
+            return float(self.segment("scalars")[index])
+
+        def put(self, value):
+            self.segment("scalars")[index] = value
+
+        return property(get, put, doc=doc)
+
+    t = _scalar(lay.T, "time of the state [s]")
+    h = _scalar(lay.H_NEXT, "the internal step to try next [s]")
+    del _scalar
 
     def copy(self) -> "IntegratorState":
-        return IntegratorState(self.t, self.q.copy(), self.v.copy(), self.a.copy(), self.h,
-                               self.stats.copy(), self.W.copy(), self.piv.copy(), self.dfdq.copy(),
-                               self.jac_info.copy())
+        return IntegratorState(self.fb.copy(), self.ib.copy())
 
 
 class DeaIntegrator:
     """Step the nonlinear plant over communication intervals (see the module docstring).
 
     ``rtol`` is the relative tolerance, ``h_max`` [s] the largest internal step, ``method`` a key of
-    :data:`METHODS`.
+    :data:`METHODS`. The state lives in the packed arrays ``fb``, ``ib`` (:data:`conedea_plant.layout.STATE`);
+    ``state`` views them.
     """
 
     def __init__(self, model: ConeDEA, q0: np.ndarray, v0: np.ndarray | None = None,
                  rtol: float = 1e-6, h_max: float = 1e-3, method: str = "esdirk3", t0: float = 0.0,
                  check_tension: bool = True):
         if method not in METHODS:
-            raise ValueError(f"unknown integrator method '{method}' (valid: {', '.join(METHODS)})")
+            raise ParameterError(f"unknown integrator method '{method}' (valid: {', '.join(METHODS)})")
         if not (np.isfinite(rtol) and RTOL_RANGE[0] <= rtol <= RTOL_RANGE[1]):
-            raise ValueError(f"relative tolerance rtol = {rtol} violates {RTOL_RANGE[0]:g} <= rtol <= {RTOL_RANGE[1]:g}")
+            raise ParameterError(f"relative tolerance rtol = {rtol} violates {RTOL_RANGE[0]:g} <= rtol <= {RTOL_RANGE[1]:g}")
         if not (np.isfinite(h_max) and h_max > 0.0):
-            raise ValueError(f"largest internal step h_max = {h_max} s violates h_max > 0")
+            raise ParameterError(f"largest internal step h_max = {h_max} s violates h_max > 0")
         self.model = model
         #: refuse an interval that ends with a membrane stress <= 0 (LOST_TENSION): the membrane
         #: carries no compression, as on the static branch (checked at communication points)
         self.check_tension = bool(check_tension)
-        pp = model.params
-        self._tension_consts = np.array([model.n, pp.r_o, pp.r_i, pp.lambda_p, pp.C10, pp.C20, pp.C30,
-                                         pp.epsilon / pp.t0**2])
-        self._stress = np.zeros(3)
-        self.rtol = float(rtol)
-        self.h_max = float(h_max)
-        self.method = method
+        self.rtol, self.h_max, self.method = float(rtol), float(h_max), method
         A, b, bhat, p, phat = METHODS[method]
-        self._A, self._b, self._bhat = A, b, bhat
-        self._err_exp = 1.0 / (min(p, phat) + 1.0)
-        p_ = model.params
-        self._consts = (model.n, p_.r_o, p_.r_i, model.H, model.Sig, model.Omega, model.cap,
-                        p_.lambda_p, p_.C10, p_.C20, p_.C30, p_.k_e, p_.l_e, p_.eta, p_.B_zn,
-                        model.dof)
-        self._mass_ab = np.ascontiguousarray(model.mass.ab)
-        self._mass_W = np.empty((model.N, 10))
-        self._mass_piv = np.empty(model.N, dtype=np.int64)
-        band_lu(self._mass_ab, self._mass_W, self._mass_piv)
-        N = model.N
-        v0 = np.zeros(N) if v0 is None else np.asarray(v0, dtype=float)
-        self.state = IntegratorState(float(t0), np.array(q0, dtype=float), v0.copy(), np.zeros(N),
-                                     min(1e-6, self.h_max), np.zeros(5), np.zeros((N, 10)),
-                                     np.zeros(N, dtype=np.int64), np.zeros((7, N)), np.zeros(2))
+        n = model.n
+        self.fb, self.ib = lay.state_arrays(n, A.shape[0])
+        pp = model.params
+        self._consts = (n, pp.r_o, pp.r_i, model.H, model.Sig, model.Omega, model.cap,
+                        pp.lambda_p, pp.C10, pp.C20, pp.C30, pp.k_e, pp.l_e, pp.eta, pp.B_zn, model.dof)
+        sc = np.zeros(len(lay.SCALARS))
+        sc[lay.T], sc[lay.H_NEXT], sc[lay.RTOL], sc[lay.H_MAX] = t0, min(1e-6, self.h_max), rtol, h_max
+        sc[lay.ERR_EXP] = 1.0 / (min(p, phat) + 1.0)
+        sc[lay.R_O:lay.EPS_T0 + 1] = (pp.r_o, pp.r_i, pp.lambda_p, pp.C10, pp.C20, pp.C30, pp.k_e, pp.l_e,
+                                      pp.eta, pp.B_zn, pp.epsilon / pp.t0**2)
+        sc[lay.CHECK_TENSION] = 1.0 if check_tension else 0.0
+        st = state_views(self.fb, self.ib)
+        st.q[:] = np.asarray(q0, dtype=float)
+        st.v[:] = 0.0 if v0 is None else np.asarray(v0, dtype=float)
+        st.mass_ab[:] = model.mass.ab
+        band_lu(st.mass_ab, st.mass_W, st.mass_piv)
+        st.A[:], st.b[:], st.bhat[:] = A, b, bhat
+        st.H[:], st.Sig[:], st.Omega[:], st.cap[:] = model.H, model.Sig, model.Omega, model.cap
+        st.dof[:] = model.dof
+        st.sc[:] = sc
+        self._views = st
+        self._stress = st.stress
+
+    @property
+    def state(self) -> IntegratorState:
+        """The current state (views of the packed arrays)."""
+        return IntegratorState(self.fb, self.ib)
+
+    @state.setter
+    def state(self, state: IntegratorState) -> None:
+        self.fb[:] = state.fb
+        self.ib[:] = state.ib
 
     def acceleration(self, q, v, V, F) -> np.ndarray:
         """``M^-1 f(q, v, V, F)`` [m/s^2]."""
         a = np.empty(self.model.N)
-        c = self._consts
-        force(np.asarray(q, dtype=float), np.asarray(v, dtype=float), float(V), float(F), *c, a)
-        band_lu_solve(self._mass_W, self._mass_piv, a)
+        force(np.asarray(q, dtype=float), np.asarray(v, dtype=float), float(V), float(F), *self._consts, a)
+        band_lu_solve(self._views.mass_W, self._views.mass_piv, a)
         return a
 
     def step(self, dt: float, V: float, F: float = 0.0) -> None:
-        """Advance ``dt`` [s] at constant ``V`` [V], ``F`` [N]; raises :class:`IntegrationError`.
-
-        On failure the state is left as it was before the call.
-        """
-        st = self.state
-        q, v, a = st.q.copy(), st.v.copy(), st.a.copy()
-        stats = st.stats.copy()
-        # the reused factor may change even in a failed call; a stale one is only slower
-        status, h, info = advance(q, v, a, dt, V, F, st.h, self.rtol, self.h_max,
-                                  self._A, self._b, self._bhat, self._err_exp, *self._consts,
-                                  self._mass_ab, self._mass_W, self._mass_piv, stats, st.W, st.piv,
-                                  st.dfdq, st.jac_info)
-        if status == OK and self.check_tension:
-            least_stress(q, V, self.model.H, self.model.Sig, self._tension_consts, self._stress)
-            if not self._stress[0] > 0.0:
-                status, info = LOST_TENSION, self._stress[1]
+        """Advance ``dt`` [s] at constant ``V`` [V], ``F`` [N] (:func:`step`); raises
+        :class:`IntegrationError`. On failure the state is left as it was before the call."""
+        t = self._views.sc[lay.T]
+        status, info = step(self.fb, self.ib, dt, V, F)
         if status != OK:
-            text = STATUS_TEXT[status].format(info=int(info))
-            if status == LOST_TENSION:
-                text = tension_message(self._stress[2], info, self._stress[0])
-            raise IntegrationError(f"at t = {st.t + dt if status == LOST_TENSION else st.t:.9g} s, "
-                                   f"V = {V:.6g} V, F_ext = {F:.6g} N: " + text, status, int(info))
-        st.t += dt
-        st.q, st.v, st.a, st.h, st.stats = q, v, a, h, stats
+            raise IntegrationError(f"at t = {t + dt if status == LOST_TENSION else t:.9g} s, "
+                                   f"V = {V:.6g} V, F_ext = {F:.6g} N: "
+                                   + status_text(status, info, self._stress), status, int(info))
 
     def outputs(self) -> dict[str, np.ndarray]:
         """Per-element radiator inputs and node motion at the current state (see :func:`element_outputs`)."""
@@ -637,7 +547,7 @@ class DeaIntegrator:
         out = {k: np.empty(n) for k in ("normal_acceleration", "area", "r_mid", "z_mid")}
         nodes = {k: np.empty(n + 1) for k in ("r", "z", "vr", "vz")}
         p = self.model.params
-        st = self.state
+        st = self._views
         element_outputs(st.q, st.v, st.a, n, p.r_o, p.r_i, out["normal_acceleration"], out["area"],
                         out["r_mid"], out["z_mid"], nodes["r"], nodes["z"], nodes["vr"], nodes["vz"])
         out.update(nodes)
@@ -646,5 +556,5 @@ class DeaIntegrator:
     def plant_outputs(self, y: np.ndarray) -> None:
         """Fill ``y`` (length :func:`output_size`) with every output at the current state."""
         c = self._consts
-        st = self.state
+        st = self._views
         plant_outputs(st.q, st.v, st.a, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], y)

@@ -143,3 +143,99 @@ def radiator_inputs(n: int) -> list[tuple[str, str]]:
         f = by_name[name]
         rows += [(f.entry_name(i), _described(f.description.format(i=i), f.unit)) for i in f.entries(n)]
     return rows
+
+
+# ============================================================================= the integrator's state
+#: The integrator's whole state in one float array and one integer array (one compiled call per
+#: communication step unboxes two arguments, not 37): segments in array order with their length as
+#: a function of the number of elements ``n`` and of the tableau's stages ``s`` (``N = 2n - 1``
+#: coordinates). The offsets are written once into the integer array's header
+#: (:func:`state_header`); compiled code reads the segments by the constants below
+#: (:func:`conedea_plant.integrator.state_views`).
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One segment of a packed array: ``size(n, s)`` entries."""
+
+    name: str
+    size: object  # (n, s) -> int
+    unit: str
+    description: str
+
+
+def _n_coords(n: int, s: int) -> int:
+    return 2 * n - 1
+
+
+#: the scalars of the state (one float each, in the segment ``scalars``)
+SCALARS = (("t", "s", "time of the state"), ("h", "s", "the internal step to try next"),
+           ("rtol", "1", "relative tolerance"), ("h_max", "s", "largest internal step"),
+           ("err_exp", "1", "exponent of the step-size rule, 1/(min(p, phat) + 1)"),
+           ("r_o", "m", "frame radius"), ("r_i", "m", "disc radius"), ("lambda_p", "1", "pre-stretch"),
+           ("C10", "Pa", "Yeoh"), ("C20", "Pa", "Yeoh"), ("C30", "Pa", "Yeoh"),
+           ("k_e", "N/m", "spring"), ("l_e", "m", "spring's free position"), ("eta", "s", "viscosity"),
+           ("B_zn", "N s/m", "disc damping"), ("eps_over_t0_sq", "F/m^3", "epsilon / t0^2"),
+           ("check_tension", "1", "1: refuse an interval ending with a stress <= 0"))
+T, H_NEXT, RTOL, H_MAX, ERR_EXP, R_O, R_I, LAMBDA_P, C10, C20, C30, K_E, L_E, ETA, B_ZN, EPS_T0, CHECK_TENSION = \
+    range(len(SCALARS))
+
+STATE = (
+    Segment("q", _n_coords, "m", "generalised coordinates, interleaved (conedea_plant.kernels)"),
+    Segment("v", _n_coords, "m/s", "their rates"),
+    Segment("a", _n_coords, "m/s2", "the acceleration M^-1 f(q, v, V, F)"),
+    Segment("stats", lambda n, s: 5, "1",
+            "accepted steps, rejected steps, Newton iterations, Jacobians, the last Newton contraction"),
+    Segment("W", lambda n, s: 10 * (2 * n - 1), "1", "the factored Newton matrix (band LU, kept between steps)"),
+    Segment("dfdq", lambda n, s: 7 * (2 * n - 1), "N/m", "df/dq band of the factor (for the error filter)"),
+    Segment("jac_info", lambda n, s: 2, "1", "(valid, h g) of the factor"),
+    Segment("mass_ab", lambda n, s: 7 * (2 * n - 1), "kg", "the mass matrix band"),
+    Segment("mass_W", lambda n, s: 10 * (2 * n - 1), "kg", "its band LU"),
+    Segment("A", lambda n, s: s * s, "1", "the tableau's matrix"),
+    Segment("b", lambda n, s: s, "1", "the tableau's weights"),
+    Segment("bhat", lambda n, s: s, "1", "the embedded weights"),
+    Segment("H", lambda n, s: n, "m", "R_a - R_b per element"),
+    Segment("Sig", lambda n, s: n, "m", "R_a + R_b per element"),
+    Segment("Omega", lambda n, s: n, "m3", "element volumes (Eq. 5)"),
+    Segment("cap", lambda n, s: n, "F", "capacitance coefficients (Eq. 6)"),
+    Segment("y", lambda n, s: output_size(n, charge=True), "-", "the outputs (OUTPUTS)"),
+    Segment("scalars", lambda n, s: len(SCALARS), "-", "SCALARS"),
+    Segment("saved", lambda n, s: 3 * (2 * n - 1) + 5, "-", "q, v, a, stats before the interval (roll-back)"),
+    Segment("stress", lambda n, s: 3, "-", "the least stress at the end of the interval: Pa, element, direction"),
+)
+#: the integer array: the header (n, s and the offsets of both arrays), then these segments
+INT_STATE = (
+    Segment("piv", _n_coords, "1", "pivots of W"),
+    Segment("mass_piv", _n_coords, "1", "pivots of mass_W"),
+    Segment("dof", lambda n, s: 4 * n, "1", "element-local coordinates -> q (-1: fixed)"),
+)
+(SQ, SV, SA, SSTATS, SW, SDFDQ, SJAC, SMASS_AB, SMASS_W, SA_TAB, SB, SBHAT, SH, SSIG, SOMEGA, SCAP, SY,
+ SSCALARS, SSAVED, SSTRESS) = range(len(STATE))
+IPIV, IMASS_PIV, IDOF = range(len(INT_STATE))
+#: the header: n, s, then len(STATE) + 1 float offsets, then len(INT_STATE) + 1 integer offsets
+FLOAT_OFFSETS = 2
+INT_OFFSETS = FLOAT_OFFSETS + len(STATE) + 1
+HEADER = INT_OFFSETS + len(INT_STATE) + 1
+if [seg.name for seg in STATE][-1] != "stress" or [seg.name for seg in INT_STATE] != ["piv", "mass_piv", "dof"]:
+    raise ImportError("layout.STATE and its segment constants disagree")
+
+
+def state_header(n: int, s: int) -> np.ndarray:
+    """The integer array's header for ``n`` elements and ``s`` stages (offsets of every segment)."""
+    fo = np.concatenate([[0], np.cumsum([seg.size(n, s) for seg in STATE])])
+    io = HEADER + np.concatenate([[0], np.cumsum([seg.size(n, s) for seg in INT_STATE])])
+    return np.concatenate([[n, s], fo, io]).astype(np.int64)
+
+
+def state_arrays(n: int, s: int) -> tuple[np.ndarray, np.ndarray]:
+    """A zero float array and an integer array with its header, of the sizes of :data:`STATE`."""
+    header = state_header(n, s)
+    ib = np.zeros(int(header[-1]), dtype=np.int64)
+    ib[:HEADER] = header
+    return np.zeros(int(header[INT_OFFSETS - 1])), ib
+
+
+def state_slices(ib: np.ndarray) -> dict[str, slice]:
+    """name -> slice of every float segment (Python side)."""
+    o = ib[FLOAT_OFFSETS:INT_OFFSETS]
+    return {seg.name: slice(int(o[k]), int(o[k + 1])) for k, seg in enumerate(STATE)}

@@ -37,6 +37,7 @@ from numba import njit
 from .integrator import force as element_force, geometry_code, least_stress
 from .kernels import BANDWIDTH, assemble_energy, assemble_viscous
 from .model import ConeDEA
+from .options import OptionError
 
 LINEAR_SOLVERS = ("banded", "dense")
 
@@ -100,7 +101,7 @@ class Collocation:
     def __init__(self, model: ConeDEA, E0: np.ndarray, E1: np.ndarray, P: np.ndarray, D2: np.ndarray,
                  force: float = 0.0, linear_solver: str = "banded"):
         if linear_solver not in LINEAR_SOLVERS:
-            raise ValueError(f"unknown linear solver '{linear_solver}' (choose {', '.join(LINEAR_SOLVERS)})")
+            raise OptionError(f"unknown linear solver '{linear_solver}' (choose {', '.join(LINEAR_SOLVERS)})")
         self.model, self.E0, self.E1, self.P, self.D2 = model, E0, E1, P, D2
         self.force = float(force)
         self.linear_solver = linear_solver

@@ -34,6 +34,7 @@ from scipy.interpolate import CubicSpline
 from . import elements
 from .elements import P_REF  # noqa: F401  (Eq. 15, re-exported)
 from .model import ConeDEA
+from .options import OptionError
 
 
 @dataclass(frozen=True)
@@ -122,7 +123,7 @@ def element_transfer(geo: RadiatorGeometry, omega: np.ndarray, h_r: float, rho0:
     if level == "far-field":
         return rho0 * np.outer(np.exp(-1j * omega * h_r / c0) / (2 * np.pi * h_r), geo.area)
     if level != "retarded":
-        raise ValueError(f"unknown radiator level '{level}' (choose {', '.join(LEVELS)})")
+        raise OptionError(f"unknown radiator level '{level}' (choose {', '.join(LEVELS)})")
     d, d_img = distances(geo, h_r)
     G = (np.exp(-1j * np.outer(omega, d) / c0) / (4 * np.pi * d)
          + np.exp(-1j * np.outer(omega, d_img) / c0) / (4 * np.pi * d_img))

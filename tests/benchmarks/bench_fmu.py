@@ -10,7 +10,7 @@ For n = 5 and n = 50 elements it builds the FMUs into a temporary folder, then t
   next block needs;
 - ``in-process``: the core's own step for the same work (DEA: ``DeaIntegrator.step`` plus
   ``plant_outputs``; radiator: ``StreamingRadiator.push``; driver: ``drives.sine``), and for the DEA the bare
-  compiled ``advance`` kernel.
+  compiled committed step on the packed state (``integrator.step``: advance, tension check, roll-back).
 The DEA is driven by a 1 kHz sine of 600 V about 1500 V (Eq. 21), rtol 1e-4 (the FMU's default).
 """
 
@@ -44,7 +44,8 @@ def median_us(fn, steps, runs):
 def bench_dea(path, n, steps, runs):
     from conftest import Slave
     from conedea_plant import ConeDEA, default_parameters
-    from conedea_plant.integrator import DeaIntegrator, advance
+    from conedea_plant.integrator import DeaIntegrator
+    from conedea_plant.integrator import step as packed_step
     from conedea_plant.statics import equilibrium
 
     s = Slave(path, {"V": V0}, logging=False)
@@ -96,18 +97,14 @@ def bench_dea(path, n, steps, runs):
             kk["k"] = k + 1
         return time.perf_counter() - t0
 
-    st = it.state
-    q, v, a, stats = st.q.copy(), st.v.copy(), st.a.copy(), st.stats.copy()
-    hh = {"h": st.h, "k": 0}
+    fb, ib = it.fb.copy(), it.ib.copy()  # the packed state, stepped by the compiled committed step
+    hh = {"k": 0}
 
     def kernel(m):
         t0 = time.perf_counter()
         for _ in range(m):
             k = hh["k"]
-            _, hh["h"], _ = advance(q, v, a, H, V0 + VA * math.sin(2 * math.pi * F * k * H), 0.0,
-                                    hh["h"], it.rtol, it.h_max, it._A, it._b, it._bhat, it._err_exp,
-                                    *it._consts, it._mass_ab, it._mass_W, it._mass_piv, stats,
-                                    st.W, st.piv, st.dfdq, st.jac_info)
+            packed_step(fb, ib, H, V0 + VA * math.sin(2 * math.pi * F * k * H), 0.0)
             hh["k"] = k + 1
         return time.perf_counter() - t0
 
@@ -259,7 +256,7 @@ def breakdown(n, steps=2000):
     result = {}
     for name, fn, args in (("residual f(q, v)", loop_force, (q, v, c, out)),
                            ("Jacobian (energy Hessian + viscous)", loop_jacobian, (q, v, c)),
-                           ("band LU + solve", loop_lu, (it._mass_ab, W, piv, b))):
+                           ("band LU + solve", loop_lu, (it._views.mass_ab, W, piv, b))):
         fn(1, *args)
         t0 = time.perf_counter()
         fn(steps * 10, *args)

@@ -39,7 +39,8 @@ from conedea_plant.distortion import Harmonics, harmonics as fit_harmonics
 from conedea_plant.linear import linearize
 from conedea_plant.parameters import parameters_from_mapping
 from conedea_plant.periodic import periodic_steady_state
-from conedea_plant.radiator import P_REF, pressure_kernel
+from conedea_plant.elements import spl_of_amplitude
+from conedea_plant.radiator import pressure_kernel
 
 from conedea.io import ensure_folder, locked, output_error, write_text
 
@@ -102,7 +103,7 @@ def thd_periodic(params: Parameters, bias: float, amplitude: float, frequency: f
     t, p = sol.pressure(disc=disc)
     h = fit_harmonics(t, p, frequency, HARMONICS)
     return ThdPoint(drive, bias, amplitude, frequency, h.thd, h.amplitudes.tolist(),
-                    float(20 * np.log10(h.amplitudes[0] / math.sqrt(2) / P_REF)), "periodic",
+                    float(spl_of_amplitude(h.amplitudes[0])), "periodic",
                     {"elements": params.n, "harmonics": harmonics_count, "disc_radiation": disc,
                      "relative_residual": sol.relative_residual},
                     {"time_s": t.tolist(), "pressure_pa": p.tolist()} if waveform else None)

@@ -10,14 +10,12 @@ periods in a row, and reports the last period.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from conedea_plant import ConedeaError, Parameters, drives
 from conedea_plant.distortion import harmonics as fit_harmonics
 from conedea_plant.options import Options
-from conedea_plant.radiator import P_REF
+from conedea_plant.elements import longest_sound_delay, spl_of_amplitude
 
 from conedea.cosim.master import CoSimulation
 from conedea.cosim.speaker import speaker_system
@@ -44,7 +42,7 @@ def thd_cosim(params: Parameters, bias: float, amplitude: float, frequency: floa
     h = 1.0 / (frequency * m)
     system = speaker_system(params, drive, {"V0": bias, "Va": amplitude, "f": frequency},
                             Options(disc_radiation=disc, rtol=rtol, integrator=method), fmu_dir=fmu_dir)
-    delay = math.hypot(params.r_o, params.h_r + abs(params.l_e)) / params.c0 + 2 * h
+    delay = longest_sound_delay(params.r_o, params.h_r, params.l_e, params.c0) + 2 * h
     previous = None
     calm = 0
     t = np.arange(1, m + 1) * h
@@ -67,7 +65,7 @@ def thd_cosim(params: Parameters, bias: float, amplitude: float, frequency: floa
                 raise SteadyStateNotReached(
                     f"the harmonics still change by {change:.2e} (> {tol:g}) after {periods} periods of {frequency:g} Hz")
     return ThdPoint(drive, bias, amplitude, frequency, hm.thd, hm.amplitudes.tolist(),
-                    float(20 * np.log10(hm.amplitudes[0] / math.sqrt(2) / P_REF)), "cosim",
+                    float(spl_of_amplitude(hm.amplitudes[0])), "cosim",
                     {"elements": params.n, "communication_step_s": h, "periods": periods, "rtol": rtol,
                      "integrator": method,
                      "steady_state_tol": tol, "disc_radiation": disc},

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from conedea_plant import ConedeaError
+from conedea_plant.elements import spl_of_rms
 from conedea_plant.options import Options
 from conedea_plant.drives import MAPPING_NAMES, Wav
 
@@ -112,7 +113,7 @@ def run_play(args, params):
     return {"output": str(written.path), "samples": written.samples, "sample_rate_hz": written.sample_rate,
             "duration_s": samples / rate, "peak_pa": written.peak_pa, "format": sample_format, "scale": scale,
             "pascal_per_full_scale": written.pascal_per_full_scale,
-            "spl_db": 20 * np.log10(max(rms, 1e-30) / 20e-6), "drive": args.drive, "bias_V": args.bias,
+            "spl_db": float(spl_of_rms(max(rms, 1e-30))), "drive": args.drive, "bias_V": args.bias,
             "amplitude_V": args.amplitude, "elements": params.n}
 
 

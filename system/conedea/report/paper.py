@@ -22,6 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 from conedea_plant import ConeDEA, Parameters, drives
+from conedea_plant.elements import spl_of_rms
 from conedea_plant.linear import linearize, modes
 from conedea_plant.options import Options
 from conedea_plant.statics import equilibrium, force_displacement
@@ -410,7 +411,7 @@ def sound(ctx: Context) -> Figure:
                 out = write_pressure_wav(ctx.out / f"sound_{name}_{drive}.wav", p, rate)
                 fig.files.append(out.path.name)
                 rms = float(np.sqrt(np.mean(p**2)))
-                rows.append(f"{name}, {drive}: peak {out.peak_pa:.3f} Pa, {20 * math.log10(max(rms, 1e-30) / 20e-6):.1f} dB")
+                rows.append(f"{name}, {drive}: peak {out.peak_pa:.3f} Pa, {spl_of_rms(max(rms, 1e-30)):.1f} dB")
                 bar.update(len(fig.files) - len(signals))
     fig.statements = [Statement("(no statement in the paper) The predicted pressure at 1 m as float WAV in pascal.",
                                 "; ".join(rows), None)]
