@@ -131,3 +131,21 @@ def test_modes_in_air_solve_the_frequency_dependent_problem_and_lie_below_in_vac
     w2_limit = sla.eigh(K, M + air.added_mass(), eigvals_only=True)
     assert np.all(np.sqrt(w2_limit) <= vac.angular_frequencies * (1 + 1e-12))
     assert np.all(wet.frequencies_hz < vac.frequencies_hz)
+
+
+def test_periodic_solver_with_air_loading_matches_the_linear_analysis_at_small_amplitude():
+    """Harmonic balance of the nonlinear plant (collocated forces, the air on every harmonic) against
+    the linear frequency response with Z(w), at 1 V amplitude: the fundamental of every coordinate."""
+    from conedea.analysis.linear import LinearPlant
+    from conedea_plant.periodic import periodic_steady_state
+
+    model = ConeDEA(default_parameters())
+    V0, Va, f = 1500.0, 1.0, 600.0
+    sol = periodic_steady_state(model, lambda t: V0 + Va * np.sin(2 * np.pi * f * t), f, harmonics_count=3,
+                                air_loading=True, tol=1e-12)
+    first = sol.coefficients[1] - 1j * sol.coefficients[2]  # q_1 = Re(first e^{jwt})
+    plant = LinearPlant.at_bias(model, V0, air_loading=True)
+    linear = plant.node_response([2 * np.pi * f])[0, :, 0] * (-1j * Va)  # sin(wt) = Re(-j e^{jwt})
+    assert np.max(np.abs(first - linear)) < 1e-4 * np.max(np.abs(linear))
+    vacuo = LinearPlant.at_bias(model, V0).node_response([2 * np.pi * f])[0, :, 0] * (-1j * Va)
+    assert np.max(np.abs(vacuo - linear)) > 0.1 * np.max(np.abs(linear))  # the air matters here

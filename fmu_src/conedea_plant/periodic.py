@@ -133,11 +133,14 @@ def _derivative_matrix(H: int, omega: float) -> np.ndarray:
 
 def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: float, harmonics_count: int = 16,
                           time_points: int | None = None, force: float = 0.0, tol: float = 1e-9,
-                          max_iter: int = 30, linear_solver: str = "banded") -> PeriodicSolution:
+                          max_iter: int = 30, linear_solver: str = "banded",
+                          air_loading: bool = False) -> PeriodicSolution:
     """The periodic steady state under the T-periodic ``voltage(t)`` [V] at ``frequency`` [Hz].
 
     ``linear_solver``: ``"banded"`` (O(n) per Newton step, :mod:`conedea_plant.periodic_newton`) or
-    ``"dense"`` (the O(n^3) reference).
+    ``"dense"`` (the O(n^3) reference). ``air_loading``: the air's radiation impedance on every
+    harmonic, ``S_h = j h w A^T Z(h w) A`` about the static equilibrium at ``sqrt(mean V^2)``
+    (:mod:`conedea_plant.air_loading`; acoustics is linear, its geometry fixed), with the dense solve.
     """
     if not (np.isfinite(frequency) and frequency > 0):
         raise PeriodicError(f"frequency = {frequency} Hz must be positive and finite")
@@ -149,7 +152,7 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
         raise PeriodicError(f"time_points = {m} must be >= 2 H + 1 = {2 * H + 1}")
     if linear_solver not in LINEAR_SOLVERS:
         raise PeriodicError(f"unknown linear solver '{linear_solver}' (choose {', '.join(LINEAR_SOLVERS)})")
-    colloc, t = collocation(model, frequency, H, m, force, linear_solver)
+    t = np.arange(m) / (m * frequency)
     V = np.asarray(voltage(t), dtype=float)
     if V.shape != t.shape or not np.all(np.isfinite(V)):
         raise PeriodicError("the voltage function must return finite values, one per time")
@@ -158,6 +161,13 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
     scale = reference_force(model)
     C = np.zeros((2 * H + 1, model.N))
     C[0] = equilibrium(model, np.sqrt(v2_mean), force).q
+    air = None
+    if air_loading:
+        from .air_loading import air_load
+
+        air = air_load(model, C[0]).dynamic_stiffness(2 * np.pi * frequency * np.arange(1, H + 1))
+        linear_solver = "dense"
+    colloc, t = collocation(model, frequency, H, m, force, linear_solver, air)
 
     s, ds = 0.0, 1.0
     result = (C, 0.0, 0)
@@ -183,7 +193,7 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
 
 
 def collocation(model: ConeDEA, frequency: float, harmonics_count: int, time_points: int, force: float = 0.0,
-                linear_solver: str = "banded") -> tuple[Collocation, np.ndarray]:
+                linear_solver: str = "banded", air: np.ndarray | None = None) -> tuple[Collocation, np.ndarray]:
     """The residual and Newton steps of the balance with ``harmonics_count`` harmonics collocated at
     ``time_points`` uniform times over one period (returned too) [s]."""
     omega = 2 * np.pi * frequency
@@ -191,7 +201,7 @@ def collocation(model: ConeDEA, frequency: float, harmonics_count: int, time_poi
     E0 = basis(t, harmonics_count, omega, 0)
     D = _derivative_matrix(harmonics_count, omega)
     P = np.linalg.solve(E0.T @ E0, E0.T)
-    return Collocation(model, E0, E0 @ D, P, D @ D, force, linear_solver), t
+    return Collocation(model, E0, E0 @ D, P, D @ D, force, linear_solver, air), t
 
 
 def _newton(colloc: Collocation, C: np.ndarray, volts: np.ndarray, scale: float, tol: float, max_iter: int):

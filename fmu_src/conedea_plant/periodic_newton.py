@@ -99,9 +99,13 @@ class Collocation:
     ``E0, E1`` (m x K), the projection ``P`` (K x m) and ``D^2`` (K x K); ``force`` [N] on the disc."""
 
     def __init__(self, model: ConeDEA, E0: np.ndarray, E1: np.ndarray, P: np.ndarray, D2: np.ndarray,
-                 force: float = 0.0, linear_solver: str = "banded"):
+                 force: float = 0.0, linear_solver: str = "banded", air: np.ndarray | None = None):
         if linear_solver not in LINEAR_SOLVERS:
             raise OptionError(f"unknown linear solver '{linear_solver}' (choose {', '.join(LINEAR_SOLVERS)})")
+        if air is not None and linear_solver != "dense":
+            raise OptionError("the air load couples every coordinate: it needs linear_solver='dense'")
+        #: the air load per harmonic h = 1..H: S_h = j h w A^T Z(h w) A (H, N, N) (conedea_plant.air_loading)
+        self.air = air
         self.model, self.E0, self.E1, self.P, self.D2 = model, E0, E1, P, D2
         self.force = float(force)
         self.linear_solver = linear_solver
@@ -177,7 +181,30 @@ class Collocation:
             if model.geometry_problem(Q[j]) is not None:
                 return None
             F[j] = model.generalized_force(Q[j], Qd[j], volts[j], self.force)
-        return self.D2 @ C @ self._MT - self.P @ F
+        R = self.D2 @ C @ self._MT - self.P @ F
+        if self.air is not None:
+            R += self._air_term(C)
+        return R
+
+    def _air_term(self, C: np.ndarray) -> np.ndarray:
+        """The air's reaction on the series: harmonic ``h`` of ``q`` is ``Re((a_h - j b_h) e^{jhwt})``,
+        the air force ``-Re(S_h (a_h - j b_h) e^{jhwt})``; on the residual (``M q'' - f``) rows
+        ``a_h: Sr a + Si b`` and ``b_h: Sr b - Si a`` (``S_h = Sr + j Si``, symmetric)."""
+        out = np.zeros_like(C)
+        for h, S in enumerate(self.air, start=1):
+            a, b = C[2 * h - 1], C[2 * h]
+            out[2 * h - 1] = S.real @ a + S.imag @ b
+            out[2 * h] = S.real @ b - S.imag @ a
+        return out
+
+    def _air_jacobian(self, J: np.ndarray) -> None:
+        """Add the (linear) air term to the dense Newton matrix ``J`` (K, N, K, N) in place."""
+        for h, S in enumerate(self.air, start=1):
+            ia, ib = 2 * h - 1, 2 * h
+            J[ia, :, ia, :] += S.real
+            J[ia, :, ib, :] += S.imag
+            J[ib, :, ia, :] -= S.imag
+            J[ib, :, ib, :] += S.real
 
     def _dense_step(self, C, volts, R):
         model, N, K, m = self.model, self.model.N, C.shape[0], self.E0.shape[0]
@@ -192,6 +219,8 @@ class Collocation:
         J = np.einsum("ij,ab->aibj", self._MT.T, self.D2)
         J -= np.einsum("am,mij,mb->aibj", self.P, A, self.E0, optimize=True)
         J -= np.einsum("am,mij,mb->aibj", self.P, B, self.E1, optimize=True)
+        if self.air is not None:
+            self._air_jacobian(J)
         try:
             return np.linalg.solve(J.reshape(K * N, K * N), R.ravel()).reshape(K, N)
         except np.linalg.LinAlgError:

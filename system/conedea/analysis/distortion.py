@@ -95,17 +95,20 @@ class ThdPoint:
 
 
 def thd_periodic(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
-                 harmonics_count: int = 16, disc: bool = False, waveform: bool = False) -> ThdPoint:
-    """One THD point by the harmonic-balance periodic steady state."""
+                 harmonics_count: int = 16, disc: bool = False, waveform: bool = False,
+                 air_loading: bool = False) -> ThdPoint:
+    """One THD point by the harmonic-balance periodic steady state (with the air's radiation
+    impedance on every harmonic if ``air_loading``)."""
     model = ConeDEA(params)
     form = make_drive(model, bias, amplitude, frequency, drive).periodic_form()
-    sol = periodic_steady_state(model, form.voltage, form.frequency, harmonics_count=harmonics_count)
+    sol = periodic_steady_state(model, form.voltage, form.frequency, harmonics_count=harmonics_count,
+                                air_loading=air_loading)
     t, p = sol.pressure(disc=disc)
     h = fit_harmonics(t, p, frequency, HARMONICS)
     return ThdPoint(drive, bias, amplitude, frequency, h.thd, h.amplitudes.tolist(),
                     float(spl_of_amplitude(h.amplitudes[0])), "periodic",
                     {"elements": params.n, "harmonics": harmonics_count, "disc_radiation": disc,
-                     "relative_residual": sol.relative_residual},
+                     "air_loading": bool(air_loading), "relative_residual": sol.relative_residual},
                     {"time_s": t.tolist(), "pressure_pa": p.tolist()} if waveform else None)
 
 

@@ -29,6 +29,9 @@ def _thd_args(p: argparse.ArgumentParser) -> None:
                    help="periodic steady state by harmonic balance (default) or the FMU co-simulation")
     p.add_argument("--causes", action="store_true",
                    help="also split the THD into the quadratic-voltage and the mechanical part")
+    p.add_argument("--air-loading", action="store_true",
+                   help="the air's radiation impedance on every harmonic of the periodic solver (dense solve; "
+                        "default off, the paper; not available with --method cosim)")
 
 
 def _thd_text(res) -> str:
@@ -46,13 +49,17 @@ def _thd_text(res) -> str:
 @command("thd", "total harmonic distortion of the pressure at one drive point (Eq. 20)", _thd_args, _thd_text)
 def run_thd(args, params):
     if args.method == "cosim":
+        if args.air_loading:
+            raise UsageError("--air-loading is not available with --method cosim (the DEA FMU has no air load "
+                             "yet); use --method periodic")
         from conedea.analysis.distortion_cosim import thd_cosim  # the FMU path: imported only when asked for
 
         point = thd_cosim(params, args.bias, args.amplitude, args.frequency, args.drive, disc=args.disc,
                           waveform=bool(args.plot))
     else:
         point = thd_periodic(params, args.bias, args.amplitude, args.frequency, args.drive,
-                             harmonics_count=args.harmonics, disc=args.disc, waveform=bool(args.plot))
+                             harmonics_count=args.harmonics, disc=args.disc, waveform=bool(args.plot),
+                             air_loading=args.air_loading)
     res = point.as_dict()
     if args.causes:
         mech = point if args.drive == "sqrt" else thd_periodic(params, args.bias, args.amplitude, args.frequency,

@@ -100,6 +100,7 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
     options = options.with_defaults(**DEFAULTS)
     where = "the co-simulation (its FMUs)"
     options.require("dynamics", ("nonlinear",), where)
+    options.require("air_loading", (False,), where)  # the DEA FMU has no air load (issue 15: frequency domain)
     radiator = options.require("radiator", ("retarded", "none"), where) == "retarded"
     fused = options.fmus == "fused"
     if fused and not radiator:
