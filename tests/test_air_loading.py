@@ -146,6 +146,6 @@ def test_periodic_solver_with_air_loading_matches_the_linear_analysis_at_small_a
     first = sol.coefficients[1] - 1j * sol.coefficients[2]  # q_1 = Re(first e^{jwt})
     plant = LinearPlant.at_bias(model, V0, air_loading=True)
     linear = plant.node_response([2 * np.pi * f])[0, :, 0] * (-1j * Va)  # sin(wt) = Re(-j e^{jwt})
-    assert np.max(np.abs(first - linear)) < 1e-4 * np.max(np.abs(linear))
+    assert np.max(np.abs(first - linear)) < 1e-6 * np.max(np.abs(linear))  # measured 2.5e-8
     vacuo = LinearPlant.at_bias(model, V0).node_response([2 * np.pi * f])[0, :, 0] * (-1j * Va)
     assert np.max(np.abs(vacuo - linear)) > 0.1 * np.max(np.abs(linear))  # the air matters here
