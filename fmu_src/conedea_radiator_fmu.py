@@ -20,7 +20,8 @@ from conedea_fmu_common import (RADIATOR_PARAMETERS, ConedeaSlave, declare_disc_
 
 
 class ConeDEARadiator(ConedeaSlave):
-    """Cone DEA loudspeaker: on-axis radiated pressure with retarded times (conedea, Eqs. 11-14)."""
+    """Cone DEA loudspeaker: radiated pressure at h_r on the axis, or at the angle theta [deg] from it,
+    with retarded times (conedea, Eqs. 11-14; off the axis each element's ring by azimuth sources)."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -30,17 +31,25 @@ class ConeDEARadiator(ConedeaSlave):
         self.constant_elements(n)
         self._specs = declare_plant_parameters(self, RADIATOR_PARAMETERS)
         declare_disc_radiation(self)
+        self.parameter("theta", 0.0, "receptor angle from the axis, 0 <= theta <= 90 (0: on the axis at h_r; "
+                       "off the axis without disc radiation)", "deg")
         declare_radiator_inputs(self, n)
         declare_pressure_output(self)
         self._rad = None
 
     def compute_initial_outputs(self):
         problems = radiator_problems(self, self._specs)
+        theta = float(self.theta)
+        if not (math.isfinite(theta) and 0.0 <= theta <= 90.0):
+            problems.append(f"theta = {theta:g} deg violates 0 <= theta <= 90")
+        elif theta != 0.0 and self.disc_radiation:
+            problems.append(f"theta = {theta:g} deg with disc_radiation: the disc's radiation is on the axis only")
         if problems:
             raise submodule(self.core, "parameters").ParameterError("; ".join(problems))
         self._streaming = streaming = submodule(self.core, "streaming")
         self._rad = streaming.StreamingRadiator(self.n_elements, self.h_r, self.rho0, self.c0,
-                                                bool(self.disc_radiation), self.r_i)
+                                                bool(self.disc_radiation), self.r_i,
+                                                theta=math.radians(theta))
         self.p = 0.0  # at rest before t0: no sound has arrived
 
     def do_step(self, current_time, step_size):
@@ -62,7 +71,7 @@ class ConeDEARadiator(ConedeaSlave):
     def _get_fmu_state(self):
         return {"u": list(self._u), "p": self.p, "failed": self.failed,
                 "rad": None if self._rad is None else self._rad.snapshot(),
-                "params": {s.name: getattr(self, s.name) for s in self._specs},
+                "params": {s.name: getattr(self, s.name) for s in self._specs} | {"theta": self.theta},
                 "disc_radiation": self.disc_radiation}
 
     def _set_fmu_state(self, state):

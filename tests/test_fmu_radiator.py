@@ -116,3 +116,34 @@ def test_going_back_without_restoring_state_is_discarded(fmus):
         s.step(H48)
     assert any("not after the last sample" in m for m in s.messages)
     s.close()
+
+
+def test_off_axis_receptor_reproduces_the_frequency_domain_directivity(fmus):
+    """theta = 60 deg: the FMU's retarded azimuth sources against the ring kernel of
+    conedea_plant.directivity for a tone (after its smooth onset has passed the receptor)."""
+    from conedea_plant.directivity import ring_kernel
+
+    f, theta = 2000.0, 60.0
+    ramp = 2e-3
+    acc = lambda t: (np.sin(np.pi * min(t, ramp) / (2 * ramp)) ** 2) * np.cos(2 * np.pi * f * t)
+    s = Slave(fmus["ConeDEARadiator"], {"theta": theta})
+    t, p = run(s, 480, lambda t: float(acc(t)))
+    s.close()
+    edges = R_O - (R_O - R_I) * np.arange(N + 1) / N
+    S = np.pi * (edges[:-1] + edges[1:]) * (edges[:-1] - edges[1:])
+    rm = 0.5 * (edges[:-1] + edges[1:])
+    G = ring_kernel(rm, np.zeros(N), [2 * np.pi * f], H_R, np.radians(theta), C0, n_phi=12)[0]
+    expected = np.real(RHO0 * (G * S).sum() * np.exp(2j * np.pi * f * t))
+    late = t > H_R / C0 + ramp + 2e-4
+    # 4-point Lagrange at 48 kHz: ~0.02 (w h)^4 = 1.4e-5 of the amplitude
+    assert np.max(np.abs(p[late] - expected[late])) <= 1e-4 * np.max(np.abs(expected))
+
+
+def test_receptor_angle_bounds(fmus):
+    for start, text in (({"theta": 95.0}, "theta = 95 deg violates"),
+                        ({"theta": 30.0, "disc_radiation": True}, "on the axis only")):
+        s = Slave(fmus["ConeDEARadiator"], start)
+        assert any(text in m for m in s.messages)
+        with pytest.raises(FMICallException):
+            s.step(H48)
+        s.close()

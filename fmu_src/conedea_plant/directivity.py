@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .elements import ring_distance_table
 from .errors import ConedeaError
 from .model import ConeDEA
 from .radiator import normal_projection, radiator_geometry
@@ -61,11 +62,10 @@ def ring_distances(r: np.ndarray, z: np.ndarray, distance: float, theta: float, 
     """Direct and image distances (len(r), n_phi) [m] of the azimuth midpoints of rings ``(r, z)``."""
     if int(n_phi) != n_phi or n_phi < 1:
         raise DirectivityError(f"n_phi = {n_phi} must be an integer >= 1")
-    phi = (np.arange(int(n_phi)) + 0.5) * np.pi / n_phi
-    r, z = np.asarray(r, dtype=float)[:, None], np.asarray(z, dtype=float)[:, None]
-    base = distance ** 2 + r ** 2 + z ** 2 - 2 * distance * r * np.sin(theta) * np.cos(phi)
-    cross = 2 * distance * z * np.cos(theta)
-    return np.sqrt(base + cross), np.sqrt(base - cross)
+    r, z = np.atleast_1d(np.asarray(r, dtype=float)), np.atleast_1d(np.asarray(z, dtype=float))
+    d, d_img = np.empty((r.size, int(n_phi))), np.empty((r.size, int(n_phi)))
+    ring_distance_table(r, z, float(distance), float(theta), int(n_phi), d, d_img)
+    return d, d_img
 
 
 def ring_kernel(r, z, omega, distance: float, theta: float, c0: float, n_phi: int = N_PHI) -> np.ndarray:

@@ -215,6 +215,39 @@ def source_list(a, S, rm, zm, z_disc, v_disc, h_r, rho0, c0, disc, r_disc, dist,
             weight[2 * n + 2 * side + 1] = -w
 
 
+@njit(inline="always")
+def ring_distances(rm, zm, h_r, sin_theta, cos_theta, cos_phi):
+    """``(d, d')`` [m] of the ring point ``(rm cos phi, rm sin phi, zm)`` from the receptor at ``h_r``
+    and the angle theta from the axis, ``(h_r sin theta, 0, -h_r cos theta)``, and from its image
+    (:mod:`conedea_plant.directivity`; ``theta = 0``: :func:`image_distances`)."""
+    base = h_r * h_r + rm * rm + zm * zm - 2.0 * h_r * rm * sin_theta * cos_phi
+    cross = 2.0 * h_r * zm * cos_theta
+    return math.sqrt(base + cross), math.sqrt(base - cross)
+
+
+@njit(cache=True)
+def ring_distance_table(rm, zm, h_r, theta, n_phi, d, d_img):
+    """:func:`ring_distances` (len(rm), n_phi) at the azimuth midpoints ``phi_j = (j + 1/2) pi / n_phi``."""
+    st, ct = math.sin(theta), math.cos(theta)
+    for k in range(rm.shape[0]):
+        for j in range(n_phi):
+            d[k, j], d_img[k, j] = ring_distances(rm[k], zm[k], h_r, st, ct, math.cos((j + 0.5) * math.pi / n_phi))
+
+
+@njit(cache=True)
+def ring_source_list(a, S, rm, zm, h_r, sin_theta, cos_theta, rho0, n_phi, dist, weight):
+    """The sources of the pressure off the axis: every element's ring as ``n_phi`` azimuth sources
+    (midpoint rule on [0, pi]), direct and image, each of area ``S / n_phi``."""
+    for k in range(a.shape[0]):
+        for j in range(n_phi):
+            d1, d2 = ring_distances(rm[k], zm[k], h_r, sin_theta, cos_theta, math.cos((j + 0.5) * math.pi / n_phi))
+            i = 2 * (k * n_phi + j)
+            dist[i] = d1
+            dist[i + 1] = d2
+            weight[i] = point_source_gain(rho0, S[k] / n_phi, d1) * a[k]
+            weight[i + 1] = point_source_gain(rho0, S[k] / n_phi, d2) * a[k]
+
+
 def longest_sound_delay(r_o: float, h_r: float, l_e: float, c0: float) -> float:
     """A bound [s] on the delay of every source (Eq. 14): from the farthest point the membrane can
     reach, ``r <= r_o`` and ``|z| <= |l_e| + r_o``, to the receptor or its image."""

@@ -18,6 +18,10 @@ centred on the interval that contains ``t``, one-sided at the ends of the histor
 samples. Before a source's first arrival it contributes 0 (at rest). A time later than the newest
 arrival cannot be computed (the communication step exceeds the shortest delay): status
 ``BEYOND_HISTORY``. Samples no longer needed are dropped when the buffer is full; it grows if needed.
+
+Off the axis (receptor angle ``theta``, :mod:`conedea_plant.directivity`): each element's ring is
+``n_phi`` azimuth sources per side at ``d_k(phi)`` with weight ``rho0 S_k a_k / (n_phi 4 pi d)``
+(:func:`conedea_plant.elements.ring_source_list`); the disc's radiation is on the axis only.
 """
 
 from __future__ import annotations
@@ -25,13 +29,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .elements import source_list
+from .elements import ring_source_list, source_list
 
 OK, BEYOND_HISTORY, NOT_FINITE, NOT_AFTER_LAST = 0, 1, 2, 3
 
 
 #: one sample of every source: distances and contributions (Eqs. 11-14), written once
 source_samples = source_list
+#: off the axis: each element's ring as azimuth sources (conedea_plant.directivity)
+ring_source_samples = ring_source_list
 
 
 @njit(cache=True)
@@ -105,12 +111,22 @@ class StreamingRadiator:
     """The radiator of ``n`` elements (and optionally the disc), fed one sample per call."""
 
     def __init__(self, n: int, h_r: float, rho0: float, c0: float, disc: bool = False,
-                 disc_radius: float = 0.0, capacity: int = 256):
+                 disc_radius: float = 0.0, capacity: int = 256, theta: float = 0.0, n_phi: int = 12):
         self.n = int(n)
         self.h_r, self.rho0, self.c0 = float(h_r), float(rho0), float(c0)
         self.disc = bool(disc)
         self.disc_radius = float(disc_radius)
-        self.n_sources = 2 * self.n + (4 if self.disc else 0)
+        #: receptor angle from the axis [rad]: 0 on the axis (one source per element and side), else
+        #: ``n_phi`` azimuth sources per element and side (12: below 1e-11 up to k rm = 3.3, 3 kHz
+        #: at 90 deg for Table 1; tests/test_directivity.py)
+        self.theta = float(theta)
+        if not (np.isfinite(self.theta) and 0.0 <= self.theta <= 0.5 * np.pi):
+            raise ValueError(f"receptor angle theta = {self.theta} rad violates 0 <= theta <= pi/2")
+        if self.theta != 0.0 and self.disc:
+            raise ValueError("the disc's radiation off the axis is not available in the time domain "
+                             "(theta = 0 with disc_radiation, or theta != 0 without)")
+        self.n_phi = int(n_phi) if self.theta != 0.0 else 1
+        self.n_sources = 2 * self.n * self.n_phi + (4 if self.disc else 0)
         self.arrival = np.zeros((capacity, self.n_sources))
         self.value = np.zeros((capacity, self.n_sources))
         self.count = 0
@@ -133,8 +149,13 @@ class StreamingRadiator:
             return NOT_AFTER_LAST, 0.0
         if self.count >= self.arrival.shape[0]:
             self._make_room()
-        source_samples(a, S, r_mid, z_mid, z_disc, v_disc, self.h_r, self.rho0, self.c0, self.disc,
-                       self.disc_radius, self._dist, self._weight)
+        if self.theta == 0.0:
+            source_samples(a, S, r_mid, z_mid, z_disc, v_disc, self.h_r, self.rho0, self.c0, self.disc,
+                           self.disc_radius, self._dist, self._weight)
+        else:
+            ring_source_samples(np.asarray(a, dtype=float), np.asarray(S, dtype=float), np.asarray(r_mid, dtype=float),
+                                np.asarray(z_mid, dtype=float), self.h_r, np.sin(self.theta),
+                                np.cos(self.theta), self.rho0, self.n_phi, self._dist, self._weight)
         status, p = push_and_evaluate(self.arrival, self.value, self.count, self.cursor, t_sample,
                                       self._dist, self._weight, self.c0, t_eval)
         if status == OK:
