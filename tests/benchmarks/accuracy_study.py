@@ -250,7 +250,10 @@ def write_docs(result: dict, docs: Path) -> None:
         lines.append(f"- **{target:g} relative**: " + "; ".join(picks))
     lines += ["", "Time-domain results at a 48 kHz communication step carry an error of order w h/2 in phase (the "
               "held input, see tests/test_cosim.py); for distortion the periodic solver is both faster and more "
-              "accurate, and the co-simulation is for signals (audio, transients).", ""]
+              "accurate, and the co-simulation is for signals (audio, transients).", "",
+              "## Fidelity options beyond the paper", "",
+              "What air loading and the directivity cost and how far they move the results: "
+              "[options.md](options.md) (tests/benchmarks/bench_options.py).", ""]
     (docs / "accuracy.md").write_text("\n".join(lines))
 
 
