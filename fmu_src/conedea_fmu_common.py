@@ -379,6 +379,26 @@ def declare_disc_radiation(slave: ConedeaSlave) -> None:
         getter=lambda: slave.disc_radiation, setter=lambda v: setattr(slave, "disc_radiation", bool(v))))
 
 
+def declare_receptor_angle(slave: ConedeaSlave) -> None:
+    """The parameter ``theta`` [deg] of a radiator: the receptor's angle from the axis (0, on the axis,
+    by default; issue 15 directivity)."""
+    slave.parameter("theta", 0.0, "receptor angle from the axis, 0 <= theta <= 90 (0: on the axis at h_r; "
+                    "off the axis without disc radiation)", "deg")
+
+
+def receptor_angle_problems(slave: ConedeaSlave, off_axis: bool = True) -> list[str]:
+    """Bounds of ``theta``; ``off_axis`` False: a block that computes the on-axis pressure only."""
+    theta = float(slave.theta)
+    if not (math.isfinite(theta) and 0.0 <= theta <= 90.0):
+        return [f"theta = {theta:g} deg violates 0 <= theta <= 90"]
+    if theta != 0.0 and not off_axis:
+        return [f"theta = {theta:g} deg: this FMU computes the on-axis pressure only (theta = 0); "
+                "the radiator FMU has the receptor angle"]
+    if theta != 0.0 and slave.disc_radiation:
+        return [f"theta = {theta:g} deg with disc_radiation: the disc's radiation is on the axis only"]
+    return []
+
+
 def declare_plant_inputs(slave: ConedeaSlave) -> None:
     """The inputs ``V`` [V] and ``F_ext`` [N] (attributes of the same names)."""
     slave.V = 0.0
@@ -471,6 +491,7 @@ RADIATOR_PARAMETERS = ("h_r", "rho0", "c0", "r_i")
 __all__ = ["Boolean", "ConedeaSlave", "Fmi2Causality", "Fmi2Initial", "Fmi2Status",
            "Fmi2Variability", "Integer", "RADIATOR_PARAMETERS", "Real", "String", "core_hash",
            "declare_disc_radiation", "declare_integrator_parameters", "declare_plant_inputs",
+           "declare_receptor_angle", "receptor_angle_problems",
            "declare_plant_outputs", "declare_plant_parameters", "declare_pressure_output",
            "declare_radiator_inputs", "load_core", "method_codes", "plant_setup", "radiator_failure", "radiator_problems", "read_config",
            "submodule", "table1"]

@@ -13,7 +13,8 @@ import math
 
 import numpy as np
 
-from conedea_fmu_common import (RADIATOR_PARAMETERS, ConedeaSlave, declare_disc_radiation,
+from conedea_fmu_common import (RADIATOR_PARAMETERS, ConedeaSlave, declare_disc_radiation, declare_receptor_angle,
+                                receptor_angle_problems,
                                 declare_plant_parameters, declare_pressure_output,
                                 declare_radiator_inputs, radiator_failure, radiator_problems,
                                 submodule)
@@ -31,25 +32,19 @@ class ConeDEARadiator(ConedeaSlave):
         self.constant_elements(n)
         self._specs = declare_plant_parameters(self, RADIATOR_PARAMETERS)
         declare_disc_radiation(self)
-        self.parameter("theta", 0.0, "receptor angle from the axis, 0 <= theta <= 90 (0: on the axis at h_r; "
-                       "off the axis without disc radiation)", "deg")
+        declare_receptor_angle(self)
         declare_radiator_inputs(self, n)
         declare_pressure_output(self)
         self._rad = None
 
     def compute_initial_outputs(self):
-        problems = radiator_problems(self, self._specs)
-        theta = float(self.theta)
-        if not (math.isfinite(theta) and 0.0 <= theta <= 90.0):
-            problems.append(f"theta = {theta:g} deg violates 0 <= theta <= 90")
-        elif theta != 0.0 and self.disc_radiation:
-            problems.append(f"theta = {theta:g} deg with disc_radiation: the disc's radiation is on the axis only")
+        problems = radiator_problems(self, self._specs) + receptor_angle_problems(self)
         if problems:
             raise submodule(self.core, "parameters").ParameterError("; ".join(problems))
         self._streaming = streaming = submodule(self.core, "streaming")
         self._rad = streaming.StreamingRadiator(self.n_elements, self.h_r, self.rho0, self.c0,
                                                 bool(self.disc_radiation), self.r_i,
-                                                theta=math.radians(theta))
+                                                theta=math.radians(float(self.theta)))
         self.p = 0.0  # at rest before t0: no sound has arrived
 
     def do_step(self, current_time, step_size):

@@ -14,7 +14,8 @@ from __future__ import annotations
 import math
 
 from conedea_fmu_common import (RADIATOR_PARAMETERS, ConedeaSlave, Fmi2Causality,
-                                declare_disc_radiation, declare_integrator_parameters,
+                                declare_disc_radiation, declare_integrator_parameters, declare_receptor_angle,
+                                receptor_angle_problems,
                                 declare_plant_inputs, declare_plant_outputs, declare_plant_parameters,
                                 declare_pressure_output, plant_setup, radiator_failure,
                                 radiator_problems, submodule)
@@ -32,6 +33,7 @@ class ConeDEASpeaker(ConedeaSlave):
         self._specs = declare_plant_parameters(self)
         self._radiator_specs = [s for s in self._specs if s.name in RADIATOR_PARAMETERS]
         declare_disc_radiation(self)
+        declare_receptor_angle(self)  # the radiator FMU's parameter; here only theta = 0
         declare_integrator_parameters(self)
         declare_plant_inputs(self)
         declare_plant_outputs(self, n)
@@ -46,7 +48,7 @@ class ConeDEASpeaker(ConedeaSlave):
 
     def compute_initial_outputs(self):
         self._speaker = None
-        problems = radiator_problems(self, self._radiator_specs)
+        problems = radiator_problems(self, self._radiator_specs) + receptor_angle_problems(self, off_axis=False)
         if problems:
             raise submodule(self.core, "parameters").ParameterError("; ".join(problems))
         _, integ = plant_setup(self, self._specs, self.n_elements)

@@ -18,7 +18,7 @@ def test_paper_quick_end_to_end(tmp_path, fmus, monkeypatch, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert code == 0
     keys = [f["key"] for f in summary["figures"]]
-    assert keys == ["fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "sound"]
+    assert keys == ["fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "sound", "air"]
     for fig in summary["figures"]:
         assert fig["error"] is None, fig["error"]
         assert fig["files"], fig["key"]

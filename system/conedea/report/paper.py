@@ -421,7 +421,9 @@ def sound(ctx: Context) -> Figure:
     return fig
 
 
-FIGURES: list[Callable[[Context], Figure]] = [fig2, fig3, fig4, fig5, fig6, fig7, sound]
+from conedea.report.paper_air import air_loading  # noqa: E402 (beyond the paper: issue 15)
+
+FIGURES: list[Callable[[Context], Figure]] = [fig2, fig3, fig4, fig5, fig6, fig7, sound, air_loading]
 
 
 # --------------------------------------------------------------------------------- report
