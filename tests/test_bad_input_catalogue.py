@@ -81,7 +81,70 @@ CLI = [
     (["simulate", "/nonexistent/scene.toml"], "cannot read scene file"),
     (["static", "--plot", "/nonexistent-dir/x.png"], "cannot write the figure"),
     (["sing"], "invalid choice: 'sing'"),
+    # issue 13: the true limit, budgets, failures of other libraries on one line, no doubled prefix
+    (["static", "--voltage", "1e308"], "no stable equilibrium beyond V = 4115.7"),
+    (["static", "--voltage", "1e10"], "no stable equilibrium beyond V = 4115.7"),
+    (["spl", "--points", "10000000"], "10000000 points exceed the budget of 100000"),
+    (["spl", "--set", "eta=1e308", "--points", "5"], "is singular"),
+    (["static", "--set", "l_e=-1e300"], "no stable equilibrium"),
+    (["static", "--set", "t0=1e-300"], "no stable equilibrium"),
+    (["static", "--set", "n=99999999999999999999"], "exceeds the budget of 100000"),
+    (["simulate", "/dev/null/scene.toml"], "cannot read scene file"),
 ]
+
+
+def test_the_command_is_named_once_in_an_argument_error(capsys):
+    code, out, err = run(capsys, "modes", "--bias")
+    assert_one_line_error(code, out, err, "conedea: error: modes: argument --bias: expected one argument")
+
+
+def test_an_output_folder_that_cannot_be_made_is_one_line(capsys, tmp_path):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(DRIVER + WANT)
+    (tmp_path / "file").write_text("")
+    assert_one_line_error(*run(capsys, "simulate", scene, "--out", tmp_path / "file" / "out"),
+                          "cannot create the output folder")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "scene.toml"]
+
+
+def test_json_is_strict_a_zero_pressure_is_null_not_minus_infinity(capsys):
+    code, out, err = run(capsys, "spl", "--bias", "0", "--points", "3", "--json")
+    assert code == 0 and err == ""  # no floating-point warning either: -inf dB is the answer
+    res = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert res["spl_db"] == [None, None, None]
+
+
+def test_thd_far_beyond_the_resolved_band_warns_as_spl_does(capsys):
+    code, out, err = run(capsys, "thd", "--frequency", "1e6", "--json")
+    assert code == 0 and json.loads(out)["frequency_hz"] == 1e6
+    assert err.startswith("conedea: warning: frequencies up to 1e+06 Hz exceed the highest resolved frequency")
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_floating_point_warnings_are_one_line_when_the_command_succeeds(capsys, monkeypatch):
+    import warnings
+
+    import conedea.cli.common as common
+
+    cmd = common._COMMANDS["limits"]
+
+    def noisy(args, params):
+        warnings.warn("overflow encountered in multiply", RuntimeWarning)
+        return cmd.run(args, params)
+
+    monkeypatch.setitem(common._COMMANDS, "limits", common.Command("limits", cmd.help, cmd.add_arguments, noisy, cmd.text))
+    code, out, err = run(capsys, "limits")
+    assert code == 0
+    assert err.strip().splitlines() == [
+        f"conedea: warning: floating-point trouble: overflow encountered in multiply "
+        f"(in test_bad_input_catalogue.py, line {noisy.__code__.co_firstlineno + 1}); check the result"]
+
+
+def test_predistorted_causes_say_how_the_mechanical_part_is_computed(capsys):
+    code, out, _ = run(capsys, "thd", "--drive", "predistorted", "--causes")
+    assert code == 0
+    assert "mechanics alone (the square-rooted drive at the same V0 and Va" in out
+    assert "THD due to the mechanics (square-rooted drive)" not in out
 
 
 @pytest.mark.parametrize("argv,fragment", CLI, ids=[" ".join(a) for a, _ in CLI])
@@ -105,11 +168,16 @@ def parameter_file(**changes):
 PARAMETER_FILES = [
     (None, "cannot read parameter file"),
     ("this is [not toml", "is not valid TOML"),
-    ("", "missing parameter 'r_i'"),
+    ("base = 'none'\n", "missing parameter 'r_i'"),
+    (b"\xff\xfek_e = 80\n", "is not UTF-8 text"),
+    ("n = 99999999999999999999\n", "n = 99999999999999999999 elements exceeds the budget of 100000"),
+    ("t0 = 1" + "0" * 400 + "\n", "t0 = 10000000... (401 digits) is beyond the range of a float"),
+    ("base = 'table2'\n", "cannot read parameter file"),
+    ("base = 3\n", "base = 3 in"),
     (parameter_file(t0='{ value = 50, unit = "um" }'), "parameter 't0' is given in 'um'; give it in the SI unit 'm'"),
     (parameter_file(t0='{ value = 5e-5, unti = "m" }'), "parameter 't0' has unknown fields ['unti']"),
     (parameter_file(tt0="1e-5"), "unknown parameter 'tt0' (did you mean t0"),
-    (parameter_file(M_e=None), "missing parameter 'M_e' (mass of the rigid central disc, in kg)"),
+    ("base = 'none'\n" + parameter_file(M_e=None), "missing parameter 'M_e' (mass of the rigid central disc, in kg)"),
     (parameter_file(t0="-5e-5"), "t0 = -5e-05 m violates t0 > 0"),
     (parameter_file(eta="-1"), "eta = -1 Pa*s violates eta >= 0"),
     (parameter_file(t0='"thin"'), "t0 = 'thin' is not a number"),
@@ -118,26 +186,49 @@ PARAMETER_FILES = [
     (parameter_file(n="2.5"), "n = 2.5 must be an integer"),
     (parameter_file(r_i="0.04"), "r_i = 0.04 m must be smaller than r_o = 0.036 m"),
     (parameter_file() + "[more]\nt0 = 5e-5\n", "parameter 't0' is given twice"),
+    (parameter_file(tt0="1e-5").replace("r_i", "base = 'none'\nr_i", 1), "unknown parameter 'tt0'"),
 ]
 
 
 @pytest.mark.parametrize("text,fragment", PARAMETER_FILES, ids=[f for _, f in PARAMETER_FILES])
 def test_parameter_file(capsys, tmp_path, text, fragment):
     path = tmp_path / "speaker.toml"
-    if text is not None:
+    if isinstance(text, bytes):
+        path.write_bytes(text)
+    elif text is not None:
         path.write_text(text)
     assert_one_line_error(*run(capsys, "static", "--params", path), fragment)
+
+
+def test_a_parameter_file_is_an_overlay_on_table1_or_a_named_base(tmp_path, table1):
+    """Only what a file names changes: ``k_e = 80`` is Table 1 with a stiffer spring; ``base`` names
+    Table 1 or another file (relative to this one), itself an overlay."""
+    from conedea_plant import load_parameters
+
+    (tmp_path / "stiff.toml").write_text("k_e = 80\n")
+    assert load_parameters(tmp_path / "stiff.toml") == table1.replace(k_e=80.0)
+    (tmp_path / "heavy.toml").write_text('base = "stiff.toml"\n[dynamics]\nM_e = { value = 0.006, unit = "kg" }\n')
+    assert load_parameters(tmp_path / "heavy.toml") == table1.replace(k_e=80.0, M_e=0.006)
+    (tmp_path / "t1.toml").write_text('base = "table1"\n')
+    assert load_parameters(tmp_path / "t1.toml") == table1
+    (tmp_path / "loop.toml").write_text('base = "loop.toml"\n')
+    with pytest.raises(Exception, match="makes a cycle"):
+        load_parameters(tmp_path / "loop.toml")
 
 
 def test_a_parameter_file_reports_every_problem_at_once(tmp_path):
     from conedea_plant import ParameterError, load_parameters
 
     path = tmp_path / "speaker.toml"
-    path.write_text(parameter_file(t0="-1", eta="-1", M_e=None, tt0="1"))
+    path.write_text("base = 'none'\n" + parameter_file(t0="-1", eta="-1", M_e=None, tt0="1"))
     with pytest.raises(ParameterError) as err:
         load_parameters(path)
     text = "; ".join(err.value.problems)
     assert "unknown parameter 'tt0'" in text and "missing parameter 'M_e'" in text
+    path.write_text(parameter_file(t0="-1", eta="-1", tt0="1"))  # an overlay: all three at once too
+    with pytest.raises(ParameterError) as err:
+        load_parameters(path)
+    assert len(err.value.problems) == 3
 
 
 def test_the_good_parameter_file_is_table1(tmp_path, table1):
@@ -387,8 +478,66 @@ def test_paper_with_a_failing_figure_keeps_the_others(capsys, tmp_path, monkeypa
     monkeypatch.setattr(paper, "FIGURES", [paper.fig2, broken])
     code, stdout, _ = run(capsys, "paper", "--quick", "--out", tmp_path, "--json")
     summary = json.loads(stdout)
-    assert code == 0
+    assert code == 1  # the command fails (exit 1, after writing the report of the others)
     fig2, fig3 = summary["figures"]
     assert fig2["error"] is None and all((tmp_path / f).stat().st_size > 0 for f in fig2["files"])
     assert "deliberately broken" in fig3["error"]
     assert "This figure failed" in (tmp_path / "report.md").read_text()
+
+
+# ------------------------------------------------------------------------------ issue 13: nothing lost
+def test_play_refuses_to_write_over_its_input(capsys, tmp_path, monkeypatch):
+    import conedea.cosim.master
+
+    monkeypatch.setattr(conedea.cosim.master.CoSimulation, "run", lambda *a, **k: pytest.fail("simulated in vain"))
+    src = tmp_path / "x.wav"
+    wavfile.write(src, 8000, np.zeros(80, dtype=np.int16))
+    before = src.read_bytes()
+    assert_one_line_error(*run(capsys, "play", src, src), "is the input")
+    assert_one_line_error(*run(capsys, "play", src, tmp_path / "." / "x.wav"), "is the input")
+    assert src.read_bytes() == before
+
+
+def test_a_cut_short_or_stereo_input_wav_is_said_on_one_line_each(tmp_path):
+    from conedea.report.audio import input_wav_warnings
+
+    src = tmp_path / "in.wav"
+    wavfile.write(src, 8000, np.zeros((800, 2), dtype=np.int16))
+    assert input_wav_warnings(src) == [f"{src} has 2 channels: they are mixed to mono (their mean)"]
+    data = src.read_bytes()
+    src.write_bytes(data[: len(data) - 1000])  # the data chunk's header still says 3200 bytes
+    problems = input_wav_warnings(src)
+    assert len(problems) == 2 and "declares 3200 bytes but the file holds 2200: it is cut short" in problems[1]
+    wavfile.write(src, 8000, np.zeros(800, dtype=np.int16))
+    assert input_wav_warnings(src) == []
+
+
+def test_a_sweep_resumes_over_a_cut_short_line_and_recomputes_a_record_without_spl(tmp_path):
+    from conedea.analysis.distortion import resume_points
+
+    good = {"drive": "sine", "frequency_hz": 100.0, "thd": 0.1, "spl_db": 60.0}
+    points = tmp_path / "points.jsonl"
+    points.write_text(json.dumps(good) + "\n" + json.dumps({"drive": "sine", "frequency_hz": 200.0, "thd": 0.2})
+                      + "\n" + '{"drive": "sine", "freq')  # the run was killed while writing
+    done = resume_points(points)
+    assert list(done) == [("sine", 100.0)]  # the record without spl_db is computed again
+    assert points.read_text().endswith("}\n")  # the cut line is gone: the next record starts a line
+    with open(points, "a") as f:
+        f.write(json.dumps(dict(good, frequency_hz=300.0)) + "\n")
+    assert list(resume_points(points)) == [("sine", 100.0), ("sine", 300.0)]
+
+
+def test_a_second_sweep_into_the_same_folder_is_refused_while_the_first_runs(capsys, tmp_path):
+    from conedea.io import locked
+
+    with locked(tmp_path, ".sweep.lock"):
+        assert_one_line_error(*run(capsys, "thd-sweep", "--points", "2", "--out", tmp_path),
+                              "another thd-sweep is writing into")
+
+
+def test_a_scene_beyond_the_step_budget_is_refused_before_anything_runs(capsys, tmp_path):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(DRIVER + '[results]\nwant = ["pressure"]\n[simulation]\nduration = 1e9\n')
+    assert_one_line_error(*run(capsys, "simulate", scene, "--out", tmp_path / "out"),
+                          "duration x sample_rate = 4.8e+13 communication steps exceeds the budget of 1e+08")
+    assert not (tmp_path / "out").exists()

@@ -21,7 +21,7 @@ from conedea_plant import ConeDEA, ConedeaError, default_parameters
 from conedea_plant.linear import PUMPING, TRANSVERSE
 
 BIAS = 1500.0  # V, Fig. 4a
-RHO0, C0, H_R = 1.2, 343.0, 1.0  # MODEL_NOTES.md conventions (the defaults of the parameter set)
+RHO0, C0, H_R = 1.2, 343.0, 1.0  # docs/model.md conventions (the defaults of the parameter set)
 
 
 def _plant(n: int, bias: float = BIAS) -> la.LinearPlant:

@@ -99,7 +99,7 @@ def test_pumping_frequency_is_that_of_the_disc_on_the_condensed_stiffness(model5
 
 
 def test_linearised_forcing_is_v0_times_dc_dq(model5):
-    """MODEL_NOTES 3: d = V0 dV dC/dq; checked as the derivative of the static force (V^2/2) dC/dq
+    """docs/model.md, misprint 3: d = V0 dV dC/dq; checked as the derivative of the static force (V^2/2) dC/dq
     with respect to V at V0, by central differences."""
     lin = linearize(model5, 1500.0)
     q0 = lin.equilibrium.q

@@ -15,7 +15,7 @@ def test_default_is_table1_with_corrections():
     assert (p.C10, p.C20, p.C30, p.eta) == (240e3, -30e3, 20e3, 600.0)
     assert p.epsilon == pytest.approx(2.8 * 8.85e-12, rel=1e-12)
     assert (p.M_e, p.k_e, p.l_e, p.B_zn) == (5e-3, 50.0, 40e-3, 0.65)
-    # MODEL_NOTES 7: 1230 kg/m^3, so the membrane weighs about 0.14 g
+    # docs/model.md, misprint 7: 1230 kg/m^3, so the membrane weighs about 0.14 g
     assert p.rho_e == 1230.0
     assert p.membrane_mass == pytest.approx(0.14e-3, rel=0.03)
     assert isinstance(p.n, int)
@@ -120,10 +120,12 @@ def test_bad_files(tmp_path):
     with pytest.raises(ParameterError, match="not valid TOML"):
         load_parameters(bad)
     empty = tmp_path / "empty.toml"
-    empty.write_text("")
+    empty.write_text("base = 'none'\n")  # a complete set asked for: every name missing
     with pytest.raises(ParameterError) as err:
         load_parameters(empty)
-    assert len(err.value.problems) == len(NAMES)  # every name missing
+    assert len(err.value.problems) == len(NAMES)
+    empty.write_text("")  # an overlay on Table 1 that changes nothing
+    assert load_parameters(empty) == default_parameters()
 
 
 def test_overrides():

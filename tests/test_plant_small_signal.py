@@ -1,6 +1,6 @@
 """The nonlinear time response at a small amplitude against the linear frequency response (Eq. 18).
 
-This is MODEL_NOTES' check of misprint 3 (the small-signal forcing ``V0 dV dC/dq``) and an
+This is the check in docs/model.md of misprint 3 (the small-signal forcing ``V0 dV dC/dq``) and an
 end-to-end check of the integrator, the element outputs and the streaming radiator: the chain
 driver -> DEA step -> radiator, in process, with the inputs held over each 48 kHz step as the FMUs do.
 """

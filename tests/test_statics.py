@@ -11,7 +11,7 @@ from conedea_plant.statics import equilibrium, force_displacement, newton, refer
 
 
 def test_flat_prestretched_state_is_an_exact_equilibrium(table1):
-    """MODEL_NOTES 1: with a slack spring (k_e = 0) and V = F = 0 the flat state has lambda_1 =
+    """docs/model.md, misprint 1: with a slack spring (k_e = 0) and V = F = 0 the flat state has lambda_1 =
     lambda_2 = lambda_p in every element and no net force on any free edge."""
     for n in (1, 5, 37):
         model = ConeDEA(table1.replace(k_e=0.0, n=n))

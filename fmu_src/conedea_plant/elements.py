@@ -9,7 +9,7 @@ module, loops over the same scalar functions.
 An element spans the edges ``a = (r_a, z_a)`` (outer) and ``b = (r_b, z_b)`` (inner); ``H = R_a - R_b``
 and ``Sig = R_a + R_b`` are its reference (flat, pre-stretched) radii's difference and sum.
 
-- Eq. 1 (misprint 1 of MODEL_NOTES corrected): ``L = |b - a|``, ``lambda_1 = lambda_p L / H``,
+- Eq. 1 (misprint 1 of docs/model.md corrected): ``L = |b - a|``, ``lambda_1 = lambda_p L / H``,
   ``lambda_2 = lambda_p (r_a + r_b) / Sig``; :func:`element_stretches` also returns the unit tangent
   ``e = (b - a) / L`` that the stretch gradients need.
 - Eq. 16 (Yeoh): ``I = l1^2 + l2^2 + (l1 l2)^-2``, ``Psi = C10 (I-3) + C20 (I-3)^2 + C30 (I-3)^3``;
@@ -256,8 +256,9 @@ def longest_sound_delay(r_o: float, h_r: float, l_e: float, c0: float) -> float:
 
 # ----------------------------------------------------------------------------- Eq. 15
 def spl_of_rms(p_rms):
-    """SPL [dB re P_REF] of an rms pressure [Pa] (Eq. 15)."""
-    return 20.0 * np.log10(p_rms / P_REF)
+    """SPL [dB re P_REF] of an rms pressure [Pa] (Eq. 15); a zero pressure is -inf dB (no warning)."""
+    with np.errstate(divide="ignore"):
+        return 20.0 * np.log10(p_rms / P_REF)
 
 
 def spl_of_amplitude(p_amplitude):

@@ -14,7 +14,7 @@ three super-diagonals: ``q = [r_1, z_1, r_2, z_2, ..., r_{n-1}, z_{n-1}, z_n]`` 
 (:meth:`conedea_plant.model.ConeDEA.paper_order`). An element's local coordinates are
 ``(r_a, z_a, r_b, z_b)``; ``dof[e, i]`` maps them to ``q`` (``-1``: fixed).
 
-Stretches (Eq. 1, with misprint 1 of MODEL_NOTES corrected)
+Stretches (Eq. 1, with misprint 1 of docs/model.md corrected)
 -----------------------------------------------------------
     L = sqrt((r_b - r_a)^2 + (z_b - z_a)^2)
     lambda_1 = lambda_p L / H,            grad lambda_1 = (lambda_p/H) [-e, e],  e = (dr, dz)/L

@@ -5,7 +5,7 @@ tables ``{value = ..., unit = "..."}`` whose unit must be that SI unit (we conve
 millimetres is refused with the unit it should use). Sections (``[geometry]``, ``[material]``, ...)
 are for the reader only; names are unique across them.
 
-The default set is Table 1 of the paper with the corrections of MODEL_NOTES.md (``rho_e`` =
+The default set is Table 1 of the paper with the corrections of docs/model.md (``rho_e`` =
 1230 kg/m^3, ``l_e`` is Table 1's ``h_e``), plus the air and receptor of the case study.
 
 Validation collects every problem before raising one :class:`~conedea_plant.errors.ParameterError`:
@@ -75,6 +75,9 @@ SPECS: tuple[Spec, ...] = (
     Spec("rho0", "kg/m^3", "density of air", "rho0 > 0", _positive),
     Spec("c0", "m/s", "speed of sound in air", "c0 > 0", _positive),
 )
+
+#: the most elements a parameter set may ask for (memory and time are O(n); far beyond any need)
+MAX_ELEMENTS = 100_000
 
 SPEC_BY_NAME: dict[str, Spec] = {s.name: s for s in SPECS}
 NAMES: tuple[str, ...] = tuple(s.name for s in SPECS)
@@ -146,7 +149,13 @@ def _check_values(values: Mapping[str, Any]) -> list[str]:
         if isinstance(x, bool) or not isinstance(x, (int, float)):
             problems.append(f"{spec.name} = {x!r} is not a number ({spec.description}, in {spec.unit})")
             continue
-        if not math.isfinite(x):
+        try:
+            finite = math.isfinite(x)
+        except OverflowError:  # an integer beyond the range of a float
+            problems.append(f"{spec.name} = {str(x)[:8]}... ({len(str(abs(x)))} digits) is beyond the range of a "
+                            f"float ({spec.description})")
+            continue
+        if not finite:
             problems.append(f"{spec.name} = {x} is not finite ({spec.description})")
             continue
         if spec.integer and x != int(x):
@@ -154,6 +163,9 @@ def _check_values(values: Mapping[str, Any]) -> list[str]:
             continue
         if not spec.check(x):
             problems.append(f"{spec.name} = {x:g} {spec.unit} violates {spec.bound}")
+        elif spec.name == "n" and x > MAX_ELEMENTS:
+            problems.append(f"n = {x} elements exceeds the budget of {MAX_ELEMENTS} (memory and time grow "
+                            "with n)")
     r_i, r_o = values.get("r_i"), values.get("r_o")
     if all(isinstance(v, (int, float)) and math.isfinite(v) for v in (r_i, r_o)) and not r_i < r_o:
         problems.append(f"r_i = {r_i:g} m must be smaller than r_o = {r_o:g} m (0 < r_i < r_o)")
@@ -203,22 +215,59 @@ def parameters_from_mapping(values: Mapping[str, Any], source: str = "the parame
     return Parameters(**{k: flat[k] for k in NAMES})
 
 
-def load_parameters(path: str | Path) -> Parameters:
-    """Read and validate a TOML parameter file."""
-    path = Path(path)
+#: the named parameter sets a file may start from (``base = "table1"``)
+BASE_SETS = ("table1",)
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
+        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"parameter file {path} is not UTF-8 text (byte {exc.start}: "
+                             f"{exc.object[exc.start:exc.start + 1]!r})") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"parameter file {path} is not valid TOML: {exc}") from None
-    return parameters_from_mapping(data, source=str(path))
+
+
+def load_parameters(path: str | Path, _seen: tuple[Path, ...] = ()) -> Parameters:
+    """Read and validate a TOML parameter file: an overlay on a base set.
+
+    The file's values replace those of its base, ``base = "table1"`` (the default: Table 1, as
+    :func:`default_parameters`) or ``base = "other.toml"`` (another parameter file, relative to this
+    one, itself an overlay); ``base = "none"`` asks for a complete set. A file with only
+    ``k_e = 80`` is Table 1 with a stiffer spring.
+    """
+    path = Path(path)
+    data = _read_toml(path)
+    base = data.pop("base", "table1")
+    if not isinstance(base, str) or not base.strip():
+        raise ParameterError(f"base = {base!r} in {path} must be \"table1\", \"none\" or the path of a parameter file")
+    flat, problems = _flatten(data, str(path))
+    if problems:
+        raise ParameterError(problems)
+    if base == "none":
+        return parameters_from_mapping(data, source=str(path))
+    if base in BASE_SETS:
+        values = default_parameters().as_dict()
+    else:
+        base_path = (path.parent / base).resolve()
+        if base_path in _seen or len(_seen) > 8:
+            raise ParameterError(f"base = {base!r} in {path} makes a cycle of parameter files")
+        values = load_parameters(base_path, _seen + (path.resolve(),)).as_dict()
+    unknown = [f"unknown parameter '{k}'{_suggest(k)} in {path}" for k in flat if k not in SPEC_BY_NAME]
+    values.update((k, v) for k, v in flat.items() if k in SPEC_BY_NAME)
+    problems = unknown + [f"{p} (in {path})" for p in _check_values(values)]
+    if problems:
+        raise ParameterError(problems)
+    return Parameters(**values)
 
 
 def default_parameters() -> Parameters:
-    """Table 1 of the paper (corrected as in MODEL_NOTES.md), with air at 1.2 kg/m^3, 343 m/s, h_r = 1 m."""
+    """Table 1 of the paper (corrected as in docs/model.md), with air at 1.2 kg/m^3, 343 m/s, h_r = 1 m."""
     text = resources.files("conedea_plant").joinpath("data/table1.toml").read_text(encoding="utf-8")
     return parameters_from_mapping(tomllib.loads(text), source="the default parameter set (Table 1)")
 

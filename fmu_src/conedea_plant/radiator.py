@@ -1,6 +1,6 @@
 r"""On-axis radiated pressure: the discretised Rayleigh integral with an image source (Eqs. 11-15).
 
-Membrane elements (Eqs. 11-14, with the conventions of MODEL_NOTES.md): element ``k`` has the
+Membrane elements (Eqs. 11-14, with the conventions of docs/model.md): element ``k`` has the
 lateral area ``S_k`` (Eq. 6), the mid-point ``(rm_k, zm_k)`` = mean of its edges, the unit normal
 ``n_k = [z_{k-1} - z_k, r_k - r_{k-1}] / L_k`` (Eq. 12; it points towards the listener, ``-z`` for a
 flat membrane) and the normal acceleration ``a_k = n_k . (a_{k-1} + a_k)/2`` (the mean of its edge

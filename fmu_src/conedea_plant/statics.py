@@ -159,7 +159,9 @@ def continuation(model: ConeDEA, q_start: np.ndarray, s_start: float, s_end: flo
     s, q = s_start, np.array(q_start, dtype=float)
     s_prev, q_prev = None, None
     ds = span if first_step is None else np.copysign(min(abs(first_step), abs(span)), span)
-    min_step = 1e-7 * abs(span)
+    # the smallest step relative to the path followed so far (and the first step), not to the
+    # whole span: a far target (V = 1e308) must not make the steps near the limit point too coarse
+    first = abs(ds)
     last = (q, 0.0, 0)
     reason = None
     while (s_end - s) * np.sign(span) > 0:
@@ -181,7 +183,7 @@ def continuation(model: ConeDEA, q_start: np.ndarray, s_start: float, s_end: flo
                 result = None
         if result is None:
             ds *= 0.5
-            if abs(ds) < min_step:
+            if abs(ds) < 1e-7 * min(abs(span), max(abs(s - s_start), first)):
                 if reason is None:
                     problem = model.geometry_problem(guess)
                     reason = (problem if problem else

@@ -51,7 +51,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from conedea_plant import ConeDEA, ConedeaError, Parameters, default_parameters, drives, load_parameters
+from conedea_plant import ConeDEA, ConedeaError, ConedeaWarning, Parameters, default_parameters, drives, load_parameters
 from conedea_plant.integrator import RTOL_RANGE
 from conedea_plant.options import Options
 from conedea_plant.parameters import apply_overrides
@@ -124,7 +124,9 @@ def load_scene(path: str | Path) -> Scene:
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
-        raise SceneError([f"cannot read scene file {path}: {exc.strerror}"]) from None
+        raise SceneError([f"cannot read scene file {path}: {exc.strerror or exc}"]) from None
+    except UnicodeDecodeError as exc:
+        raise SceneError([f"scene file {path} is not UTF-8 text (byte {exc.start})"]) from None
     except tomllib.TOMLDecodeError as exc:
         raise SceneError([f"scene file {path} is not valid TOML: {exc}"]) from None
     return scene_from_mapping(data, base=path.parent, source=str(path))
@@ -357,6 +359,13 @@ def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, results):
 
     p = scene.params
     kind, start = driver_start_values(scene.driver)
+    if kind == "wav":
+        import warnings
+
+        from conedea.report.audio import input_wav_warnings
+
+        for problem in input_wav_warnings(start["file"]):
+            warnings.warn(ConedeaWarning(problem), stacklevel=2)
     options = Options(radiator="retarded" if scene.needs_radiator else "none",
                       disc_radiation=bool(scene.simulation["disc_radiation"]), rtol=float(scene.simulation["rtol"]))
     system = speaker_system(p, kind, start, options, fmu_dir=fmu_dir)

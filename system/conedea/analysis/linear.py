@@ -1,6 +1,6 @@
 r"""Linear analysis of the cone DEA about a bias (Sect. 4.2, Eqs. 11-15 and 17-19, Fig. 4).
 
-The linearised plant of Eq. 18 (forcing ``d_V = V0 dC/dq``, misprint 3 of MODEL_NOTES.md) is
+The linearised plant of Eq. 18 (forcing ``d_V = V0 dC/dq``, misprint 3 of docs/model.md) is
 taken from :func:`conedea_plant.linear.linearize`,
 
     M dq'' + B dq' + K dq = d_V dV + e_n dF,

@@ -15,6 +15,7 @@ import argparse
 import importlib
 import sys
 import warnings
+from pathlib import Path
 from typing import Any
 
 from conedea_plant import ConedeaError, ConedeaWarning, Parameters
@@ -92,17 +93,42 @@ def _one_line(exc: ConedeaError) -> str:
     return "; ".join(lines)
 
 
-def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
-    """conedea's own warnings as one line each on stderr (repeats once); others as Python shows them."""
+def _print_warnings(caught: list[warnings.WarningMessage], failed: bool) -> None:
+    """conedea's own warnings as one line each on stderr (repeats once). NumPy's floating-point
+    RuntimeWarnings (overflow, division by zero, invalid values) as one line each naming where,
+    and none when the command failed anyway (its error line says what went wrong); other
+    warnings as Python shows them."""
     seen = set()
     for w in caught:
         if issubclass(w.category, ConedeaWarning):
             text = " ".join(str(w.message).split())
-            if text not in seen:
-                seen.add(text)
-                print(f"conedea: warning: {text}", file=sys.stderr)
+        elif issubclass(w.category, RuntimeWarning):
+            if failed:
+                continue
+            text = (f"floating-point trouble: {' '.join(str(w.message).split())} "
+                    f"(in {Path(w.filename).name}, line {w.lineno}); check the result")
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+            continue
+        if text not in seen:
+            seen.add(text)
+            print(f"conedea: warning: {text}", file=sys.stderr)
+
+
+def _foreign_error(exc: Exception) -> str | None:
+    """One line for the failures of other libraries that bad inputs cause, or None (a bug: the
+    traceback is shown)."""
+    name = type(exc).__name__
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        return f"{where}{exc.strerror or exc}"
+    if isinstance(exc, MemoryError) or name == "_ArrayMemoryError":
+        return f"out of memory ({exc}); ask for fewer points, elements or steps"
+    if name == "LinAlgError":
+        return f"linear algebra failed: {exc} (the parameters make the system singular or ill-conditioned)"
+    if isinstance(exc, (OverflowError, FloatingPointError, ZeroDivisionError)):
+        return f"numerical failure: {exc} (the parameters are beyond what the model computes in floating point)"
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -115,6 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         cmd = _COMMANDS[args.command]
         params = speaker_parameters(args)
         caught: list[warnings.WarningMessage] = []
+        failed = True
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", ConedeaWarning)
@@ -122,14 +149,21 @@ def main(argv: list[str] | None = None) -> int:
                     result = _run_to_accuracy(cmd, args, params)
                 else:
                     result = cmd.run(args, params)
+                failed = False
         finally:  # outside the recording context: re-issued warnings must not be recorded again
-            _print_warnings(caught)
+            _print_warnings(caught, failed)
     except ConedeaError as exc:
         print(f"conedea: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("conedea: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        line = _foreign_error(exc)
+        if line is None:
+            raise
+        print(f"conedea: error: {line}", file=sys.stderr)
+        return 2
     try:
         if args.json:
             sys.stdout.write(dumps(result) + "\n")  # strict JSON: NaN and +-inf as null
@@ -145,7 +179,8 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.flush()
     except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error of ours
         sys.stderr.close()
-    return 0
+    # a command whose work partly failed (paper: a figure) says so in its status, after its output
+    return int(result.get("exit_status", 0)) if isinstance(result, dict) else 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -40,4 +40,7 @@ def run(args, params):
             from conedea.cli.common import UsageError
 
             raise UsageError(f"--only: unknown figure(s) {', '.join(bad)} (choose from {', '.join(sorted(known))})")
-    return run_paper(params, args.out, args.quick, args.workers, progress=not args.json, only=only)
+    res = run_paper(params, args.out, args.quick, args.workers, progress=not args.json, only=only)
+    # a figure that failed makes the command fail (exit 1), after the report of the others is written
+    res["exit_status"] = 1 if any(f["error"] for f in res["figures"]) else 0
+    return res

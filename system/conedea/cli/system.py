@@ -6,16 +6,17 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from conedea_plant import ConedeaError
+from conedea_plant import ConedeaError, ConedeaWarning
 from conedea_plant.elements import spl_of_rms
 from conedea_plant.options import Options
 from conedea_plant.drives import MAPPING_NAMES, Wav
 
-from conedea.report.audio import SAMPLE_FORMATS, SCALES, AudioError, PressureWavWriter
+from conedea.report.audio import SAMPLE_FORMATS, SCALES, AudioError, PressureWavWriter, input_wav_warnings
 from conedea.budget import MAX_STEPS, check_budget
 from conedea.cli.common import command, finite_float
 from conedea.io import check_not_input
@@ -84,6 +85,8 @@ def run_play(args, params):
     drive = Wav.from_keys({"bias": args.bias, "amplitude": args.amplitude, "mapping": args.drive,
                            "file": str(Path(args.input).resolve())})
     signal = drive.signal
+    for problem in input_wav_warnings(args.input):
+        warnings.warn(ConedeaWarning(problem), stacklevel=2)
     folder = Path(args.output).resolve().parent
     if not folder.is_dir() or not os.access(folder, os.W_OK):
         raise AudioError(f"cannot write {args.output}: the folder {folder} does not exist or is not writable")

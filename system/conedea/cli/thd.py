@@ -42,12 +42,27 @@ def _thd_text(res) -> str:
     if "causes" in res:
         c = res["causes"]
         lines.append(f"THD due to the quadratic voltage term (linear mechanics): {100 * c['voltage']:.3f} %")
-        lines.append(f"THD due to the mechanics (square-rooted drive): {100 * c['mechanics']:.3f} %")
+        lines.append(f"THD due to the mechanics alone (the square-rooted drive at the same V0 and Va, whose V^2 "
+                     f"is a pure tone): {100 * c['mechanics']:.3f} %")
     return "\n".join(lines)
+
+
+def _warn_if_unresolved(params, bias: float, frequency_hz: float) -> None:
+    """The unresolved-frequency warning of spl and bode, for the fundamental of a THD point."""
+    from conedea_plant import ConeDEA
+
+    from conedea.analysis.linear import LinearPlant
+
+    try:
+        plant = LinearPlant.at_bias(ConeDEA(params), bias)
+    except Exception:  # no equilibrium at the bias: the THD computation says so on one line
+        return
+    plant.warn_if_unresolved([frequency_hz])
 
 
 @command("thd", "total harmonic distortion of the pressure at one drive point (Eq. 20)", _thd_args, _thd_text)
 def run_thd(args, params):
+    _warn_if_unresolved(params, args.bias, args.frequency)
     if args.method == "cosim":
         if args.air_loading:
             raise UsageError("--air-loading is not available with --method cosim (the DEA FMU has no air load "
@@ -104,6 +119,7 @@ def run_thd_sweep(args, params):
     if unknown or not drive_names:
         raise UsageError(f"--drives: unknown drive(s) {', '.join(unknown) or '(none given)'} (choose from {', '.join(DRIVES)})")
     freqs = np.geomspace(args.fmin, args.fmax, args.points) if args.points > 1 else np.array([args.fmin])
+    _warn_if_unresolved(params, args.bias, float(np.max(freqs)))
     with Progress("thd-sweep", len(freqs) * len(drive_names)) as bar:
         points = run_sweep(params, args.bias, args.amplitude, freqs, drive_names, args.out, args.harmonics,
                            args.disc, args.workers, args.dask, progress=lambda done, total: bar.update(done))

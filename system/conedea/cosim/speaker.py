@@ -9,7 +9,7 @@ Wiring (every name is an FMU variable of the build):
     dea.{a_n, S, r_mid, z_mid}[k] -> radiator.{a_n, S, r_mid, z_mid}[k],  k = 1..n
     dea.z_disc -> radiator.z_disc,  dea.v_disc -> radiator.v_disc
 
-Parameters travel as start values named like the parameter set's entries (MODEL_NOTES): the DEA
+Parameters travel as start values named like the parameter set's entries (docs/model.md): the DEA
 takes every entry but ``n`` (fixed at build time), the radiator ``h_r``, ``rho0``, ``c0`` and ``r_i``.
 
 FMUs are found in ``$CONEDEA_FMU_DIR/n{N}`` or else built on first use into a cache folder keyed by

@@ -9,6 +9,7 @@ driver FMU), so a file the driver refuses is refused here with the same message.
 
 from __future__ import annotations
 
+import os
 import struct
 import warnings
 from dataclasses import dataclass
@@ -32,6 +33,39 @@ class WrittenWav:
     samples: int
     pascal_per_full_scale: float | None  # None: float samples in Pa
     peak_pa: float
+
+
+def input_wav_warnings(path: str | Path) -> list[str]:
+    """What a reader of the WAV ``path`` does silently that a user should know: a data chunk cut
+    short (only the samples there are used) and more than one channel (mixed to mono by their
+    mean). Reads the RIFF chunk headers only; a file that is not RIFF/WAVE gives no warning here
+    (the reader refuses it with its own line)."""
+    problems: list[str] = []
+    try:
+        with open(path, "rb") as f:
+            head = f.read(12)
+            if len(head) < 12 or head[:4] != b"RIFF" or head[8:12] != b"WAVE":
+                return problems
+            size = os.fstat(f.fileno()).st_size
+            while True:
+                chunk = f.read(8)
+                if len(chunk) < 8:
+                    break
+                tag, length = chunk[:4], struct.unpack("<I", chunk[4:])[0]
+                start = f.tell()
+                if tag == b"fmt ":
+                    fmt = f.read(min(length, 16))
+                    channels = struct.unpack("<H", fmt[2:4])[0] if len(fmt) >= 4 else 1
+                    if channels > 1:
+                        problems.append(f"{path} has {channels} channels: they are mixed to mono (their mean)")
+                elif tag == b"data" and start + length > size:
+                    problems.append(f"{path}: the data chunk declares {length} bytes but the file holds "
+                                    f"{size - start}: it is cut short, and only the samples there are used")
+                    break
+                f.seek(start + length + (length % 2))
+    except OSError:
+        return problems
+    return problems
 
 
 def read_info_comment(path: str | Path) -> str | None:
