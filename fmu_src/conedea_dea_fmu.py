@@ -4,13 +4,14 @@ Inputs ``V`` [V] and ``F_ext`` [N] (held over a communication step); parameters:
 parameter set (Table 1 start values) and the integrator settings. The initial state is the static
 equilibrium at the inputs present at the end of initialisation. Outputs: the disc and node motion, the
 per-element radiator inputs, the capacitance, the charge and the mean current over the last step.
+Breakdown margin: the parameter ``E_b`` and the output ``E_peak`` (:class:`BreakdownMonitor`).
 """
 
 from __future__ import annotations
 
 import math
 
-from conedea_fmu_common import (ConedeaSlave, Fmi2Causality, declare_integrator_parameters,
+from conedea_fmu_common import (BreakdownMonitor, ConedeaSlave, Fmi2Causality, declare_integrator_parameters,
                                 declare_plant_inputs, declare_plant_outputs, declare_plant_parameters,
                                 plant_setup, submodule)
 
@@ -29,6 +30,8 @@ class ConeDEADynamics(ConedeaSlave):
         declare_plant_inputs(self)
         # every output lives in one flat array (the core's layout.OUTPUTS)
         declare_plant_outputs(self, n)
+        self._breakdown = BreakdownMonitor(self)
+        self._specs += self._breakdown.specs
         self._integ = None
         self._integrator = submodule(self.core, "integrator")
         self._integration_error = self._integrator.IntegrationError
@@ -46,6 +49,7 @@ class ConeDEADynamics(ConedeaSlave):
         self._y[:] = 0.0
         self._integ = integ
         self._update_outputs(0.0)
+        self._breakdown.start(self._model, self._integ.state.q, float(self.V))
 
     def initial_dependencies(self, name):
         # the equilibrium depends on the inputs and the speaker's parameters, not on the integrator's
@@ -71,6 +75,7 @@ class ConeDEADynamics(ConedeaSlave):
             return self.error(f"{self.instance_name}: step of {step_size:.6g} s discarded: {exc}")
         self._t = current_time + step_size
         self._update_outputs(step_size)
+        self._breakdown.update(self._model, self._integ.state.q, float(V), current_time)
         return True
 
     # ------------------------------------------------------------------ FMU state
@@ -78,7 +83,8 @@ class ConeDEADynamics(ConedeaSlave):
         values = {v.name: v.getter() for v in self.vars.values()
                   if v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)}
         return {"values": values, "integ": None if self._integ is None else self._integ.state.copy(),
-                "y": self._y.copy(), "t": self._t, "failed": self.failed}
+                "y": self._y.copy(), "t": self._t, "failed": self.failed,
+                "breakdown": self._breakdown.snapshot()}
 
     def _set_fmu_state(self, state):
         by_name = {v.name: v for v in self.vars.values()}
@@ -90,3 +96,4 @@ class ConeDEADynamics(ConedeaSlave):
         self._y = state["y"].copy()
         self._t = state["t"]
         self.failed = state["failed"]
+        self._breakdown.restore(state["breakdown"])

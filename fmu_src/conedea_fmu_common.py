@@ -347,7 +347,7 @@ def declare_plant_parameters(slave: ConedeaSlave, names=None) -> list:
     ``names``) with the spec's unit, description and bound and the Table 1 start; returns the specs."""
     parameters = submodule(slave.core, "parameters")
     start = table1(slave.core)
-    specs = [s for s in parameters.SPECS if s.name != "n" and (names is None or s.name in names)]
+    specs = [s for s in parameters.SPECS if s.name != "n" and (s.name in names if names is not None else s.fmu)]
     for spec in specs:
         slave.parameter(spec.name, float(start[spec.name]), f"{spec.description} ({spec.bound})", spec.unit)
     return specs
@@ -430,6 +430,40 @@ def declare_radiator_inputs(slave: ConedeaSlave, n: int) -> None:
                          description)
 
 
+class BreakdownMonitor:
+    """The breakdown margin of a plant slave (issue 15 item 4): its parameter ``E_b`` [V/m] (0: no
+    check, declared from the parameter spec) and the output ``E_peak`` [V/m], the largest element
+    field ``V lambda_1 lambda_2 / t0`` at the two ends of the last communication step (internal steps
+    are not sampled); the first step whose field reaches ``E_b`` logs a warning, once (the step is kept).
+    """
+
+    def __init__(self, slave: ConedeaSlave):
+        self.slave = slave
+        self.specs = declare_plant_parameters(slave, ("E_b",))
+        self.E_peak, self._end, self._warned = 0.0, 0.0, False
+        slave.real_output("E_peak", lambda: self.E_peak,
+                          "largest element field V lambda1 lambda2 / t0 at the ends of the last step [V/m]")
+
+    def start(self, model, q, V: float) -> None:
+        self.E_peak = self._end = float(max(model.element_fields(q, V)))
+
+    def update(self, model, q, V: float, current_time: float) -> None:
+        start, self._end = self._end, float(max(model.element_fields(q, V)))
+        self.E_peak = max(start, self._end)
+        E_b = model.params.E_b
+        if E_b > 0.0 and self.E_peak >= E_b and not self._warned:
+            self._warned = True
+            self.slave.log(f"{self.slave.instance_name}: the field {self.E_peak / 1e6:.4g} kV/mm reaches the "
+                           f"dielectric strength E_b = {E_b / 1e6:.4g} kV/mm in the step from t = "
+                           f"{current_time:.9g} s (breakdown; warned once)", Fmi2Status.warning)
+
+    def snapshot(self) -> tuple:
+        return self.E_peak, self._end, self._warned
+
+    def restore(self, state: tuple) -> None:
+        self.E_peak, self._end, self._warned = state
+
+
 def declare_pressure_output(slave: ConedeaSlave) -> None:
     slave.p = 0.0
     slave.real_output("p", lambda: slave.p, "on-axis sound pressure at h_r [Pa]", initial=Fmi2Initial.exact)
@@ -488,7 +522,7 @@ def radiator_failure(slave: ConedeaSlave, code: int, current_time: float, step_s
 
 RADIATOR_PARAMETERS = ("h_r", "rho0", "c0", "r_i")
 
-__all__ = ["Boolean", "ConedeaSlave", "Fmi2Causality", "Fmi2Initial", "Fmi2Status",
+__all__ = ["Boolean", "BreakdownMonitor", "ConedeaSlave", "Fmi2Causality", "Fmi2Initial", "Fmi2Status",
            "Fmi2Variability", "Integer", "RADIATOR_PARAMETERS", "Real", "String", "core_hash",
            "declare_disc_radiation", "declare_integrator_parameters", "declare_plant_inputs",
            "declare_receptor_angle", "receptor_angle_problems",

@@ -4,7 +4,7 @@ on-axis pressure with retarded times (Eqs. 11-14), stepped by one compiled call
 
 Inputs ``V`` [V], ``F_ext`` [N]; parameters: those of the DEA dynamics FMU and of the radiator FMU
 (the same declarations); outputs: the DEA's (disc and node motion, per-element radiator quantities,
-``C``, ``Q``, ``i``) and the radiator's ``p``. Per communication step it does what the separate
+``C``, ``Q``, ``i``, ``E_peak``) and the radiator's ``p``. Per communication step it does what the separate
 chain does with the radiator stepped before the DEA: the pressure at ``t_k + h`` comes from the
 samples of the motion at ``t_k`` and before, then the DEA advances to ``t_k + h``.
 """
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from conedea_fmu_common import (RADIATOR_PARAMETERS, ConedeaSlave, Fmi2Causality,
+from conedea_fmu_common import (BreakdownMonitor, RADIATOR_PARAMETERS, ConedeaSlave, Fmi2Causality,
                                 declare_disc_radiation, declare_integrator_parameters, declare_receptor_angle,
                                 receptor_angle_problems,
                                 declare_plant_inputs, declare_plant_outputs, declare_plant_parameters,
@@ -38,6 +38,8 @@ class ConeDEASpeaker(ConedeaSlave):
         declare_plant_inputs(self)
         declare_plant_outputs(self, n)
         declare_pressure_output(self)
+        self._breakdown = BreakdownMonitor(self)
+        self._specs += self._breakdown.specs
         self._speaker = None
         self._t = 0.0
 
@@ -51,13 +53,14 @@ class ConeDEASpeaker(ConedeaSlave):
         problems = radiator_problems(self, self._radiator_specs) + receptor_angle_problems(self, off_axis=False)
         if problems:
             raise submodule(self.core, "parameters").ParameterError("; ".join(problems))
-        _, integ = plant_setup(self, self._specs, self.n_elements)
+        self._model, integ = plant_setup(self, self._specs, self.n_elements)
         fused = submodule(self.core, "fused")
         self._integrator = submodule(self.core, "integrator")
         self._speaker = fused.FusedSpeaker(integ, float(self.h_r), float(self.rho0), float(self.c0),
                                            bool(self.disc_radiation), float(self.r_i), V=float(self.V))
         self._y = self._speaker.outputs  # a view: the output getters read the block's own array
         self.p = 0.0
+        self._breakdown.start(self._model, self._speaker.state_vector[: self._model.N], float(self.V))
 
     def initial_dependencies(self, name):
         return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.input
@@ -77,6 +80,7 @@ class ConeDEASpeaker(ConedeaSlave):
         if part is None:
             self.p = speaker.p
             self._t = current_time + step_size
+            self._breakdown.update(self._model, speaker.state_vector[: self._model.N], float(V), current_time)
             return True
         if part == "radiator":
             return radiator_failure(self, code, current_time, step_size, speaker.last_time)
@@ -89,7 +93,7 @@ class ConeDEASpeaker(ConedeaSlave):
         values = {v.name: v.getter() for v in self.vars.values()
                   if v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)}
         return {"values": values, "speaker": None if self._speaker is None else self._speaker.snapshot(),
-                "p": self.p, "t": self._t, "failed": self.failed}
+                "p": self.p, "t": self._t, "failed": self.failed, "breakdown": self._breakdown.snapshot()}
 
     def _set_fmu_state(self, state):
         by_name = {v.name: v for v in self.vars.values()}
@@ -99,3 +103,4 @@ class ConeDEASpeaker(ConedeaSlave):
         if state["speaker"] is not None and self._speaker is not None:
             self._speaker.restore(state["speaker"])
         self.p, self._t, self.failed = state["p"], state["t"], state["failed"]
+        self._breakdown.restore(state["breakdown"])

@@ -216,6 +216,8 @@ def test_model_descriptions_declare_names_units_and_table1_starts(fmus):
         if spec.name == "n":
             assert int(by_name["n"].start) == 5 and by_name["n"].variability == "constant"
             continue
+        if not spec.fmu and spec.name not in by_name:  # a fidelity parameter this FMU does not model
+            continue
         v = by_name[spec.name]
         assert v.causality == "parameter" and v.variability == "fixed"
         assert v.unit == spec.unit and spec.description in v.description

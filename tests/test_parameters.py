@@ -5,7 +5,7 @@ import math
 import pytest
 
 from conedea_plant import ParameterError, Parameters, default_parameters, load_parameters
-from conedea_plant.parameters import NAMES, apply_overrides, parameters_from_mapping
+from conedea_plant.parameters import NAMES, SPECS, apply_overrides, parameters_from_mapping
 
 
 def test_default_is_table1_with_corrections():
@@ -123,7 +123,8 @@ def test_bad_files(tmp_path):
     empty.write_text("base = 'none'\n")  # a complete set asked for: every name missing
     with pytest.raises(ParameterError) as err:
         load_parameters(empty)
-    assert len(err.value.problems) == len(NAMES)
+    # every name missing but the fidelity parameters, which have defaults
+    assert len(err.value.problems) == len([s for s in SPECS if s.default is None])
     empty.write_text("")  # an overlay on Table 1 that changes nothing
     assert load_parameters(empty) == default_parameters()
 

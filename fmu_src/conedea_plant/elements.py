@@ -101,6 +101,13 @@ def element_capacitance(cap, l1, l2):
 
 
 @njit(inline="always")
+def electric_field(V, l1, l2, t0):
+    """The field through an element [V/m]: ``V / t = V l1 l2 / t0`` (the incompressible thickness is
+    ``t0 / (l1 l2)``); breakdown where it reaches the dielectric strength ``E_b``."""
+    return V * l1 * l2 / t0
+
+
+@njit(inline="always")
 def true_stresses(l1, l2, V, C10, C20, C30, eps_over_t0_sq):
     """Meridian and circumferential true stresses [Pa], the Maxwell stress ``eps (V l1 l2 / t0)^2``
     included (``eps_over_t0_sq = eps / t0^2``)."""

@@ -37,6 +37,11 @@ class Spec:
     bound: str  # human-readable bound, used in messages
     check: Callable[[float], bool]
     integer: bool = False
+    #: a fidelity parameter beyond the paper: its value when a parameter set leaves it out (older
+    #: files stay valid), and the value that leaves the paper's model unchanged
+    default: float | None = None
+    #: declared by every plant FMU (the fidelity parameters only by the FMU that implements them)
+    fmu: bool = True
 
 
 def _positive(x: float) -> bool:
@@ -74,6 +79,11 @@ SPECS: tuple[Spec, ...] = (
     Spec("h_r", "m", "distance of the on-axis receptor from the baffle plane", "h_r > 0", _positive),
     Spec("rho0", "kg/m^3", "density of air", "rho0 > 0", _positive),
     Spec("c0", "m/s", "speed of sound in air", "c0 > 0", _positive),
+    # fidelity beyond the paper (Sect. 5; issue 15), each off at its default
+    Spec("E_b", "V/m", "dielectric strength: breakdown where V lambda1 lambda2 / t0 reaches it (0: no check)",
+         "E_b >= 0", _non_negative, default=0.0, fmu=False),
+    Spec("I_e", "kg*m^2", "moment of inertia of the disc about a diameter (0: a uniform disc, M_e r_i^2 / 4)",
+         "I_e >= 0", _non_negative, default=0.0, fmu=False),
 )
 
 #: the most elements a parameter set may ask for (memory and time are O(n); far beyond any need)
@@ -109,6 +119,8 @@ class Parameters:
     h_r: float
     rho0: float
     c0: float
+    E_b: float = 0.0
+    I_e: float = 0.0
 
     def __post_init__(self) -> None:
         problems = _check_values({f.name: getattr(self, f.name) for f in dataclasses.fields(self)})
@@ -123,6 +135,17 @@ class Parameters:
 
     def as_dict(self) -> dict[str, float]:
         return dataclasses.asdict(self)
+
+    @property
+    def breakdown_field(self) -> float:
+        """The dielectric strength [V/m]; infinite when ``E_b = 0`` (no breakdown check)."""
+        return self.E_b if self.E_b > 0.0 else math.inf
+
+    @property
+    def disc_inertia(self) -> float:
+        """The disc's moment of inertia about a diameter [kg m^2]: ``I_e``, or ``M_e r_i^2 / 4``
+        (a uniform disc) when ``I_e = 0``."""
+        return self.I_e if self.I_e > 0.0 else self.M_e * self.r_i**2 / 4.0
 
     @property
     def membrane_mass(self) -> float:
@@ -206,6 +229,9 @@ def parameters_from_mapping(values: Mapping[str, Any], source: str = "the parame
     """Validate a (possibly sectioned) mapping and build :class:`Parameters`; all problems at once."""
     flat, problems = _flatten(values, source)
     problems += [f"unknown parameter '{k}'{_suggest(k)} in {source}" for k in flat if k not in SPEC_BY_NAME]
+    for spec in SPECS:
+        if spec.default is not None and spec.name not in flat:
+            flat[spec.name] = spec.default
     missing = [s.name for s in SPECS if s.name not in flat]
     problems += [f"missing parameter '{m}' ({SPEC_BY_NAME[m].description}, in {SPEC_BY_NAME[m].unit}) in {source}" for m in missing]
     if not missing:

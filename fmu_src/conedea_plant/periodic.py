@@ -18,7 +18,8 @@ The voltage enters Eq. 10 only through ``V^2``, so the path from a static state 
 equilibrium at ``sqrt(mean V^2)`` (a constant series), with halved steps where Newton fails.
 A converged series is checked for membrane tension over the period (the membrane carries no
 compression; the static branch ends where a stress vanishes, :mod:`conedea_plant.statics`) and
-refused with the element, time and voltage where a stress is not positive.
+refused with the element, time and voltage where a stress is not positive. The peak field over the
+period, ``max V lambda_1 lambda_2 / t0``, is reported for the breakdown margin (``E_b``).
 
 The pressure of the steady state uses the same radiator as the time-domain co-simulation (Eqs.
 11-14 with the geometry of each instant and exact retarded times, :func:`radiator.retarded_pressure`),
@@ -82,6 +83,15 @@ class PeriodicSolution:
 
     def accelerations(self, t: np.ndarray) -> np.ndarray:
         return self._basis(t, 2) @ self.coefficients
+
+    def peak_field(self, samples_per_period: int = 512) -> tuple[float, int, float]:
+        """The largest field ``V lambda_1 lambda_2 / t0`` [V/m] over one period and all elements,
+        with the element (1-based) and the time [s] where it occurs (compare with ``E_b``)."""
+        t = np.arange(samples_per_period) / (samples_per_period * self.frequency)
+        Q, V = self.coordinates(t), np.asarray(self.voltage(t), dtype=float)
+        E = np.array([self.model.element_fields(Q[j], V[j]) for j in range(t.size)])
+        j, k = np.unravel_index(int(np.argmax(E)), E.shape)
+        return float(E[j, k]), int(k) + 1, float(t[j])
 
     def pressure(self, samples_per_period: int = 512, disc: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """On-axis pressure [Pa] over one period ``t in [0, T)``, exact retarded times."""

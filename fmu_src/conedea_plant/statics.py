@@ -22,6 +22,11 @@ every element checked to stay in tension at every accepted step. A voltage step 
 however small marks a limit point (the electromechanical instability); the error names the voltage
 reached and the reason.
 
+Breakdown (beyond the paper, Sect. 5): the field through element k is ``E_k = V lambda_1k lambda_2k
+/ t0`` (the thickness of an incompressible membrane is ``t0 / (lambda_1 lambda_2)``); the breakdown
+voltage of the static branch is where ``max_k E_k(q(V)) = E_b``, bracketed by 0 V and the limit point
+and pinned by bisection.
+
 Force-displacement (Fig. 2b): the disc held at ``z_n`` (displacement control), the other
 coordinates in equilibrium; the force that holds it is ``F = d(U_m - V^2 C/2)/dz_n``.
 """
@@ -293,3 +298,21 @@ def limit_point(model: ConeDEA, F: float = 0.0, v_max: float = 1e6, tolerance: f
             reason = str(exc).split(": ", 1)[-1]
             hi = mid
     return LimitPoint(lo.voltage, hi - lo.voltage, reason, lo)
+
+
+def breakdown_voltage(model: ConeDEA, limit: LimitPoint, F: float = 0.0, tolerance: float = 0.5) -> float | None:
+    """The voltage [V] where the largest field of the static profile reaches ``E_b``, to within
+    ``tolerance``, or None when ``E_b = 0`` (no check) or the field stays below it up to the limit."""
+    E_b = model.params.breakdown_field
+    def field(eq: Equilibrium) -> float:
+        return float(np.max(model.element_fields(eq.q, eq.voltage)))
+    if not np.isfinite(E_b) or field(limit.last) < E_b:
+        return None
+    lo, hi = equilibrium(model, 0.0, F), limit.last.voltage
+    while hi - lo.voltage > tolerance:
+        mid = equilibrium(model, 0.5 * (lo.voltage + hi), F, start=lo)
+        if field(mid) < E_b:
+            lo = mid
+        else:
+            hi = mid.voltage
+    return 0.5 * (lo.voltage + hi)

@@ -105,10 +105,13 @@ def thd_periodic(params: Parameters, bias: float, amplitude: float, frequency: f
                                 air_loading=air_loading)
     t, p = sol.pressure(disc=disc)
     h = fit_harmonics(t, p, frequency, HARMONICS)
+    peak, element, _ = sol.peak_field()
     return ThdPoint(drive, bias, amplitude, frequency, h.thd, h.amplitudes.tolist(),
                     float(spl_of_amplitude(h.amplitudes[0])), "periodic",
                     {"elements": params.n, "harmonics": harmonics_count, "disc_radiation": disc,
-                     "air_loading": bool(air_loading), "relative_residual": sol.relative_residual},
+                     "air_loading": bool(air_loading), "relative_residual": sol.relative_residual,
+                     "peak_field_V_per_m": peak, "peak_field_element": element,
+                     "breakdown_margin": params.E_b / peak if params.E_b > 0 and peak > 0 else None},
                     {"time_s": t.tolist(), "pressure_pa": p.tolist()} if waveform else None)
 
 

@@ -129,18 +129,25 @@ def _limits_args(p: argparse.ArgumentParser) -> None:
 def _limits_text(res) -> str:
     return (f"stable static equilibria up to V = {res['limit_voltage_V']:.1f} V (+- {res['tolerance_V']:.2g} V): "
             f"{res['reason']}\n"
-            f"at the limit: z_disc = {res['z_disc_m'] * 1e3:.4f} mm, largest field {res['max_field_V_per_m'] / 1e6:.1f} kV/mm")
+            f"at the limit: z_disc = {res['z_disc_m'] * 1e3:.4f} mm, largest field {res['max_field_V_per_m'] / 1e6:.1f} kV/mm\n"
+            + ("no breakdown check (E_b = 0)" if res["breakdown_field_V_per_m"] is None else
+               f"dielectric strength E_b = {res['breakdown_field_V_per_m'] / 1e6:.1f} kV/mm: " +
+               ("not reached below the limit" if res["breakdown_voltage_V"] is None else
+                f"breakdown at V = {res['breakdown_voltage_V']:.1f} V")
+               + f"; first: {res['first']}"))
 
 
 @command("limits", "the largest voltage with a stable static equilibrium, and why the branch ends there",
          _limits_args, _limits_text)
 def run_limits(args, params):
-    from conedea_plant.statics import limit_point
+    from conedea_plant.statics import breakdown_voltage, limit_point
 
     if not args.tolerance > 0:
         raise UsageError(f"--tolerance {args.tolerance} must be > 0")
-    lp = limit_point(ConeDEA(params), args.force, tolerance=args.tolerance)
-    lam1, lam2 = lp.last.stretches
+    model = ConeDEA(params)
+    lp = limit_point(model, args.force, tolerance=args.tolerance)
+    v_b = breakdown_voltage(model, lp, args.force, tolerance=args.tolerance)
     return {"limit_voltage_V": lp.voltage, "tolerance_V": lp.tolerance, "reason": lp.reason,
-            "z_disc_m": lp.last.z_disc, "max_field_V_per_m": float(lp.voltage * max(lam1 * lam2) / params.t0),
-            "force_N": args.force}
+            "z_disc_m": lp.last.z_disc, "max_field_V_per_m": float(max(model.element_fields(lp.last.q, lp.voltage))),
+            "force_N": args.force, "breakdown_field_V_per_m": params.E_b if params.E_b > 0 else None,
+            "breakdown_voltage_V": v_b, "first": "limit" if v_b is None else "breakdown"}

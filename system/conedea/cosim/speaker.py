@@ -31,6 +31,7 @@ from conedea_plant import ConedeaError, Parameters
 from conedea_plant.drives import drive_class
 from conedea_plant.integrator import METHOD_CODES
 from conedea_plant.options import DEFAULT, Options
+from conedea_plant.parameters import SPEC_BY_NAME
 
 from conedea.cosim import fmu_build
 from conedea.cosim.master import ComponentSpec, Connection, SystemSpec
@@ -108,7 +109,8 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
     params = options.apply(params)
     disc_radiation = options.disc_radiation
     folder = Path(fmu_dir) if fmu_dir is not None else fmu_directory(params.n)
-    values = {k: float(v) for k, v in params.as_dict().items() if k != "n"}
+    values = {k: float(v) for k, v in params.as_dict().items() if k != "n" and SPEC_BY_NAME[k].fmu}
+    values["E_b"] = float(params.E_b)  # the one fidelity parameter the plant FMUs model
     dea_start = {**values, "method": INTEGRATOR_METHODS[options.integrator], "rtol": options.rtol,
                  "h_max": options.h_max}
     if fused:
