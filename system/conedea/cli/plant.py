@@ -84,6 +84,16 @@ def run_force_displacement(args, params):
 DEFAULT_MODE_COUNT = 20
 
 
+def _order(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"circumferential order {value} must be >= 0")
+    return value
+
+
 def _modes_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bias", type=finite_float, default=0.0, help="bias voltage V0 [V] (default 0)")
     p.add_argument("--fmax", type=finite_float, default=None, help="report every mode below this frequency [Hz]")
@@ -93,6 +103,9 @@ def _modes_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--air-loading", action="store_true",
                    help="natural frequencies in air: K phi = w^2 (M + M_a(w)) phi with the radiation impedance "
                         "of the front face (default: in vacuo, Eq. 19)")
+    p.add_argument("--order", type=_order, default=0,
+                   help="circumferential order m: 0 axisymmetric (default), 1 with the disc's rocking and "
+                        "lateral modes, 2, 3, ... (three-dimensional modes; none radiates on axis)")
 
 
 def _modes_text(res) -> str:
@@ -108,6 +121,11 @@ def run_modes(args, params):
     model = ConeDEA(params)
     lin = linearize(model, args.bias)
     count = args.count if (args.count is not None or args.fmax is not None) else DEFAULT_MODE_COUNT
+    if args.order:
+        if args.air_loading:
+            raise UsageError("--air-loading is for the axisymmetric modes (--order 0); the air load of "
+                             "order m >= 1 is not modelled")
+        return _modes_of_order(args, params, model, lin.equilibrium, count)
     if args.air_loading:
         md = modes_in_air(lin, air_load(model, lin.equilibrium.q), count=count, fmax=args.fmax)
     else:
@@ -119,6 +137,27 @@ def run_modes(args, params):
                           params.r_i, title=f"Mode shapes at V0 = {args.bias:g} V, n = {params.n} (Fig. 3)")
     return {"frequencies_hz": md.frequencies_hz, "kinds": list(md.kinds),
             "shapes": md.shapes.T, "coordinates": model.state_names(), "air_loading": bool(args.air_loading)}
+
+
+def _modes_of_order(args, params, model, eq, count):
+    """``modes --order m`` (m >= 1): :mod:`conedea_plant.circumferential`; the plot shows the
+    amplitudes (U_j, V_j) of each edge in the meridian plane Theta = 0."""
+    from conedea_plant.circumferential import edge_map, order_modes
+
+    md = order_modes(model, eq.q, args.bias, args.order, count=count)
+    keep = np.arange(md.frequencies_hz.size)
+    if args.fmax is not None:
+        keep = keep[md.frequencies_hz < args.fmax]
+    T, names = edge_map(model, args.order)
+    if args.plot:
+        r0, z0 = eq.nodes
+        edges = (T @ md.shapes).reshape(params.n + 1, 3, -1)
+        shapes = [(edges[:, 0, i], edges[:, 1, i]) for i in keep]
+        plots.mode_shapes(args.plot, r0, z0, shapes, md.frequencies_hz[keep], [md.kinds[i] for i in keep],
+                          params.r_i, title=f"Modes of order m = {args.order} at V0 = {args.bias:g} V, "
+                                            f"n = {params.n} (meridian Theta = 0)")
+    return {"frequencies_hz": md.frequencies_hz[keep], "kinds": [md.kinds[i] for i in keep],
+            "shapes": md.shapes[:, keep].T, "coordinates": names, "order": args.order}
 
 
 def _limits_args(p: argparse.ArgumentParser) -> None:
