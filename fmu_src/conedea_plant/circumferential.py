@@ -199,6 +199,8 @@ def order_modes(model: ConeDEA, q0: np.ndarray, V0: float, m: int, count: int | 
     """Undamped modes of circumferential order ``m`` (ascending), classified (module docstring);
     ``shapes`` are in the coordinates of :func:`edge_map` (for m = 0: those of q)."""
     K, M, names = order_matrices(model, q0, V0, m)
+    if count is not None and int(count) < 1:
+        raise ConedeaError(f"mode count = {count} must be >= 1")
     subset = None if count is None else [0, min(int(count), K.shape[0]) - 1]
     w2, phi = sla.eigh(K, M, subset_by_index=subset)
     if w2[0] <= 0.0:
