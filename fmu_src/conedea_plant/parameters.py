@@ -82,6 +82,10 @@ SPECS: tuple[Spec, ...] = (
     # fidelity beyond the paper (Sect. 5; issue 15), each off at its default
     Spec("E_b", "V/m", "dielectric strength: breakdown where V lambda1 lambda2 / t0 reaches it (0: no check)",
          "E_b >= 0", _non_negative, default=0.0, fmu=False),
+    Spec("R_sq", "ohm", "sheet resistance of each electrode, per square: the membrane becomes an RC line (0: none)",
+         "R_sq >= 0", _non_negative, default=0.0, fmu=False),
+    Spec("R_s", "ohm", "source resistance of the amplifier (0: an ideal voltage source)",
+         "R_s >= 0", _non_negative, default=0.0, fmu=False),
     Spec("I_e", "kg*m^2", "moment of inertia of the disc about a diameter (0: a uniform disc, M_e r_i^2 / 4)",
          "I_e >= 0", _non_negative, default=0.0, fmu=False),
 )
@@ -120,6 +124,8 @@ class Parameters:
     rho0: float
     c0: float
     E_b: float = 0.0
+    R_sq: float = 0.0
+    R_s: float = 0.0
     I_e: float = 0.0
 
     def __post_init__(self) -> None:

@@ -154,6 +154,9 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
     """
     if not (np.isfinite(frequency) and frequency > 0):
         raise PeriodicError(f"frequency = {frequency} Hz must be positive and finite")
+    if model.params.R_sq > 0.0 or model.params.R_s > 0.0:
+        raise PeriodicError("R_sq, R_s > 0: the electrodes' RC line is in the linear analysis only "
+                            "(spl, bode); the periodic solver drives every element with the source voltage")
     H = int(harmonics_count)
     if H < 1:
         raise PeriodicError(f"harmonics_count = {H} must be >= 1")

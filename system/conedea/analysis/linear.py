@@ -62,6 +62,12 @@ computed and stored with the model; for Table 1 at 1500 V (n = 5, membrane only)
 ``T_0`` is left to the user (a delay block, or ``control.pade(T_0, k)``), since any rational
 approximation of 2.9 ms over 3 kHz would need ~50 states of its own.
 
+Electrode resistance and the amplifier (``R_sq``, ``R_s`` > 0, :mod:`conedea_plant.electrodes`): the
+element voltages of the RC line join the unknowns; :meth:`LinearPlant.node_response`, the pressure,
+SPL and the admittance ``Y = g_1 (1 - dV_1/dV_a)`` then include it (the input is the amplifier's
+open-circuit voltage), solved per frequency. The state-space and rational models keep the ideal
+source and refuse a line. With both 0 no line is built: the paper's equations, unchanged.
+
 Frequency inside: rad/s. Hz only for display and for the ``*_hz`` arguments.
 """
 
@@ -80,6 +86,7 @@ import scipy.signal
 
 from conedea_plant import ConeDEA, ConedeaError, ConedeaWarning
 from conedea_plant.air_loading import AirLoad, air_load, modes_in_air
+from conedea_plant.electrodes import ElectrodeLine, has_resistance
 from conedea_plant.linear import LinearModel, Modes, linearize, modes
 from conedea_plant.radiator import (distances, normal_projection, pressure_kernel, radiator_geometry,
                                     spl)
@@ -279,10 +286,25 @@ class LinearPlant:
 
     def __init__(self, lin: LinearModel, air_loading: bool = False):
         self.lin = lin
+        #: the electrodes' RC line behind the amplifier, or None (R_sq = R_s = 0: an ideal source)
+        self.electrode_line = (ElectrodeLine.at(lin.model, lin.equilibrium.q, lin.bias_voltage)
+                               if has_resistance(lin.model.params) else None)
         self.model: ConeDEA = lin.model
         self.q0 = lin.equilibrium.q
         #: the air on the front face (:mod:`conedea_plant.air_loading`), or None (in vacuo, the paper)
         self.air: AirLoad | None = air_load(self.model, self.q0) if air_loading else None
+
+    def _line_response(self, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``dq`` (F, N, 2) and the element voltages ``dV`` (F, n, 2) with the RC line."""
+        lin = self.lin
+        extra = None if self.air is None else self.air.dynamic_stiffness(omega)
+        return self.electrode_line.response(lin.stiffness.toarray(), lin.mass.toarray(), lin.damping.toarray(),
+                                            self.model.disc, omega, extra)
+
+    def _ideal_source_only(self, what: str) -> None:
+        if self.electrode_line is not None:
+            raise AnalysisInputError(f"{what} models an ideal voltage source; with R_sq or R_s > 0 use the "
+                                     "frequency responses (spl, bode), which include the electrodes' RC line")
 
     @classmethod
     def at_bias(cls, model: ConeDEA, bias_voltage: float, disc_force: float = 0.0,
@@ -335,6 +357,7 @@ class LinearPlant:
 
     @cached_property
     def _first_order(self) -> tuple[np.ndarray, np.ndarray]:
+        self._ideal_source_only("the state-space model")
         N = self.model.N
         # with air loading: its added-mass limit M + M_a(0) (a dense mass), the frequency responses
         # carry the full Z(w)
@@ -398,6 +421,8 @@ class LinearPlant:
         solve per frequency: the reference) or ``"auto"`` (modal for small N, banded above).
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=float))
+        if self.electrode_line is not None:
+            return self._line_response(omega)[0]
         if self.air is not None:
             if method not in ("auto", "dense"):
                 raise AnalysisInputError(f"method = {method} cannot carry the frequency-dependent air load "
@@ -511,6 +536,10 @@ class LinearPlant:
     def admittance_response(self, frequency_hz, method: str = "auto") -> control.FrequencyResponseData:
         """The electrical admittance ``Y = i/dV`` [S] (``j w C0 + j w V0 dC/dq . dq_hat``)."""
         omega = _omega(frequency_hz)
+        if self.electrode_line is not None:
+            Y = self.electrode_line.current(omega, *self._line_response(omega))
+            return control.frd(Y[None, None], omega, inputs=["dV"], outputs=["i"],
+                               name=f"admittance_V0_{self.bias_voltage:g}V")
         dq = self.node_response(omega, method)[:, :, 0]
         Y = 1j * omega * (self.capacitance + dq @ self.lin.d_voltage)
         return control.frd(Y[None, None], omega, inputs=["dV"], outputs=["i"],

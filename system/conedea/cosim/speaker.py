@@ -107,6 +107,9 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
     if fused and not radiator:
         raise ConedeaError("fmus = 'fused' always includes the radiator; use fmus = 'separate' for the DEA alone")
     params = options.apply(params)
+    if params.R_sq > 0.0 or params.R_s > 0.0:
+        raise ConedeaError("R_sq, R_s > 0: the electrodes' RC line is in the linear analysis only (spl, bode); "
+                           "the FMUs drive every element with the source voltage")
     disc_radiation = options.disc_radiation
     folder = Path(fmu_dir) if fmu_dir is not None else fmu_directory(params.n)
     values = {k: float(v) for k, v in params.as_dict().items() if k != "n" and SPEC_BY_NAME[k].fmu}

@@ -1,0 +1,156 @@
+r"""Electrode resistance and the amplifier's source resistance: the membrane as a distributed RC line
+(beyond the paper, Sect. 5; issue 15 item 2).
+
+The paper's model drives every element with the amplifier's voltage. With compliant electrodes of
+sheet resistance ``R_sq`` [ohm per square] on both faces, fed at the frame, and an amplifier of
+open-circuit voltage ``V_a`` behind its source resistance ``R_s``, element k has its own voltage
+``V_k`` across its capacitance ``C_k(q) = cap_k (lambda_1k lambda_2k)^2`` (Eq. 6). The current runs
+radially through both electrodes in series; the ring between the element mid-radii ``R_m,k-1`` and
+``R_m,k`` (flat pre-stretched radii, ``R_m,0 = r_o`` the contact) has the resistance
+
+    R_k = 2 R_sq ln(R_m,k-1 / R_m,k) / (2 pi)              (k = 2..n),   R_1 = R_s + 2 R_sq ln(r_o / R_m,1) / (2 pi)
+
+(the resistance of a flat annulus, ``R_sq dr / (2 pi r)`` integrated, twice; the stretch's change of
+``R_sq`` and the cone's slope are left out). With ``g_k = 1/R_k``, charge conservation at each element is
+
+    d(C_k V_k)/dt = g_k (V_{k-1} - V_k) - g_{k+1} (V_k - V_{k+1}),   V_0 = V_a,  g_{n+1} = 0
+
+and the electrostatic force of Eq. 10 becomes ``sum_k (V_k^2 / 2) grad C_k``. The current drawn from
+the amplifier is ``i = g_1 (V_a - V_1) = sum_k d(C_k V_k)/dt``.
+
+Linearised about a static equilibrium (no DC current: every ``V_k = V0``), with ``D = V0 [grad C_1 ...
+grad C_n]`` (N x n; its row sum is the forcing ``d_V`` of Eq. 18), the diagonal ``C_d`` of the
+``C_k0`` and the ladder's conductance matrix ``L_g`` (tridiagonal; ``(L_g)_11 = g_1 + g_2``):
+
+    [ K - w^2 M + j w B    -D              ] [dq]   [ e_n dF        ]
+    [ j w D^T              j w C_d + L_g   ] [dV] = [ g_1 e_1 dV_a  ]
+
+solved per frequency (dense, size N + n). As ``R_sq, R_s -> 0`` every ``dV_k -> dV_a`` and the paper's
+plant returns; at exactly 0 the callers keep the paper's equations unchanged (no line is built).
+
+Charging times: with the membrane held, ``C_d dV' = -L_g dV + g_1 e_1 dV_a``: the time constants
+are ``1 / eig(C_d^-1 L_g)``, and the charge after a step is
+``Q(t)/Q_inf = 1 - C^T exp(-C_d^-1 L_g t) 1 / sum_k C_k`` (the paper's estimate: 100 kOhm/sq charges
+a speaker like Table 1's in about 0.1 ms).
+Its continuum limit on a flat membrane of uniform areal capacitance ``c_A`` (``R_s = 0``) is
+``c_A dV/dt = (1 / (2 R_sq)) (1/r) d/dr (r dV/dr)``, ``V(r_o) = 0``, ``dV/dr(r_i) = 0``:
+``tau = 2 R_sq c_A / kappa^2`` with ``J_0(kappa r_o) Y_1(kappa r_i) - Y_0(kappa r_o) J_1(kappa r_i) = 0``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import kernels
+from .model import ConeDEA
+
+
+def has_resistance(params) -> bool:
+    """Whether the parameter set asks for the RC line (``R_sq > 0`` or ``R_s > 0``)."""
+    return params.R_sq > 0.0 or params.R_s > 0.0
+
+
+def ring_resistances(model: ConeDEA) -> np.ndarray:
+    """``R_1 .. R_n`` [ohm] of the ladder (module docstring); ``R_1`` includes ``R_s``."""
+    p = model.params
+    mid = np.concatenate([[p.r_o], 0.5 * model.Sig])
+    R = 2.0 * p.R_sq * np.log(mid[:-1] / mid[1:]) / (2.0 * np.pi)
+    R[0] += p.R_s
+    return R
+
+
+def element_capacitance_gradients(model: ConeDEA, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``C_k`` [F] (n) and ``grad C_k`` [F/m] (N x n) at ``q`` (Eq. 6 per element)."""
+    p = model.params
+    r, z = model.nodes(q)
+    lam1, lam2, g1, g2, _ = kernels.element_kinematics(r, z, model.H, model.Sig, p.lambda_p)
+    C = model.cap * (lam1 * lam2) ** 2
+    grad = np.zeros((model.N, model.n))
+    for e in range(model.n):
+        local = 2.0 * model.cap[e] * lam1[e] * lam2[e] * (lam2[e] * g1[e] + lam1[e] * g2[e])
+        for i, g in enumerate(model.dof[e]):
+            if g >= 0:
+                grad[g, e] += local[i]
+    return C, grad
+
+
+@dataclass(frozen=True)
+class ElectrodeLine:
+    """The linearised RC line at an equilibrium ``q0``, bias ``V0``."""
+
+    conductances: np.ndarray  # g_1 .. g_n [S]
+    capacitances: np.ndarray  # C_k0 [F]
+    coupling: np.ndarray  # D = V0 grad C_k (N x n) [N/V]
+
+    @classmethod
+    def at(cls, model: ConeDEA, q0: np.ndarray, V0: float) -> "ElectrodeLine":
+        R = ring_resistances(model)
+        if np.any(R <= 0.0):
+            raise ValueError("the RC line needs R_sq > 0 or R_s > 0 (no line when both are 0)")
+        C, grad = element_capacitance_gradients(model, q0)
+        return cls(1.0 / R, C, V0 * grad)
+
+    @property
+    def ladder(self) -> np.ndarray:
+        """``L_g`` (n x n): the ladder's conductance matrix, the contact's ``g_1`` on the first row."""
+        g = self.conductances
+        n = g.size
+        L = np.zeros((n, n))
+        for k in range(n):
+            L[k, k] += g[k]
+            if k > 0:
+                L[k, k - 1] -= g[k]
+                L[k - 1, k] -= g[k]
+                L[k - 1, k - 1] += g[k]
+        return L
+
+    def time_constants(self) -> np.ndarray:
+        """Charging time constants [s] with the membrane held, slowest first."""
+        lam = np.linalg.eigvals(self.ladder / self.capacitances[:, None])
+        return np.sort(1.0 / lam.real)[::-1]
+
+    def charging_time(self, fraction: float = 0.99) -> float:
+        """The time [s] after a voltage step of the amplifier (membrane held) when the charge has
+        reached ``fraction`` of its final value: ``Q(t)/Q_inf = 1 - C^T exp(-C_d^-1 L_g t) 1 / sum C``."""
+        C = self.capacitances
+        s = np.sqrt(C)
+        lam, X = np.linalg.eigh(self.ladder / np.outer(s, s))  # symmetric form of C_d^-1 L_g
+        weights = (X.T @ s) ** 2 / C.sum()  # sum of weights = 1
+        missing = lambda t: float(weights @ np.exp(-lam * t)) - (1.0 - fraction)  # noqa: E731
+        lo, hi = 0.0, 1.0 / lam.min()
+        while missing(hi) > 0.0:
+            hi *= 2.0
+        for _ in range(100):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if missing(mid) > 0.0 else (lo, mid)
+        return 0.5 * (lo + hi)
+
+    def response(self, K: np.ndarray, M: np.ndarray, B: np.ndarray, disc: int, omega: np.ndarray,
+                 extra: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``dq`` (F, N, 2) and ``dV`` (F, n, 2) per unit ``dV_a`` and ``dF`` at ``omega`` [rad/s];
+        ``extra`` (F, N, N): a frequency-dependent stiffness added to the mechanics (the air load)."""
+        N, n = K.shape[0], self.capacitances.size
+        L, D, Cd = self.ladder, self.coupling, np.diag(self.capacitances)
+        rhs = np.zeros((N + n, 2))
+        rhs[N, 0] = self.conductances[0]
+        rhs[disc, 1] = 1.0
+        out = np.empty((omega.size, N + n, 2), dtype=complex)
+        A = np.zeros((N + n, N + n), dtype=complex)
+        for i, w in enumerate(omega):
+            A[:N, :N] = K - w * w * M + 1j * w * B
+            if extra is not None:
+                A[:N, :N] += extra[i]
+            A[:N, N:] = -D
+            A[N:, :N] = 1j * w * D.T
+            A[N:, N:] = 1j * w * Cd + L
+            out[i] = np.linalg.solve(A, rhs)
+        return out[:, :N], out[:, N:]
+
+    def current(self, omega: np.ndarray, dq: np.ndarray, dV: np.ndarray) -> np.ndarray:
+        """The amplifier's current per unit ``dV_a`` [S] from the dV-columns of :meth:`response`:
+        ``g_1 (1 - dV_1)`` is the charge's rate, ``j w sum_k (C_k0 dV_k + D_k . dq)`` (used: it keeps its
+        digits as ``R -> 0``, where ``1 - dV_1`` cancels)."""
+        charge = dV[:, :, 0] @ self.capacitances + dq[:, :, 0] @ self.coupling.sum(axis=1)
+        return 1j * omega * charge
