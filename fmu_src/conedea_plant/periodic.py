@@ -42,7 +42,7 @@ from typing import Callable
 import numpy as np
 
 from .distortion import Harmonics, harmonics
-from .elements import longest_sound_delay, tension_message
+from .elements import electric_field, longest_sound_delay, tension_message
 from .errors import ConedeaError
 from .model import ConeDEA
 from .periodic_newton import LINEAR_SOLVERS, Collocation
@@ -89,7 +89,11 @@ class PeriodicSolution:
         with the element (1-based) and the time [s] where it occurs (compare with ``E_b``)."""
         t = np.arange(samples_per_period) / (samples_per_period * self.frequency)
         Q, V = self.coordinates(t), np.asarray(self.voltage(t), dtype=float)
-        E = np.array([self.model.element_fields(Q[j], V[j]) for j in range(t.size)])
+        model, p = self.model, self.model.params
+        r, z = model.nodes_many(Q)
+        lam1 = p.lambda_p * np.hypot(np.diff(r, axis=1), np.diff(z, axis=1)) / model.H
+        lam2 = p.lambda_p * (r[:, :-1] + r[:, 1:]) / model.Sig
+        E = electric_field(V[:, None], lam1, lam2, p.t0)  # (samples, n)
         j, k = np.unravel_index(int(np.argmax(E)), E.shape)
         return float(E[j, k]), int(k) + 1, float(t[j])
 
