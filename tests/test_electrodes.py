@@ -78,8 +78,10 @@ def test_power_drawn_is_the_resistive_and_mechanical_loss():
     plant = LinearPlant.at_bias(ConeDEA(params), 1500.0)
     line = plant.electrode_line
     omega = 2 * np.pi * F
-    dq, dV = line.response(plant.lin.stiffness.toarray(), plant.lin.mass.toarray(),
-                           plant.lin.damping.toarray(), plant.model.disc, omega)
+    dq, dV = line.response(plant.lin.stiffness, plant.lin.mass, plant.lin.damping, plant.model.disc, omega)
+    dq_d, dV_d = line.response(plant.lin.stiffness.toarray(), plant.lin.mass.toarray(),
+                               plant.lin.damping.toarray(), plant.model.disc, omega)
+    assert dq == pytest.approx(dq_d, rel=1e-9) and dV == pytest.approx(dV_d, rel=1e-9)  # banded = dense
     Y = plant.admittance_response(F).frdata[0, 0]
     p_in = 0.5 * Y.real  # per V^2 of amplitude
     drop = np.concatenate([np.ones((F.size, 1)), dV[:, :, 0]], axis=1)

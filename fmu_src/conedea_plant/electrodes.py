@@ -25,7 +25,8 @@ grad C_n]`` (N x n; its row sum is the forcing ``d_V`` of Eq. 18), the diagonal 
     [ K - w^2 M + j w B    -D              ] [dq]   [ e_n dF        ]
     [ j w D^T              j w C_d + L_g   ] [dV] = [ g_1 e_1 dV_a  ]
 
-solved per frequency (dense, size N + n). As ``R_sq, R_s -> 0`` every ``dV_k -> dV_a`` and the paper's
+solved per frequency by a banded LU (each element's voltage beside its outer edge's coordinates:
+bandwidth 4, O(N)), or densely (the reference, and with the air load's dense impedance). As ``R_sq, R_s -> 0`` every ``dV_k -> dV_a`` and the paper's
 plant returns; at exactly 0 the callers keep the paper's equations unchanged (no line is built).
 
 Charging times: with the membrane held, ``C_d dV' = -L_g dV + g_1 e_1 dV_a``: the time constants
@@ -42,6 +43,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 
 from . import kernels
 from .model import ConeDEA
@@ -127,10 +129,27 @@ class ElectrodeLine:
             lo, hi = (mid, hi) if missing(mid) > 0.0 else (lo, mid)
         return 0.5 * (lo + hi)
 
-    def response(self, K: np.ndarray, M: np.ndarray, B: np.ndarray, disc: int, omega: np.ndarray,
+    def order(self, N: int) -> np.ndarray:
+        """Position of every unknown ``[dq (N), dV (n)]`` in the banded order ``[V_1, r_1, z_1, V_2, r_2,
+        z_2, ..., V_n, z_n]`` (each element's voltage beside its outer edge): bandwidth 4."""
+        n = self.capacitances.size
+        pos = np.empty(N + n, dtype=np.int64)
+        pos[N:] = 3 * np.arange(n)  # V_k (0-based k) at 3k
+        pos[0 : N - 1 : 2] = 3 * np.arange(1, n) - 2  # r_j, j = 1..n-1
+        pos[1 : N - 1 : 2] = 3 * np.arange(1, n) - 1  # z_j
+        pos[N - 1] = 3 * n - 2  # z_n
+        return pos
+
+    def response(self, K, M, B, disc: int, omega: np.ndarray,
                  extra: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """``dq`` (F, N, 2) and ``dV`` (F, n, 2) per unit ``dV_a`` and ``dF`` at ``omega`` [rad/s];
-        ``extra`` (F, N, N): a frequency-dependent stiffness added to the mechanics (the air load)."""
+        """``dq`` (F, N, 2) and ``dV`` (F, n, 2) per unit ``dV_a`` and ``dF`` at ``omega`` [rad/s].
+
+        ``K, M, B``: :class:`~conedea_plant.banded.Band` (a banded LU of bandwidth 4 per frequency in
+        the order of :meth:`order`, O(N)) or dense arrays (a dense solve, the reference); ``extra``
+        (F, N, N, dense only): a frequency-dependent stiffness added to the mechanics (the air load)."""
+        if hasattr(K, "ab") and extra is None:
+            return self._banded_response(K.ab, M.ab, B.ab, disc, omega)
+        K, M, B = (x.toarray() if hasattr(x, "ab") else x for x in (K, M, B))
         N, n = K.shape[0], self.capacitances.size
         L, D, Cd = self.ladder, self.coupling, np.diag(self.capacitances)
         rhs = np.zeros((N + n, 2))
@@ -146,6 +165,40 @@ class ElectrodeLine:
             A[N:, :N] = 1j * w * D.T
             A[N:, N:] = 1j * w * Cd + L
             out[i] = np.linalg.solve(A, rhs)
+        return out[:, :N], out[:, N:]
+
+    def _banded_response(self, K_ab, M_ab, B_ab, disc, omega):
+        N, n = K_ab.shape[1], self.capacitances.size
+        pos = self.order(N)
+        u = 4
+        # the mechanical band entries (3 + i - j, j) -> (u + p(i) - p(j), p(j))
+        rows, cols = np.nonzero(np.ones_like(K_ab, dtype=bool))
+        i = rows - 3 + cols
+        ok = (i >= 0) & (i < N)
+        rows, cols, i = rows[ok], cols[ok], i[ok]
+        ok = np.abs(pos[i] - pos[cols]) <= u  # the rest of the (3, 3) band is structurally zero
+        rows, cols, i = rows[ok], cols[ok], i[ok]
+        mech_r, mech_c = u + pos[i] - pos[cols], pos[cols]
+        D = self.coupling
+        di, dk = np.nonzero(D)
+        L = self.ladder
+        li, lk = np.nonzero(L)
+        rhs = np.zeros((N + n, 2), dtype=complex)
+        rhs[pos[N], 0] = self.conductances[0]
+        rhs[pos[disc], 1] = 1.0
+        out = np.empty((omega.size, N + n, 2), dtype=complex)
+        ab = np.zeros((2 * u + 1, N + n), dtype=complex)
+        for f, w in enumerate(omega):
+            ab[:] = 0.0
+            ab[mech_r, mech_c] = (K_ab - (w * w) * M_ab + (1j * w) * B_ab)[rows, cols]
+            pq, pv = pos[di], pos[N + dk]
+            ab[u + pq - pv, pv] = -D[di, dk]
+            ab[u + pv - pq, pq] = 1j * w * D[di, dk]
+            pa, pb = pos[N + li], pos[N + lk]
+            ab[u + pa - pb, pb] += L[li, lk]
+            ab[u, pos[N:]] += 1j * w * self.capacitances
+            x = sla.solve_banded((u, u), ab, rhs)
+            out[f] = x[pos]
         return out[:, :N], out[:, N:]
 
     def current(self, omega: np.ndarray, dq: np.ndarray, dV: np.ndarray) -> np.ndarray:

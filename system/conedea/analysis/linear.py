@@ -298,8 +298,7 @@ class LinearPlant:
         """``dq`` (F, N, 2) and the element voltages ``dV`` (F, n, 2) with the RC line."""
         lin = self.lin
         extra = None if self.air is None else self.air.dynamic_stiffness(omega)
-        return self.electrode_line.response(lin.stiffness.toarray(), lin.mass.toarray(), lin.damping.toarray(),
-                                            self.model.disc, omega, extra)
+        return self.electrode_line.response(lin.stiffness, lin.mass, lin.damping, self.model.disc, omega, extra)
 
     def _ideal_source_only(self, what: str) -> None:
         if self.electrode_line is not None:
