@@ -139,3 +139,17 @@ def test_line_and_air_load_together():
     both = LinearPlant.at_bias(ConeDEA(default_parameters().replace(R_sq=1e-4)), 1500.0, air_loading=True)
     a, b = (pl.pressure_response(F).frdata[0, 0] for pl in (air, both))
     assert b == pytest.approx(a, rel=1e-6)
+
+
+def test_bode_current_reports_power_impedance_and_charging(capsys):
+    import json
+
+    from conedea.cli.app import main
+
+    assert main(["bode", "--output", "current", "--set", "R_sq=1e5", "--fmin", "100", "--fmax", "3000",
+                 "--points", "5", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    Y = np.array(res["magnitude"]) * np.exp(1j * np.radians(res["phase_deg"]))
+    assert res["power_W_per_V2"] == pytest.approx(0.5 * Y.real, rel=1e-9)
+    assert res["impedance_ohm"] == pytest.approx(1 / np.abs(Y), rel=1e-12)
+    assert 0.05e-3 < res["charging_time_99_s"] < 0.2e-3

@@ -128,7 +128,16 @@ def run_bode(args, params):
         plots_linear.bode(args.plot, freqs, bd.magnitude, bd.phase_deg, f"|{bd.signal}/dV| [{bd.unit}]",
                           f"{WHAT[args.output]} / dV, V0 = {args.bias:g} V, n = {params.n}{note}",
                           md.frequencies_hz, md.kinds)
-    return {"output": args.output, "signal": bd.signal, "unit": bd.unit, "bias_V": args.bias,
-            "frequency_hz": freqs, "magnitude": bd.magnitude, "phase_deg": bd.phase_deg,
-            "phase_delay_removed_s": bd.delay_removed, "disc_radiation": bd.disc_radiation,
-            "air_loading": bool(args.air_loading), "elements": params.n}
+    res = {"output": args.output, "signal": bd.signal, "unit": bd.unit, "bias_V": args.bias,
+           "frequency_hz": freqs, "magnitude": bd.magnitude, "phase_deg": bd.phase_deg,
+           "phase_delay_removed_s": bd.delay_removed, "disc_radiation": bd.disc_radiation,
+           "air_loading": bool(args.air_loading), "elements": params.n}
+    if args.output == "current":
+        # the mean power drawn by a drive dV = Va sin(w t) is Va^2 Re(Y) / 2; |Z| = 1/|Y|
+        res["power_W_per_V2"] = 0.5 * bd.response.real
+        res["impedance_ohm"] = 1.0 / bd.magnitude
+        line = plant.electrode_line
+        if line is not None:  # the electrodes' RC line (R_sq, R_s > 0)
+            res["slowest_time_constant_s"] = float(line.time_constants()[0])
+            res["charging_time_99_s"] = line.charging_time(0.99)
+    return res
