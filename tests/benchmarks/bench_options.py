@@ -98,6 +98,8 @@ def table(rows: list[dict]) -> str:
 
 def main(argv: list[str]) -> None:
     quick = "--quick" in argv
+    # compile the numba kernels (banded harmonic balance, collocated forces) before any timing
+    thd_periodic(default_parameters(), BIAS, THD_AMPLITUDE, THD_FREQUENCY, harmonics_count=4)
     rows = []
     for n in ((5,) if quick else (5, 40)):
         rows.append(measure(n, 3 if quick or n > 5 else 5))
