@@ -149,3 +149,19 @@ def test_periodic_solver_with_air_loading_matches_the_linear_analysis_at_small_a
     assert np.max(np.abs(first - linear)) < 1e-6 * np.max(np.abs(linear))  # measured 2.5e-8
     vacuo = LinearPlant.at_bias(model, V0).node_response([2 * np.pi * f])[0, :, 0] * (-1j * Va)
     assert np.max(np.abs(vacuo - linear)) > 0.1 * np.max(np.abs(linear))  # the air matters here
+
+
+def test_added_mass_state_space_approaches_the_full_impedance_at_low_frequency():
+    """The time-domain realisation of the linear analysis (its state space with M + M_a(0)) against
+    the frequency-domain response with the full Z(w): equal in the low-frequency limit, apart above."""
+    from conedea.analysis.linear import LinearPlant
+
+    plant = LinearPlant.at_bias(ConeDEA(default_parameters()), 1500.0, air_loading=True)
+    ss, N = plant.state_space(), plant.model.N
+    errors = []
+    for f in (20.0, 80.0, 320.0):
+        w = 2 * np.pi * f
+        x = ss.C @ np.linalg.solve(1j * w * np.eye(ss.nstates) - ss.A, ss.B[:, 0])
+        full = 1j * w * plant.node_response([w])[0, :, 0]  # node velocities per volt
+        errors.append(np.max(np.abs(x[1:1 + N] / full - 1)))
+    assert errors[0] < 1e-3 and errors[0] < errors[1] < errors[2]
