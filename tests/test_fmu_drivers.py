@@ -104,3 +104,26 @@ def test_driver_state_roll_back_and_bad_parameter(fmus):
     with pytest.raises(FMICallException):
         s.step(H48)
     s.close()
+
+
+def test_two_tone_ratio_4_to_1(fmus):
+    """V0 + Va1 sin(2 pi f1 t) + Va2 sin(2 pi f2 t), Va1 = 4/5 Va, Va2 = 1/5 Va (ratio 4:1)."""
+    t, V = simulate(fmus["ConeDEADriverTwoTone"], {"V0": V0, "Va": VA, "f1": 250.0, "f2": 2125.0, "ratio": 4.0})
+    expected = V0 + 0.8 * VA * np.sin(2 * np.pi * 250.0 * t) + 0.2 * VA * np.sin(2 * np.pi * 2125.0 * t)
+    assert np.max(np.abs(V - expected)) <= ROUND_OFF * V0
+
+
+def test_driver_fmus_keep_their_published_variables(fmus):
+    """Published systems connect and set these variables (a regression guard, not physics): the
+    generic driver slave declares a drive's settings in this order, then the output V."""
+    from fmpy import read_model_description
+
+    common = ["V0", "Va", "t_start"]
+    expected = {"ConeDEADriverSine": common + ["f", "V"], "ConeDEADriverSqrtSine": common + ["f", "V"],
+                "ConeDEADriverSweep": common + ["f_start", "f_stop", "duration", "mapping", "V"],
+                "ConeDEADriverWav": common + ["file", "mapping", "V"],
+                "ConeDEADriverTwoTone": common + ["f1", "f2", "ratio", "V"]}
+    for model, names in expected.items():
+        md = read_model_description(str(fmus[model]))
+        assert [v.name for v in md.modelVariables] == names, model
+        assert {v.name: v.type for v in md.modelVariables}.get("mapping", "Integer") == "Integer"

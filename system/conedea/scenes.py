@@ -11,7 +11,8 @@ A scene is a TOML file::
     kind = "sine"
     bias = 1500.0              # V0 [V]
     amplitude = 600.0          # Va [V]
-    frequency = 400.0          # [Hz] (sine, sqrt); sweep: f_start, f_stop, duration; wav: file, mapping
+    frequency = 400.0          # [Hz] (sine, sqrt); sweep: f_start, f_stop, duration; wav: file, mapping;
+                               # twotone: f1, f2, ratio (each drive's settings, conedea_plant.drives)
 
     [results]
     want = ["static", "modes", "spl", "thd", "disc_motion", "node_motion", "current", "pressure"]

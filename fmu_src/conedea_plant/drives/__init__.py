@@ -14,6 +14,7 @@ from .predistorted import PredistortedDrive
 from .sine import Sine, sine
 from .sqrt import SquareRootedSine, square_rooted_sine
 from .sweep import Sweep, log_sweep, sweep_phase
+from .twotone import TwoTone
 from .wav import AudioSignal, Wav, audio, read_wav
 
 #: name -> drive class, in the order they are offered
@@ -23,6 +24,7 @@ DRIVES: dict[str, type[Drive]] = {cls.name: cls for cls in (
     Sweep,
     Wav,
     PredistortedDrive,
+    TwoTone,
 )}
 #: the drives that have a driver FMU
 FMU_DRIVES: dict[str, type[Drive]] = {k: v for k, v in DRIVES.items() if v.fmu_model}
@@ -55,6 +57,6 @@ def names(wanted: str = "") -> list[str]:
 
 __all__ = ["DRIVES", "FMU_DRIVES", "MAPPINGS", "MAPPING_NAMES", "SINE", "SQUARE_ROOTED", "SQUARE_ROOT_RANGE",
            "AudioSignal", "Drive", "DriveError", "PeriodicForm", "PredistortedDrive", "Setting", "Sine",
-           "SquareRootedSine", "Sweep", "VoltageFunction", "Wav", "audio", "drive_class", "is_number",
+           "SquareRootedSine", "Sweep", "TwoTone", "VoltageFunction", "Wav", "audio", "drive_class", "is_number",
            "log_sweep", "map_signal", "map_signals", "names", "read_wav", "sine", "square_rooted_sine",
            "sweep_phase"]

@@ -102,6 +102,12 @@ class Setting:
         name = getattr(self, by)
         return f"{name} is missing ({self.bound_text(name, by)}" + (f", in {self.unit})" if self.unit else ")")
 
+    def default_for(self, by: str = "symbol") -> Any:
+        """The default as given by ``by`` (a mapping's name in scenes, its FMU integer otherwise)."""
+        if self.bound == "mapping" and by == "key":
+            return next(k for k, v in MAPPING_NAMES.items() if v == self.default)
+        return self.default
+
     def fmu_description(self) -> str:
         bound = {"> 0": " (> 0)", ">= 0": " (>= 0)"}.get(self.bound, "")
         if self.bound == "mapping":
