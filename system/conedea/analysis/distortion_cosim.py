@@ -10,10 +10,12 @@ periods in a row, and reports the last period.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from conedea_plant import ConedeaError, Parameters, drives
-from conedea_plant.distortion import harmonics as fit_harmonics
+from conedea_plant.distortion import Harmonics, harmonics as fit_harmonics
 from conedea_plant.options import Options
 from conedea_plant.elements import longest_sound_delay, spl_of_amplitude
 
@@ -25,6 +27,37 @@ from conedea.analysis.distortion import DRIVES, HARMONICS, ThdPoint, check_drive
 
 class SteadyStateNotReached(ConedeaError, RuntimeError):
     """The harmonics kept changing up to the largest number of periods allowed."""
+
+
+def run_to_steady_state(system, params: Parameters, frequency: float, m: int, count: int,
+                        measure: Callable[[Harmonics], tuple[float, ...]], tol: float = 1e-4,
+                        max_periods: int = 2000) -> tuple[Harmonics, np.ndarray, int]:
+    """Co-simulate ``system`` period by period (``m`` steps of ``1/(frequency m)``) until every
+    quantity of ``measure(harmonics)`` changes by less than ``tol`` (relative) from one period to
+    the next, three periods in a row, once sound has reached the receptor; returns the last
+    period's harmonics ``1..count`` of the pressure, its recorded rows and the periods run."""
+    h = 1.0 / (frequency * m)
+    delay = longest_sound_delay(params.r_o, params.h_r, params.l_e, params.c0) + 2 * h
+    previous = None
+    calm = 0
+    with CoSimulation(system).session(h, record=[("radiator", "p")]) as run:
+        periods = 0
+        while True:
+            rows = run.advance(m)
+            periods += 1
+            if run.time - (m * h) < delay:
+                continue  # this period still holds the silence before the first sound
+            hm = fit_harmonics(rows["time"], rows["radiator.p"], frequency, count)
+            now = measure(hm)
+            if previous is not None:
+                change = max(abs(a - b) / max(abs(a), 1e-12) for a, b in zip(now, previous))
+                calm = calm + 1 if change < tol else 0
+                if calm >= 3:
+                    return hm, rows, periods
+            previous = now
+            if periods >= max_periods:
+                raise SteadyStateNotReached(
+                    f"the harmonics still change by {change:.2e} (> {tol:g}) after {periods} periods of {frequency:g} Hz")
 
 
 def thd_cosim(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
@@ -42,28 +75,8 @@ def thd_cosim(params: Parameters, bias: float, amplitude: float, frequency: floa
     h = 1.0 / (frequency * m)
     system = speaker_system(params, drive, {"V0": bias, "Va": amplitude, "f": frequency},
                             Options(disc_radiation=disc, rtol=rtol, integrator=method), fmu_dir=fmu_dir)
-    delay = longest_sound_delay(params.r_o, params.h_r, params.l_e, params.c0) + 2 * h
-    previous = None
-    calm = 0
-    t = np.arange(1, m + 1) * h
-    with CoSimulation(system).session(h, record=[("radiator", "p")]) as run:
-        periods = 0
-        while True:
-            rows = run.advance(m)
-            periods += 1
-            if run.time - (m * h) < delay:
-                continue  # this period still holds the silence before the first sound
-            hm = fit_harmonics(rows["time"], rows["radiator.p"], frequency, HARMONICS)
-            if previous is not None:
-                change = max(abs(hm.thd - previous.thd) / max(hm.thd, 1e-12),
-                             abs(hm.amplitudes[0] - previous.amplitudes[0]) / hm.amplitudes[0])
-                calm = calm + 1 if change < tol else 0
-                if calm >= 3:
-                    break
-            previous = hm
-            if periods >= max_periods:
-                raise SteadyStateNotReached(
-                    f"the harmonics still change by {change:.2e} (> {tol:g}) after {periods} periods of {frequency:g} Hz")
+    hm, rows, periods = run_to_steady_state(system, params, frequency, m, HARMONICS,
+                                            lambda hm: (hm.thd, hm.amplitudes[0]), tol, max_periods)
     return ThdPoint(drive, bias, amplitude, frequency, hm.thd, hm.amplitudes.tolist(),
                     float(spl_of_amplitude(hm.amplitudes[0])), "cosim",
                     {"elements": params.n, "communication_step_s": h, "periods": periods, "rtol": rtol,

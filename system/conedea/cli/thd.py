@@ -1,4 +1,4 @@
-"""Commands on harmonic distortion: ``thd`` (one point) and ``thd-sweep`` (Fig. 7)."""
+"""Commands on distortion: ``thd`` (one point), ``thd-sweep`` (Fig. 7) and ``imd`` (two tones)."""
 
 from __future__ import annotations
 
@@ -131,3 +131,40 @@ def run_thd_sweep(args, params):
         plots_thd.spl_thd(args.plot, freqs, curves, "f [Hz]",
                           f"V0 = {args.bias:g} V, Va = {args.amplitude:g} V, n = {params.n} (Fig. 7)")
     return res
+
+
+def _imd_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--bias", type=finite_float, default=1500.0, help="bias V0 [V] (default 1500)")
+    p.add_argument("--amplitude", type=finite_float, default=600.0,
+                   help="amplitude Va = Va1 + Va2 [V], the peak excursion from the bias (default 600)")
+    p.add_argument("--f1", type=finite_float, default=250.0, help="low tone f1 [Hz], amplitude Va1 (default 250)")
+    p.add_argument("--f2", type=finite_float, default=2125.0, help="high tone f2 [Hz], amplitude Va2 (default 2125)")
+    p.add_argument("--ratio", type=finite_float, default=4.0, help="amplitude ratio Va1 / Va2 (default 4, IEC 60268-5)")
+    p.add_argument("--method", choices=["periodic", "cosim"], default="periodic",
+                   help="periodic steady state by harmonic balance over the common period (default) or the FMU co-simulation")
+    p.add_argument("--harmonics", type=positive_int, default=None,
+                   help="harmonics of the common frequency in the periodic solver's series (default 1.6 x that of f2 + 2 f1)")
+    p.add_argument("--disc", action="store_true", help="include the disc's radiation (off by default, as Eq. 11)")
+
+
+def _imd_text(res) -> str:
+    s = res["settings"]
+    lines = [f"two tones, V0 = {res['bias_V']:g} V, Va = {res['amplitude_V']:g} V, f1 = {res['f1_hz']:g} Hz, "
+             f"f2 = {res['f2_hz']:g} Hz, Va1 : Va2 = {res['ratio']:g} : 1 ({res['method']}, n = {s['elements']}, "
+             f"common period 1/{s['common_frequency_hz']:g} Hz)",
+             f"IMD = d2 + d3 = {100 * res['imd']:.3f} %   (d2 = {100 * res['d2']:.3f} %, d3 = {100 * res['d3']:.3f} %)",
+             "component  P [mPa]",
+             *(f"{name:>9}  {p * 1e3:10.5f}" for name, p in {**res["tones_pa"], **res["sidebands_pa"]}.items())]
+    return "\n".join(lines)
+
+
+@command("imd", "modulation distortion of the f2 tone by f1 under a two-tone drive (IEC 60268-5)", _imd_args, _imd_text)
+def run_imd(args, params):
+    from conedea.analysis.intermodulation import imd_cosim, imd_periodic
+
+    if args.method == "cosim":
+        point = imd_cosim(params, args.bias, args.amplitude, args.f1, args.f2, args.ratio, disc=args.disc)
+    else:
+        point = imd_periodic(params, args.bias, args.amplitude, args.f1, args.f2, args.ratio,
+                             harmonics_count=args.harmonics, disc=args.disc)
+    return point.as_dict()
