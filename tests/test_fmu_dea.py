@@ -18,7 +18,7 @@ DISCARD = 2
 
 def test_every_fmu_validates_clean(fmus):
     assert set(fmus) == {"ConeDEADynamics", "ConeDEARadiator", "ConeDEASpeaker", "ConeDEADriverSine",
-                         "ConeDEADriverSqrtSine", "ConeDEADriverSweep", "ConeDEADriverWav"}
+                         "ConeDEADriverSqrtSine", "ConeDEADriverSweep", "ConeDEADriverWav", "ConeDEADriverTwoTone"}
     for name, path in fmus.items():
         assert validate_fmu(str(path)) == [], name
 

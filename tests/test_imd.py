@@ -53,10 +53,11 @@ def test_cosimulation_and_periodic_solver_agree_on_imd(table1, fmus, periodic_30
     assert cosim.settings["periods"] > 10
 
 
-def test_imd_command_json(capsys):
-    code = main(["imd", "--bias", "1500", "--amplitude", "100", "--f1", "400", "--f2", "1000", "--json"])
+def test_imd_command_json_and_plot(capsys, tmp_path):
+    code = main(["imd", "--bias", "1500", "--amplitude", "100", "--f1", "400", "--f2", "1000", "--json",
+                 "--plot", str(tmp_path / "imd.png")])
     res = json.loads(capsys.readouterr().out)
-    assert code == 0 and res["method"] == "periodic"
+    assert code == 0 and res["method"] == "periodic" and (tmp_path / "imd.png").stat().st_size > 0
     assert set(res["sidebands_pa"]) == {"f2-2f1", "f2-f1", "f2+f1", "f2+2f1"}
     side = res["sidebands_pa"]
     assert res["imd"] == pytest.approx(sum(side.values()) / res["tones_pa"]["f2"], rel=1e-12)

@@ -167,4 +167,8 @@ def run_imd(args, params):
     else:
         point = imd_periodic(params, args.bias, args.amplitude, args.f1, args.f2, args.ratio,
                              harmonics_count=args.harmonics, disc=args.disc)
-    return point.as_dict()
+    res = point.as_dict()
+    if args.plot:
+        plots_thd.imd_spectrum(args.plot, res, f"two tones, V0 = {args.bias:g} V, Va = {args.amplitude:g} V, "
+                               f"f1 = {args.f1:g} Hz, f2 = {args.f2:g} Hz, ratio {args.ratio:g}:1 ({args.method})")
+    return res

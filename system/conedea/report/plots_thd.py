@@ -1,5 +1,5 @@
-"""Figures of harmonic distortion: waveform and harmonics of one point (Figs. 5a/6a), SPL and THD
-against frequency (Fig. 7) or amplitude (Figs. 5b/6b)."""
+"""Figures of distortion: waveform and harmonics of one point (Figs. 5a/6a), SPL and THD against
+frequency (Fig. 7) or amplitude (Figs. 5b/6b), and the spectrum of a two-tone (IMD) point."""
 
 from __future__ import annotations
 
@@ -52,5 +52,32 @@ def spl_thd(path, x, curves: dict[str, dict[str, list[float]]], xlabel: str, tit
         ax.grid(alpha=0.3, which="both")
         ax.legend()
     ax1.set_title(title)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def imd_spectrum(path, point: dict, title: str):
+    """The tones and the side-bands of an IMD point (``conedea imd``) as sound pressure levels [dB re
+    20 uPa, rms] against frequency (log axis)."""
+    f1, f2 = point["f1_hz"], point["f2_hz"]
+    lines = {"f1": f1, "f2": f2, "f2-2f1": f2 - 2 * f1, "f2-f1": f2 - f1, "f2+f1": f2 + f1, "f2+2f1": f2 + 2 * f1}
+    amplitudes = {**point["tones_pa"], **point["sidebands_pa"]}
+    fig, ax = plt.subplots(figsize=(7, 4))
+    floor = None
+    for name, f in lines.items():
+        level = 20 * np.log10(max(amplitudes[name], 1e-12) / np.sqrt(2) / 20e-6)
+        floor = level if floor is None else min(floor, level)
+        ax.plot([f, f], [-200, level], color="C0" if name in ("f1", "f2") else "C1", lw=2)
+        ax.annotate(name, (f, level), textcoords="offset points", xytext=(0, 4), ha="center", fontsize=8)
+    ax.set_ylim(floor - 10, None)
+    ax.set_xscale("log")
+    ticks = sorted(lines.values())
+    ax.set_xticks(ticks, [f"{f:g}" for f in ticks])
+    ax.minorticks_off()
+    ax.set_xlabel("f [Hz]")
+    ax.set_ylabel("SPL of the component [dB re 20 uPa]")
+    ax.grid(alpha=0.3, which="both")
+    ax.set_title(f"{title}\nIMD = d2 + d3 = {100 * point['imd']:.3g} % (d2 {100 * point['d2']:.3g} %, "
+                 f"d3 {100 * point['d3']:.3g} %)", fontsize=9)
     fig.tight_layout()
     return save(fig, path)
