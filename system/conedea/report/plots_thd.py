@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from conedea_plant.elements import spl_of_amplitude
+
 from conedea.report.plots import plt, save
 
 
@@ -65,7 +67,7 @@ def imd_spectrum(path, point: dict, title: str):
     fig, ax = plt.subplots(figsize=(7, 4))
     floor = None
     for name, f in lines.items():
-        level = 20 * np.log10(max(amplitudes[name], 1e-12) / np.sqrt(2) / 20e-6)
+        level = float(spl_of_amplitude(max(amplitudes[name], 1e-12)))
         floor = level if floor is None else min(floor, level)
         ax.plot([f, f], [-200, level], color="C0" if name in ("f1", "f2") else "C1", lw=2)
         ax.annotate(name, (f, level), textcoords="offset points", xytext=(0, 4), ha="center", fontsize=8)
