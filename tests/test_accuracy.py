@@ -38,16 +38,17 @@ def test_the_table_is_current_for_the_disc_position(table1):
     assert np.max(np.abs(z / ref - 1)) == pytest.approx(row["error"], rel=1e-6)
 
 
-def test_modes_to_an_accuracy_report_the_settings_and_an_estimate(capsys):
+def test_modes_to_an_accuracy_report_the_refinement_and_an_estimate(capsys):
     code = main(["modes", "--bias", "1500", "--accuracy", "1e-2", "--json"])
     res = json.loads(capsys.readouterr().out)
     acc = res["accuracy"]
     assert code == 0 and 2 * acc["elements"] - 1 == len(res["coordinates"]) == len(res["shapes"][0])
-    assert acc["measured_error"] <= 1e-2 and 0 < acc["estimate"] < 1e-2  # the finer run agrees to the target
+    assert [lv["elements"] for lv in acc["levels"]] == [10 * 2**k for k in range(len(acc["levels"]))]
+    assert len(acc["levels"]) >= 3 and 0 < res["error_estimate"] == acc["error_estimate"] <= 1e-2
     code = main(["modes", "--accuracy", "1e-2", "--elements", "5"])
     assert code == 2 and "not both" in capsys.readouterr().err
-    code = main(["thd", "--accuracy", "1e-4"])
-    assert code == 2 and "no measured setting reaches a thd error of 0.0001" in capsys.readouterr().err
+    code = main(["thd", "--accuracy", "2"])
+    assert code == 2 and "--accuracy 2.0 must be a relative error in (0, 1)" in capsys.readouterr().err
 
 
 def test_a_scene_with_an_accuracy_target_picks_its_elements():

@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg.lapack as lapack
 from numba import njit
+from threadpoolctl import ThreadpoolController
 
 from .integrator import force as element_force, geometry_code, least_stress
 from .kernels import BANDWIDTH, assemble_energy, assemble_viscous
@@ -40,6 +41,9 @@ from .model import ConeDEA
 from .options import OptionError
 
 LINEAR_SOLVERS = ("banded", "dense")
+#: BLAS threads for the block products and the banded LU: one (a threaded OpenBLAS spins on these
+#: small bands; 6x slower on a loaded 2-core machine)
+_BLAS = ThreadpoolController()
 
 
 @njit(cache=True)
@@ -152,7 +156,11 @@ class Collocation:
         _, A, B = self._forces(C, volts, True)
         if A.shape[0] == 0:
             return None
-        K, N = C.shape
+        with _BLAS.limit(limits=1, user_api="blas"):
+            return self._banded_solve(A, B, R)
+
+    def _banded_solve(self, A: np.ndarray, B: np.ndarray, R: np.ndarray) -> np.ndarray | None:
+        K, N = R.shape
         m = self.E0.shape[0]
         X = np.concatenate([A, B]).reshape(2 * m, 7 * N).T @ self._G  # sum_t of the force terms
         kl = 4 * K - 1

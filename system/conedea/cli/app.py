@@ -23,10 +23,10 @@ from conedea_plant import ConedeaError, ConedeaWarning, Parameters
 from conedea.io import dumps
 from conedea.cli.common import _COMMANDS, Command, UsageError, _Parser, speaker_options, speaker_parameters
 
-#: commands that take --accuracy: the accuracy table's quantity and the result fields that a finer
-#: run is compared with for the error estimate
-ACCURACY = {"static": ("z_disc", "z_disc_m"), "modes": ("eigenfrequencies", "frequencies_hz"),
-            "spl": ("spl", "spl_db"), "thd": ("thd", "thd")}
+#: commands that take --accuracy: the result field refined, whether its error is relative (else
+#: in its own units, dB), how many entries are compared, and the first and largest element counts
+ACCURACY = {"static": ("z_disc_m", True, None, 5, 2560), "modes": ("frequencies_hz", True, 8, 10, 5120),
+            "spl": ("spl_db", False, None, 10, 1280), "thd": ("thd", True, None, 10, 1280)}
 
 #: modules whose import registers commands (one per domain of results)
 COMMAND_MODULES = ["conedea.cli.plant", "conedea.cli.linear", "conedea.cli.thd", "conedea.cli.system", "conedea.cli.paper",
@@ -46,39 +46,47 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _run_to_accuracy(cmd: Command, args: argparse.Namespace, params: Parameters) -> dict[str, Any]:
-    """Run ``cmd`` with the cheapest settings the accuracy table says meet ``--accuracy``, then once
-    more with twice the elements; their difference is the error estimate reported."""
-    import copy
+    """Run ``cmd`` for n = n0, 2 n0, ... until the error estimate of the observed convergence meets
+    ``--accuracy`` (:func:`conedea.analysis.convergence.refine`): the finest run's result, its field
+    replaced by the extrapolated value where that is the more accurate, with ``error_estimate``."""
+    import math
 
     import numpy as np
 
-    from conedea.analysis.accuracy import choose, threshold
+    from conedea.analysis.convergence import refine
 
     if cmd.name not in ACCURACY:
         raise UsageError(f"--accuracy is not available for '{cmd.name}' (only {', '.join(ACCURACY)})")
     if args.elements is not None:
         raise UsageError("--accuracy chooses the number of elements: give --accuracy or --elements, not both")
-    quantity, field = ACCURACY[cmd.name]
-    row = choose(quantity, args.accuracy)
-    n = int(row["elements"])
-    if "harmonics" in row and hasattr(args, "harmonics"):
-        args.harmonics = int(row["harmonics"])
-    result = cmd.run(args, params.replace(n=n))
-    finer_args = copy.copy(args)
-    finer_args.plot = None
-    finer = cmd.run(finer_args, params.replace(n=2 * n))
-    a, b = np.atleast_1d(np.asarray(result[field], dtype=float)), np.atleast_1d(np.asarray(finer[field], dtype=float))
-    m = min(a.size, b.size, 8 if quantity == "eigenfrequencies" else a.size)
-    if quantity == "spl":
-        estimate = float(np.max(np.abs(a[:m] - b[:m])))  # dB
-    else:
-        estimate = float(np.max(np.abs(a[:m] / b[:m] - 1.0)))
-    key = "error_db" if quantity == "spl" else "error"
-    result["accuracy"] = {"target": args.accuracy, "target_in_table_units": threshold(quantity, args.accuracy),
-                          "elements": n, "settings": row, "measured_error": row[key],
-                          "estimate": estimate, "estimate_from": f"n = {n} against n = {2 * n}",
-                          "units": "dB" if quantity == "spl" else "relative"}
+    if not 0 < args.accuracy < 1:
+        raise UsageError(f"--accuracy {args.accuracy} must be a relative error in (0, 1), e.g. 1e-2 for 1 %")
+    key, relative, entries, start, largest = ACCURACY[cmd.name]
+    target = args.accuracy if relative else 20.0 * math.log10(1.0 + args.accuracy)
+    runs: dict[int, dict[str, Any]] = {}
+
+    def compute(n: int) -> np.ndarray:
+        runs[n] = cmd.run(args, params.replace(n=n))
+        values = np.atleast_1d(np.asarray(runs[n][key], dtype=float))
+        return values[:entries] if entries else values
+
+    res = refine(compute, target, start, largest, relative, progress=_progress_line)
+    result = runs[res.elements]
+    if res.extrapolated:
+        value = np.array(result[key], dtype=float)
+        flat = np.atleast_1d(value)
+        flat[: res.value.size] = res.value
+        result[key] = float(flat[0]) if value.ndim == 0 else flat
+    result["error_estimate"] = res.error_estimate
+    result["accuracy"] = {"target": args.accuracy, "target_in_units": target,
+                          "units": "relative" if relative else "dB", **res.summary()}
     return result
+
+
+def _progress_line(text: str) -> None:
+    """One line per refinement level on a terminal's stderr (logs and pipes stay clean)."""
+    if sys.stderr.isatty():
+        print(f"conedea: accuracy: {text}", file=sys.stderr, flush=True)
 
 
 def _one_line(exc: ConedeaError) -> str:
@@ -171,9 +179,13 @@ def main(argv: list[str] | None = None) -> int:
             print(cmd.text(result))
             if args.accuracy is not None:
                 acc = result["accuracy"]
-                print(f"accuracy: target {acc['target']:g} -> n = {acc['elements']} (measured error "
-                      f"{acc['measured_error']:.3g}, estimate {acc['estimate']:.3g} {acc['units']} from "
-                      f"{acc['estimate_from']})")
+                order = acc["observed_order"]
+                print(f"accuracy: target {acc['target']:g}: error estimate {acc['error_estimate']:.3g} "
+                      f"{acc['units']} at n = {acc['elements']} ("
+                      + ("Richardson-extrapolated, " if acc["extrapolated"] else "")
+                      + (f"observed order {order:.2f}, " if order is not None else "")
+                      + "n = " + ", ".join(str(lv["elements"]) for lv in acc["levels"]) + ")"
+                      + ("" if acc["reached"] else "; target NOT reached"))
             if args.plot:
                 print(f"figure written to {args.plot}")
         sys.stdout.flush()

@@ -86,8 +86,9 @@ def speaker_options(parser: argparse.ArgumentParser) -> None:
                        help="override one parameter, SI units (repeatable)")
     group.add_argument("--elements", metavar="N", type=positive_int, help="number of membrane elements n")
     group.add_argument("--accuracy", metavar="REL", type=finite_float, default=None,
-                       help="relative accuracy wanted (e.g. 1e-2): picks the cheapest measured settings and "
-                            "adds an error estimate (static, modes, spl, thd)")
+                       help="relative accuracy wanted (e.g. 1e-2): doubles the elements until the error estimate "
+                            "from the observed convergence meets it, Richardson-extrapolated where that is "
+                            "more accurate; reports error_estimate (static, modes, spl, thd)")
     out = parser.add_argument_group("output")
     out.add_argument("--json", action="store_true", help="print the result as JSON on stdout (nothing else)")
     out.add_argument("--plot", metavar="FILE.png", help="draw the result into a PNG file")
