@@ -30,10 +30,11 @@ from conedea_plant.statics import equilibrium, force_displacement
 from conedea.io import atomic_open, atomic_path, dumps, write_text
 from conedea.report import plots
 from conedea.report import plots_linear
+from conedea.report import converged as conv
 from conedea.report import plots_thd
 from conedea.report.progress import Progress
 
-BIAS = 1500.0  # V0 of Sect. 4.2-4.3 [V]
+BIAS = conv.BIAS  # V0 of Sect. 4.2-4.3 [V]
 
 
 @dataclass
@@ -128,11 +129,20 @@ def fig3(ctx: Context) -> Figure:
     md = modes(lin)
     below = np.flatnonzero(md.frequencies_hz < 3000.0)
     r0, z0 = lin.equilibrium.nodes
+    fine_model, fine_lin, fine = conv.converged_modes(ctx.params, BIAS, 3000.0)
+    rc, zc = fine_lin.equilibrium.nodes
+    overlay = None
+    if MODES_OVERLAY(ctx.params.n):
+        overlay = [(rc, zc, *conv.aligned_shape(model, md.shapes[:, i], fine_model, fine.shapes[:, i]), fine.frequencies_hz[i])
+                   for i in below if i < fine.frequencies_hz.size]
     plots.mode_shapes(ctx.out / "fig3_modes.png", r0, z0, [model.edge_displacements(md.shapes[:, i]) for i in below],
                       md.frequencies_hz[below], [md.kinds[i] for i in below], ctx.params.r_i,
-                      title=f"Mode shapes below 3 kHz, V0 = {BIAS:g} V, n = {ctx.params.n} (Fig. 3)")
+                      title=f"Mode shapes below 3 kHz, V0 = {BIAS:g} V, n = {ctx.params.n} "
+                            f"(Fig. 3; thin: n = {conv.MODES_ELEMENTS})", converged=overlay)
     _write_json(ctx.out / "fig3_modes.json", {"frequencies_hz": md.frequencies_hz, "kinds": md.kinds,
-                                               "shapes": md.shapes.T, "coordinates": model.state_names()})
+                                               "shapes": md.shapes.T, "coordinates": model.state_names(),
+                                               "converged_frequencies_hz": fine.frequencies_hz,
+                                               "converged_kinds": fine.kinds, "converged_elements": conv.MODES_ELEMENTS})
     fig.files = ["fig3_modes.png", "fig3_modes.json"]
     kinds = list(md.kinds)
     want = {1: "pumping", 2: "transverse", 3: "radial", 4: "transverse", 5: "radial", 6: "transverse",
@@ -151,13 +161,19 @@ def fig3(ctx: Context) -> Figure:
                   f"{f[1] - f[0]:.0f} Hz against {np.mean(gaps):.0f} Hz on average between modes 2-8 "
                   f"(from {np.min(gaps):.0f} to {np.max(gaps):.0f} Hz)" if gaps.size else "too few modes",
                   bool(gaps.size and f[1] - f[0] > np.mean(gaps))),
+        Statement(*conv.modes_offset(ctx.params.n, ctx.quick, md, fine), None),
         Statement("In all other modes the central disc does not move.",
                   f"disc share of the kinetic energy: {md.disc_energy_fraction[0]:.3f} in mode 1, at most "
                   f"{np.max(md.disc_energy_fraction[1:]):.4f} in the others",
                   bool(np.max(md.disc_energy_fraction[1:]) < 0.01)),
     ]
-    fig.settings = {"elements": ctx.params.n, "bias_V": BIAS}
+    fig.settings = {"elements": ctx.params.n, "bias_V": BIAS, "converged": f"n = {conv.MODES_ELEMENTS}"}
     return fig
+
+
+def MODES_OVERLAY(n: int) -> bool:
+    """The converged shapes are drawn over the n-element ones where the meshes nest."""
+    return conv.MODES_ELEMENTS % n == 0
 
 
 # --------------------------------------------------------------------------------- Fig. 4
@@ -170,10 +186,12 @@ def fig4(ctx: Context) -> Figure:
     plant = LinearPlant.at_bias(model, BIAS)
     curve = plant.spl_curve(f, 200.0)
     md = plant.undamped_modes
+    fine_spl = conv.converged_spl(ctx.params, BIAS, f, 200.0)
     plots_linear.spl(ctx.out / "fig4a_spl.png", f, curve.spl_db, curve.spl_pumping_db,
                      f"SPL at 1 m, V0 = {BIAS:g} V, Va = 200 V, n = {ctx.params.n} (Fig. 4a)",
-                     md.frequencies_hz, md.kinds)
-    _write_csv(ctx.out / "fig4a_spl.csv", ["frequency_hz", "spl_db", "spl_pumping_db"], [f, curve.spl_db, curve.spl_pumping_db])
+                     md.frequencies_hz, md.kinds, converged=(f"converged (n = {conv.SPL_ELEMENTS})", fine_spl))
+    _write_csv(ctx.out / "fig4a_spl.csv", ["frequency_hz", "spl_db", "spl_pumping_db", "spl_converged_db"],
+               [f, curve.spl_db, curve.spl_pumping_db, fine_spl])
     family = {}
     for V0 in (1000.0, 1500.0, 2000.0):
         family[f"V0 = {V0:g} V, Va = 200 V"] = LinearPlant.at_bias(model, V0).spl_curve(f, 200.0).spl_db
@@ -211,11 +229,13 @@ def fig4(ctx: Context) -> Figure:
                   f"mean SPL {', '.join(f'{m:.1f}' for m in mean_by_bias)} dB and f2 "
                   f"{', '.join(f'{x:.0f}' for x in f2_by_bias)} Hz at 1, 1.5, 2 kV",
                   bool(np.all(np.diff(mean_by_bias) > 0) and np.all(np.diff(f2_by_bias) < 0))),
+        Statement(*conv.spl_offset(ctx.params.n, ctx.quick, f, s, fine_spl), None),
         Statement("Under linear dynamics the pressure is proportional to Va.",
                   f"doubling Va from 200 V to 400 V adds {doubling:.3f} dB", abs(doubling - 20 * math.log10(2)) < 1e-6),
     ]
     fig.settings = {"elements": ctx.params.n, "bias_V": BIAS, "amplitude_V": 200.0, "frequencies": f.size,
-                    "disc radiation": False, "receptor": f"{ctx.params.h_r:g} m on the axis"}
+                    "disc radiation": False, "receptor": f"{ctx.params.h_r:g} m on the axis",
+                    "converged": f"n = {conv.SPL_ELEMENTS}"}
     return fig
 
 
@@ -246,6 +266,25 @@ def _ranges(ctx, data, drive):
     return out
 
 
+def _converged_points(ctx: Context) -> dict:
+    """The converged model's THD points for Figs. 5-7 (computed once): the amplitudes of Figs. 5-6
+    (quick: three of them) and every third frequency of Fig. 7, both drives."""
+    if "converged" in ctx.cache:
+        return ctx.cache["converged"]
+    amps = np.array([200.0, 600.0, 1000.0]) if ctx.quick else np.linspace(200.0, 1000.0, 9)
+    freqs = _fig7_frequencies(ctx)[::3]
+    specs = [(BIAS, a, f, d) for d in ("sine", "sqrt") for f in (400.0, 2000.0) for a in amps]
+    specs += [(BIAS, 600.0, f, d) for d in ("sine", "sqrt") for f in freqs]
+    with ctx.bar("converged model", 2 * len(specs)) as bar:
+        points = conv.converged_thd(ctx.params, specs, ctx.quick, ctx.workers, progress=lambda d, t: bar.update(d))
+    ctx.cache["converged"] = {"amplitudes": amps, "frequencies": freqs, "points": points}
+    return ctx.cache["converged"]
+
+
+def _fig7_frequencies(ctx: Context) -> np.ndarray:
+    return np.geomspace(100.0, 3000.0, 16 if ctx.quick else 60)
+
+
 def fig5(ctx: Context) -> Figure:
     fig = Figure("fig5", "Fig. 5: sine drive, pressure waveforms, SPL and THD against amplitude at 400 Hz and 2 kHz")
     data = ctx.cache["amplitude_points"] = _amplitude_points(ctx, "Figs. 5-6", ["sine", "sqrt"])
@@ -259,6 +298,11 @@ def fig5(ctx: Context) -> Figure:
         rows += [(f, a, pt["thd"], pt["spl_db"]) for a, pt in zip(amps, pts)]
     r = _ranges(ctx, data, "sine")
     curves = {f"{int(f)} Hz": {"thd": r[f][0].tolist(), "spl_db": r[f][1].tolist()} for f in (400.0, 2000.0)}
+    cv = _converged_points(ctx)
+    for i, f in enumerate((400.0, 2000.0)):
+        pts = [cv["points"][(BIAS, a, f, "sine")] for a in cv["amplitudes"]]
+        curves[f"{int(f)} Hz converged"] = {"x": cv["amplitudes"], "color": i, "thd": [p["thd"] for p in pts],
+                                            "spl_db": [p["spl_db"] for p in pts]}
     plots_thd.spl_thd(ctx.out / "fig5_spl_thd_vs_amplitude.png", amps, curves, "Va [V]",
                       f"sine drive, V0 = {BIAS:g} V, n = {ctx.params.n} (Fig. 5b, 5d)", logx=False)
     _write_csv(ctx.out / "fig5_spl_thd_vs_amplitude.csv", ["frequency_hz", "amplitude_V", "thd", "spl_db"],
@@ -285,6 +329,10 @@ def fig5(ctx: Context) -> Figure:
         Statement("The THD is larger at low frequency than at high frequency.",
                   f"{100 * np.median(t400):.1f} % at 400 Hz against {100 * np.median(t2k):.1f} % at 2 kHz (medians)",
                   bool(np.median(t400) > np.median(t2k))),
+        Statement(*conv.thd_offset(ctx.params.n, ctx.quick, [(f"{f:g} Hz, Va = {a:g} V", data["points"][("sine", f, a)]["thd"],
+                                     cv["points"][(BIAS, a, f, "sine")]["thd"], cv["points"][(BIAS, a, f, "sine")]["estimate"])
+                                    for f in (400.0, 2000.0) for a in (cv["amplitudes"][0], 600.0, cv["amplitudes"][-1])
+                                    if a in amps]), None),
     ]
     fig.settings = {"method": "periodic steady state (harmonic balance)", "harmonics": 12 if ctx.quick else 16,
                     "elements": ctx.params.n, "bias_V": BIAS}
@@ -302,10 +350,16 @@ def fig6(ctx: Context) -> Figure:
     rs, rq = _ranges(ctx, data, "sine"), _ranges(ctx, data, "sqrt")
     curves = {f"{d} {int(f)} Hz": {"thd": r[f][0].tolist(), "spl_db": r[f][1].tolist()}
               for d, r in (("sine", rs), ("sqrt", rq)) for f in (400.0, 2000.0)}
+    cv = _converged_points(ctx)
+    for i, (d, f) in enumerate((d, f) for d in ("sine", "sqrt") for f in (400.0, 2000.0)):
+        pts = [cv["points"][(BIAS, a, f, d)] for a in cv["amplitudes"]]
+        curves[f"{d} {int(f)} Hz converged"] = {"x": cv["amplitudes"], "color": i, "thd": [p["thd"] for p in pts],
+                                                "spl_db": [p["spl_db"] for p in pts]}
+    csv_curves = {k: c for k, c in curves.items() if "x" not in c}
     plots_thd.spl_thd(ctx.out / "fig6_thd_vs_amplitude.png", amps, curves, "Va [V]",
                       f"sine and square-rooted drive, V0 = {BIAS:g} V (Fig. 6b, 6d)", logx=False)
-    _write_csv(ctx.out / "fig6_thd_vs_amplitude.csv", ["amplitude_V", *[f"thd {k}" for k in curves]],
-               [amps, *[c["thd"] for c in curves.values()]])
+    _write_csv(ctx.out / "fig6_thd_vs_amplitude.csv", ["amplitude_V", *[f"thd {k}" for k in csv_curves]],
+               [amps, *[c["thd"] for c in csv_curves.values()]])
     fig.files = ["fig6_waveforms_400hz.png", "fig6_waveforms_2000hz.png", "fig6_thd_vs_amplitude.png",
                  "fig6_thd_vs_amplitude.csv"]
     r400 = rs[400.0][0] / rq[400.0][0]
@@ -319,6 +373,7 @@ def fig6(ctx: Context) -> Figure:
         Statement("The pressure amplitude is similar at the two frequencies.",
                   f"SPL of the fundamental at Va = {amps[-1]:g} V: {rq[400.0][1][-1]:.1f} dB at 400 Hz, "
                   f"{rq[2000.0][1][-1]:.1f} dB at 2 kHz", abs(rq[400.0][1][-1] - rq[2000.0][1][-1]) < 3.0),
+        Statement(*conv.ratio_offset(ctx.params.n, ctx.quick, data, cv), None),
     ]
     fig.settings = {"method": "periodic steady state (harmonic balance)", "elements": ctx.params.n}
     return fig
@@ -329,7 +384,7 @@ def fig7(ctx: Context) -> Figure:
     from conedea.analysis.distortion import thd_points
 
     fig = Figure("fig7", "Fig. 7: SPL and THD against frequency, V0 = 1.5 kV, Va = 600 V, both drives")
-    freqs = np.geomspace(100.0, 3000.0, 16 if ctx.quick else 60)
+    freqs = _fig7_frequencies(ctx)
     specs = [(BIAS, 600.0, f, d) for d in ("sine", "sqrt") for f in freqs]
     with ctx.bar("Fig. 7", len(specs)) as bar:
         points = thd_points(ctx.params, specs, harmonics_count=12 if ctx.quick else 16, workers=ctx.workers,
@@ -339,7 +394,13 @@ def fig7(ctx: Context) -> Figure:
         raise RuntimeError(f"{len(failed)} point(s) failed, e.g. {failed[0]['error']}")
     curves = {d: {"thd": [pt["thd"] for pt in points if pt["drive"] == d],
                   "spl_db": [pt["spl_db"] for pt in points if pt["drive"] == d]} for d in ("sine", "sqrt")}
-    plots_thd.spl_thd(ctx.out / "fig7_spl_thd_vs_frequency.png", freqs, curves, "f [Hz]",
+    cv = _converged_points(ctx)
+    shown = dict(curves)
+    for i, d in enumerate(("sine", "sqrt")):
+        pts = [cv["points"][(BIAS, 600.0, f, d)] for f in cv["frequencies"]]
+        shown[f"{d} converged"] = {"x": cv["frequencies"], "color": i, "thd": [p["thd"] for p in pts],
+                                   "spl_db": [p["spl_db"] for p in pts]}
+    plots_thd.spl_thd(ctx.out / "fig7_spl_thd_vs_frequency.png", freqs, shown, "f [Hz]",
                       f"V0 = {BIAS:g} V, Va = 600 V, n = {ctx.params.n} (Fig. 7)")
     _write_csv(ctx.out / "fig7_spl_thd_vs_frequency.csv",
                ["frequency_hz", "spl_sine_db", "thd_sine", "spl_sqrt_db", "thd_sqrt"],
@@ -357,6 +418,7 @@ def fig7(ctx: Context) -> Figure:
                   lower > 0.7),
         Statement("The THD has an average decreasing trend with the frequency.",
                   f"log-log slope of the sine drive's THD {slope:.2f}", slope < 0),
+        Statement(*conv.sweep_offset(ctx.params.n, ctx.quick, freqs, curves, cv), None),
     ]
     fig.settings = {"method": "periodic steady state (harmonic balance)", "frequencies": freqs.size,
                     "elements": ctx.params.n}

@@ -65,8 +65,10 @@ def force_displacement(path, curves: dict[str, tuple[np.ndarray, np.ndarray]],
     return save(fig, path)
 
 
-def mode_shapes(path, r0, z0, shapes_rz, frequencies_hz, kinds, r_i, title="Mode shapes (Fig. 3)"):
-    """``shapes_rz``: list of (dr, dz) edge displacements [m] per mode, drawn over (r0, z0)."""
+def mode_shapes(path, r0, z0, shapes_rz, frequencies_hz, kinds, r_i, title="Mode shapes (Fig. 3)", converged=None):
+    """``shapes_rz``: list of (dr, dz) edge displacements [m] per mode, drawn over (r0, z0).
+    ``converged``: per mode ``(r0, z0, dr, dz, f)`` of a finer model (its shape scaled like the mode's),
+    drawn as a thin line."""
     count = len(frequencies_hz)
     cols = min(3, count)
     rows = int(np.ceil(count / cols))
@@ -76,9 +78,18 @@ def mode_shapes(path, r0, z0, shapes_rz, frequencies_hz, kinds, r_i, title="Mode
         amp = max(np.max(np.abs(dr)), np.max(np.abs(dz)), 1e-300)
         scale = 0.15 * span / amp
         _draw_profile(ax, r0, z0, r_i, style="-.", color="k")
-        _draw_profile(ax, np.asarray(r0) + scale * dr, np.asarray(z0) + scale * dz, r_i, color="C3")
+        _draw_profile(ax, np.asarray(r0) + scale * dr, np.asarray(z0) + scale * dz, r_i, color="C3",
+                      label=f"n = {len(r0) - 1}" if converged else None)
+        heading = f"mode {i + 1}: {f:.0f} Hz ({kind})"
+        if converged and i < len(converged):
+            rc, zc, drc, dzc, fc = converged[i]
+            ax.plot(1e3 * (np.asarray(rc) + scale * drc), 1e3 * (np.asarray(zc) + scale * dzc), color="C0", lw=1.0,
+                    label=f"n = {len(rc) - 1}")
+            heading = f"mode {i + 1}: {f:.0f} Hz, converged {fc:.0f} Hz ({kind})"
+            if i == 0:
+                ax.legend(fontsize=7)
         ax.invert_yaxis()
-        ax.set_title(f"mode {i + 1}: {f:.0f} Hz ({kind})", fontsize=10)
+        ax.set_title(heading, fontsize=9)
         ax.set_xlabel("r [mm]")
         ax.set_ylabel("z [mm]")
         ax.grid(alpha=0.3)

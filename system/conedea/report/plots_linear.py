@@ -19,11 +19,14 @@ def _mode_markers(ax, modes_hz, kinds, fmax):
                         va="bottom", fontsize=8, color="0.3" if kind == "transverse" else "0.6")
 
 
-def spl(path, frequency_hz, spl_db, spl_pumping_db, title, modes_hz=(), kinds=()):
-    """SPL against frequency with the pumping-mode part dashed and the modes marked (Fig. 4a)."""
+def spl(path, frequency_hz, spl_db, spl_pumping_db, title, modes_hz=(), kinds=(), converged=None):
+    """SPL against frequency with the pumping-mode part dashed and the modes marked (Fig. 4a);
+    ``converged``: ``(label, spl_db)`` of a finer model on the same frequencies, drawn over it."""
     fig, ax = plt.subplots(figsize=(7, 4))
     f = np.asarray(frequency_hz)
     ax.semilogx(f, spl_db, color="C0", label="total")
+    if converged is not None:
+        ax.semilogx(f, converged[1], color="k", lw=0.9, label=converged[0])
     ax.semilogx(f, spl_pumping_db, "--", color="C3", label="pumping mode (mode 1)")
     _mode_markers(ax, modes_hz, kinds, f.max())
     ax.set_xlabel("frequency [Hz]")

@@ -41,9 +41,11 @@ def thd_point(path, points: list[dict], title: str):
 def spl_thd(path, x, curves: dict[str, dict[str, list[float]]], xlabel: str, title: str, logx: bool = True):
     """SPL of the fundamental and THD against ``x`` for each drive (Fig. 7 style)."""
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    for name, c in curves.items():
-        ax1.plot(x, c["spl_db"], marker=".", label=name)
-        ax2.plot(x, 100 * np.asarray(c["thd"]), marker=".", label=name)
+    for i, (name, c) in enumerate(curves.items()):
+        xs = c.get("x", x)  # a curve may carry its own abscissae (e.g. a converged subset), drawn dashed
+        style = dict(marker="x", ls="--", color=f"C{c['color']}") if "color" in c else dict(marker=".", color=f"C{i}")
+        ax1.plot(xs, c["spl_db"], label=name, **style)
+        ax2.plot(xs, 100 * np.asarray(c["thd"]), label=name, **style)
     ax1.set_ylabel("SPL of the fundamental [dB]")
     ax2.set_ylabel("THD [%]")
     ax2.set_yscale("log")
