@@ -22,7 +22,7 @@ The blocks are ``M_ab[r, j] D2 - sum_t (A_t ab[r, j] G0_t + B_t ab[r, j] G1_t)``
 for all blocks (``ab[3 + i - j, j]``: the model's band storage).
 
 The forces and their Jacobians at all collocation times come from one compiled loop over the
-integrator's per-element kernels (:func:`conedea_plant.integrator.force`, the energy and viscous
+plant's per-element kernels (:func:`conedea_plant.dynamics.force`, the energy and viscous
 assemblies of :mod:`conedea_plant.kernels`): the same equations as ``ConeDEA.generalized_force``
 and ``ConeDEA.force_jacobians`` (tested equal). The dense Newton matrix (harmonic-major, assembled
 from ``ConeDEA.force_jacobians`` time by time, O(n^2 H^2) memory) is kept as the reference.
@@ -35,7 +35,7 @@ import scipy.linalg.lapack as lapack
 from numba import njit
 from threadpoolctl import ThreadpoolController
 
-from .integrator import force as element_force, geometry_code, least_stress
+from .dynamics import force as element_force, geometry_code, least_stress
 from .kernels import BANDWIDTH, assemble_energy, assemble_viscous
 from .model import ConeDEA
 from .options import OptionError
@@ -89,7 +89,7 @@ def _scatter_blocks(M_ab, D2, X, K, N, kl, out):
 @njit(cache=True)
 def _least_stress_over(Q, volts, H, Sig, c, worst):
     """The least membrane stress over the states ``Q`` into ``worst = [stress, element, direction,
-    row]`` (see :func:`conedea_plant.integrator.least_stress`)."""
+    row]`` (see :func:`conedea_plant.dynamics.least_stress`)."""
     out = np.empty(3)
     worst[0] = np.inf
     for j in range(Q.shape[0]):
