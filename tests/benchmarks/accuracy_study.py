@@ -1,28 +1,37 @@
 """The speed-accuracy trade of every knob, measured: regenerates docs/accuracy.md, its Pareto plots
 and the table the `--accuracy` option reads (system/conedea/data/accuracy.json).
 
-Run:  python tests/benchmarks/accuracy_study.py [--repeats 3] [--quick]
+Run:  python tests/benchmarks/accuracy_study.py [--repeats 5] [--quick]
 
 Knobs: the number of elements (1 ... 200; n = 1 is the single-degree-of-freedom pumping model of a
 truncated cone), the integrator and its tolerance, the communication step (1/192 kHz ... 1/8 kHz),
 the radiator level (none, a common far-field delay, per-element retarded times), and linear against
 nonlinear dynamics. Quantities: the disc position at 0 and 2.5 kV, the first 8 eigenfrequencies at
 1.5 kV, the SPL curve (largest dB error over 100-3000 Hz, V0 = 1.5 kV, Va = 200 V), the THD at 400
-and 2000 Hz (sine drive, V0 = 1.5 kV, Va = 600 V). Each error is against a converged reference (its
-own convergence is checked and printed); each cost is the median wall time of several runs.
+and 2000 Hz (sine drive, V0 = 1.5 kV, Va = 600 V). Each error is against a reference that is itself
+converged: the finest of a refinement whose last doubling of n changes the quantity by less than
+0.1 % (0.01 dB for the SPL curve), the change shown beside it. Each cost is the minimum and the median
+wall time of several runs with single-threaded BLAS (set here before numpy loads). For the THD at
+2 kHz the study also measures what reaches 1 % cheapest: plain refinement, Richardson extrapolation
+of a pair (n, 2n), and the adaptive refinement of ``--accuracy``.
 """
 
 from __future__ import annotations
 
-import argparse
-import datetime
-import json
-import statistics
-import sys
-import time
-from pathlib import Path
+import os
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import datetime  # noqa: E402
+import json  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path[:0] = [str(ROOT / "system"), str(ROOT / "fmu_src")]
@@ -30,6 +39,7 @@ sys.path[:0] = [str(ROOT / "system"), str(ROOT / "fmu_src")]
 from conedea.analysis.distortion_cosim import thd_cosim  # noqa: E402
 from conedea.analysis.linear import LinearPlant  # noqa: E402
 from conedea.report.plots import plt, save  # noqa: E402
+from conedea.analysis.convergence import refine  # noqa: E402
 from conedea.analysis.distortion import thd_periodic  # noqa: E402
 from conedea_plant import ConeDEA, ConedeaError, default_parameters  # noqa: E402
 from conedea_plant.linear import linearize, modes  # noqa: E402
@@ -41,12 +51,18 @@ SPL_F = np.geomspace(100.0, 3000.0, 200)
 
 
 def timed(fn, repeats):
+    """``(result, minimum, median)`` wall time [s] of ``repeats`` calls."""
     times, out = [], None
     for _ in range(repeats):
         t = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t)
-    return out, statistics.median(times)
+    return out, min(times), statistics.median(times)
+
+
+def reps_for(seconds: float, repeats: int) -> int:
+    """Fewer repeats for the expensive points (each still at least 3)."""
+    return repeats if seconds < 0.5 else max(3, repeats // 2)
 
 
 def statics(n):
@@ -56,8 +72,18 @@ def statics(n):
 
 
 def eigen8(n):
-    f = modes(linearize(ConeDEA(BASE.replace(n=n)), 1500.0), count=8).frequencies_hz
-    return f
+    return modes(linearize(ConeDEA(BASE.replace(n=n)), 1500.0), count=8).frequencies_hz
+
+
+def thd_at(n, f, H=16):
+    return thd_periodic(BASE.replace(n=n), 1500, 600, f, "sine", H).thd
+
+
+def reference(fun, fine, finer, db=False):
+    """The finest value and the change of the last doubling (relative, or dB)."""
+    a, b = np.atleast_1d(fun(fine)), np.atleast_1d(fun(finer))
+    change = float(np.max(np.abs(b - a))) if db else float(np.max(np.abs(b / a - 1)))
+    return b, change
 
 
 def spl_curve(n, level="retarded"):
@@ -71,181 +97,275 @@ def spl_curve(n, level="retarded"):
 
 def study(repeats: int, quick: bool) -> dict:
     table: dict[str, list[dict]] = {}
-    log = []
+    log, refs = [], {}
 
     def say(text):
         print(text, flush=True)
         log.append(text)
 
+    def row(fun, n, error_of, **extra):
+        out, lo, med = timed(lambda: fun(n), 1)
+        out, lo2, med2 = timed(lambda: fun(n), reps_for(lo, repeats))
+        return {"elements": n, **error_of(out), "seconds": med2, "seconds_min": min(lo, lo2), **extra}
+
+    # ------------------------------------------------------------ references, themselves converged
+    ref_z, ch = reference(statics, *((400, 800) if quick else (800, 1600)))
+    refs["z_disc"] = {"elements": 800 if quick else 1600, "change": ch}
+    say(f"reference z_disc (n = {refs['z_disc']['elements']}) {ref_z * 1e3} mm; the last doubling changes it by {ch:.1e}")
+    ref_f, ch = reference(eigen8, *((1250, 2500) if quick else (2500, 5000)))
+    refs["eigenfrequencies"] = {"elements": 2500 if quick else 5000, "change": ch}
+    say(f"reference f1..f8 (n = {refs['eigenfrequencies']['elements']}) {np.round(ref_f, 2)} Hz; the last doubling changes them by {ch:.1e}")
+    ref_spl, ch = reference(spl_curve, *((400, 800) if quick else (1600, 3200)), db=True)
+    refs["spl"] = {"elements": 800 if quick else 3200, "change_db": ch}
+    say(f"reference SPL (n = {refs['spl']['elements']}); the last doubling changes it by {ch:.4f} dB")
+    ref_thd = {}
+    for f in (400.0, 2000.0):
+        fine = (320, 640) if quick else (640, 1280)
+        v, ch = reference(lambda n: thd_at(n, f), *fine)
+        ref_thd[f] = float(v[0])
+        refs[f"thd_{f:g}"] = {"elements": fine[1], "change": ch, "value": ref_thd[f]}
+        say(f"reference THD at {f:g} Hz (n = {fine[1]}, 16 harmonics) {ref_thd[f]:.6f}; the last doubling changes it by {ch:.1e}")
+
     # ------------------------------------------------------------ elements: statics, modes, SPL
-    ns = [1, 2, 3, 5, 8, 10, 20, 40, 80, 200]
-    ref_z, ref_z2 = statics(400), statics(200)
-    say(f"reference z_disc (n = 400) {ref_z * 1e3} mm; n = 200 differs by {np.max(np.abs(ref_z2 / ref_z - 1)):.1e}")
-    ref_f, ref_f2 = eigen8(400), eigen8(200)
-    say(f"reference f1..f8 (n = 400) {np.round(ref_f, 2)} Hz; n = 200 differs by {np.max(np.abs(ref_f2 / ref_f - 1)):.1e}")
-    ref_spl, ref_spl2 = spl_curve(400), spl_curve(200)
-    say(f"reference SPL (n = 400); n = 200 differs by {np.max(np.abs(ref_spl2 - ref_spl)):.3f} dB")
-    table["z_disc"], table["eigenfrequencies"], table["spl"] = [], [], []
-    for n in ns:
-        z, s = timed(lambda: statics(n), repeats)
-        table["z_disc"].append({"elements": n, "error": float(np.max(np.abs(z / ref_z - 1))), "seconds": s})
-        if 2 * n - 1 >= 8:
-            f, s = timed(lambda: eigen8(n), repeats)
-            table["eigenfrequencies"].append({"elements": n, "error": float(np.max(np.abs(f / ref_f - 1))), "seconds": s})
-        c, s = timed(lambda: spl_curve(n), repeats)
-        table["spl"].append({"elements": n, "error_db": float(np.max(np.abs(c - ref_spl))),
-                             "mean_error_db": float(np.mean(np.abs(c - ref_spl))), "seconds": s})
-        say(f"n = {n:3d}: z {table['z_disc'][-1]['error']:.2e}, "
-            f"f {table['eigenfrequencies'][-1]['error'] if 2 * n - 1 >= 8 else float('nan'):.2e}, "
-            f"SPL {table['spl'][-1]['error_db']:.3f} dB")
+    ns = [1, 2, 3, 5, 10, 20, 40, 80, 160] + ([] if quick else [320])
+    table["z_disc"] = [row(statics, n, lambda z: {"error": float(np.max(np.abs(z / ref_z - 1)))}) for n in ns]
+    table["eigenfrequencies"] = [row(eigen8, n, lambda f: {"error": float(np.max(np.abs(f / ref_f - 1)))})
+                                 for n in ns + ([640, 1280] if not quick else []) if 2 * n - 1 >= 8]
+    table["spl"] = [row(spl_curve, n, lambda c: {"error_db": float(np.max(np.abs(c - ref_spl))),
+                                                  "mean_error_db": float(np.mean(np.abs(c - ref_spl)))}) for n in ns]
+    for name in ("z_disc", "eigenfrequencies", "spl"):
+        say(f"{name}: " + ", ".join(f"n = {r['elements']}: {r.get('error', r.get('error_db')):.2e}" for r in table[name]))
 
     # ------------------------------------------------------------ elements: THD (periodic solver)
-    # THD at 2 kHz depends on the modes near its harmonics (4-6 kHz), which few elements place
-    # poorly: the reference needs n = 40 (checked against n = 30)
-    thd_ns = [1, 2, 3, 5, 8, 10, 15] if quick else [1, 2, 3, 5, 8, 10, 15, 20, 30]
-    ref_n, check_n = (30, 20) if quick else (40, 30)
-    ref = {f: thd_periodic(BASE.replace(n=ref_n), 1500, 600, f, "sine", 12).thd for f in (400.0, 2000.0)}
-    check = {f: thd_periodic(BASE.replace(n=check_n), 1500, 600, f, "sine", 12).thd for f in (400.0, 2000.0)}
-    say(f"reference THD (n = {ref_n}, 12 harmonics) {ref}; n = {check_n} differs by "
-        f"{max(abs(check[f] / ref[f] - 1) for f in ref):.1e}")
-    table["thd"] = []
+    thd_ns = [1, 2, 3, 5, 10, 20, 40, 80, 160] + ([] if quick else [320])
+    for f in (400.0, 2000.0):
+        key = "thd_400" if f == 400.0 else "thd_2000"
+        table[key] = []
+        for n in thd_ns:
+            for H in ((12, 16) if n <= 20 else (16,)):
+                table[key].append(row(lambda k: thd_at(k, f, H), n,
+                                      lambda v: {"error": float(abs(v / ref_thd[f] - 1)), "value": float(v)}, harmonics=H))
+        say(f"THD at {f:g} Hz: " + ", ".join(f"n = {r['elements']}: {r['error']:.2e}" for r in table[key] if r["harmonics"] == 16))
+    # the old key the --accuracy table of scenes reads: the larger error of the two frequencies
+    table["thd"] = [dict(a, error=max(a["error"], b["error"]), seconds=(a["seconds"] + b["seconds"]) / 2,
+                         seconds_min=(a["seconds_min"] + b["seconds_min"]) / 2)
+                    for a, b in zip(table["thd_400"], table["thd_2000"])]  # the same (n, H) rows in order
+
+    # ------------------------------------------------------------ THD at 2 kHz to 1 %: three ways
+    plain = {r["elements"]: r for r in table["thd_2000"] if r["harmonics"] == 16}
+    table["thd_2000_methods"] = []
+    for r in plain.values():
+        table["thd_2000_methods"].append({"method": "plain", "label": f"n = {r['elements']}", "error": r["error"],
+                                          "seconds": r["seconds"], "seconds_min": r["seconds_min"]})
     for n in thd_ns:
-        for H in (8, 12):
-            def point():
-                return {f: thd_periodic(BASE.replace(n=n), 1500, 600, f, "sine", H).thd for f in (400.0, 2000.0)}
-            got, s = timed(point, repeats)
-            err = max(abs(got[f] / ref[f] - 1) for f in ref)
-            table["thd"].append({"elements": n, "harmonics": H, "error": float(err), "seconds": s / 2})
-        say(f"n = {n:3d}: THD error {table['thd'][-1]['error']:.2e} (H = 12)")
+        if 2 * n in plain and n >= 5:
+            a, b = plain[n], plain[2 * n]
+            extrapolated = b["value"] + (b["value"] - a["value"]) / 3.0
+            table["thd_2000_methods"].append({"method": "Richardson (n, 2n)", "label": f"n = {n}, {2 * n}",
+                                              "error": float(abs(extrapolated / ref_thd[2000.0] - 1)),
+                                              "seconds": a["seconds"] + b["seconds"],
+                                              "seconds_min": a["seconds_min"] + b["seconds_min"]})
+    for target in (1e-1, 1e-2, 1e-3):
+        def adaptive():
+            return refine(lambda n: thd_at(n, 2000.0), target, 10, 1280)
+        res, lo, med = timed(adaptive, 2)
+        table["thd_2000_methods"].append({"method": "--accuracy", "label": f"{target:g} (n <= {res.elements})",
+                                          "error": float(abs(res.value[0] / ref_thd[2000.0] - 1)),
+                                          "estimate": res.error_estimate, "seconds": med, "seconds_min": lo})
+    for m in table["thd_2000_methods"]:
+        say(f"THD 2 kHz {m['method']:>18} {m['label']:>16}: error {m['error']:.2e} in {m['seconds']:.3f} s")
 
     # ------------------------------------------------------------ time domain: integrator, step
     p5 = BASE
-    ref5 = {f: thd_periodic(p5, 1500, 600, f, "sine", 24).thd for f in (400.0,)}
+    ref5, ch = reference(lambda H: thd_periodic(p5, 1500, 600, 400.0, "sine", H).thd, 16, 24)
+    refs["thd_cosim"] = {"elements": 5, "harmonics": 24, "change": ch, "value": float(ref5[0])}
+    say(f"reference THD at 400 Hz of the n = 5 model (periodic, 24 harmonics) {ref5[0]:.6f}; from 16 harmonics it changes by {ch:.1e}")
     table["thd_cosim"] = []
     rates = [8000.0, 16000.0, 48000.0, 96000.0] + ([] if quick else [192000.0])
     for rate in rates:
         for method in ("trbdf2", "esdirk3"):
-            for rtol in ((1e-4, 1e-6) if quick else (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)):
-                t = time.perf_counter()
+            for rtol in ((1e-4, 1e-6) if quick else (1e-3, 1e-5, 1e-7)):
                 try:
-                    got = thd_cosim(p5, 1500, 600, 400.0, "sine", rtol=rtol, sample_rate=rate, method=method,
-                                    tol=1e-6)  # the pumping transient decays 15 % a period: stop late
+                    got, lo, med = timed(lambda: thd_cosim(p5, 1500, 600, 400.0, "sine", rtol=rtol, sample_rate=rate,
+                                                           method=method, tol=1e-6), 1 if quick else 2)
                 except ConedeaError as exc:
-                    say(f"co-simulation {rate / 1e3:5.0f} kHz: {exc}")
+                    say(f"co-simulation {rate / 1e3:5.0f} kHz {method}: {exc}")
                     break
-                s = time.perf_counter() - t
                 table["thd_cosim"].append({"elements": 5, "sample_rate": rate, "method": method, "rtol": rtol,
-                                           "error": float(abs(got.thd / ref5[400.0] - 1)), "seconds": s,
-                                           "periods": got.settings["periods"]})
+                                           "error": float(abs(got.thd / ref5[0] - 1)), "seconds": med,
+                                           "seconds_min": lo, "periods": got.settings["periods"]})
                 say(f"co-simulation {rate / 1e3:5.0f} kHz {method:8s} rtol {rtol:.0e}: THD error "
-                    f"{table['thd_cosim'][-1]['error']:.2e} in {s:.2f} s")
+                    f"{table['thd_cosim'][-1]['error']:.2e} in {med:.2f} s")
 
     # ------------------------------------------------------------ radiator level and linearity
     table["radiator"] = []
     for level in ("retarded", "far-field"):
-        c, s = timed(lambda: spl_curve(5, level), repeats)
-        table["radiator"].append({"level": level, "error_db": float(np.max(np.abs(c - spl_curve(5)))), "seconds": s})
+        c, lo, med = timed(lambda: spl_curve(5, level), repeats)
+        table["radiator"].append({"level": level, "error_db": float(np.max(np.abs(c - spl_curve(5)))), "seconds": med,
+                                  "seconds_min": lo})
     model = ConeDEA(p5)
-    _, s_none = timed(lambda: LinearPlant.at_bias(model, 1500.0).node_response(2 * np.pi * SPL_F), repeats)
-    table["radiator"].append({"level": "none", "error_db": None, "seconds": s_none})
+    _, lo, med = timed(lambda: LinearPlant.at_bias(model, 1500.0).node_response(2 * np.pi * SPL_F), repeats)
+    table["radiator"].append({"level": "none", "error_db": None, "seconds": med, "seconds_min": lo})
     table["linearity"] = []
     for f in (400.0, 2000.0):
-        lin_spl, s_lin = timed(lambda: float(LinearPlant.at_bias(model, 1500.0).spl_curve(np.array([f]), 600.0).spl_db[0]),
-                               repeats)
-        nl, s_nl = timed(lambda: thd_periodic(p5, 1500, 600, f, "sine", 16), repeats)
+        lin_spl, _, s_lin = timed(lambda: float(LinearPlant.at_bias(model, 1500.0).spl_curve(np.array([f]), 600.0).spl_db[0]),
+                                  repeats)
+        nl, _, s_nl = timed(lambda: thd_periodic(p5, 1500, 600, f, "sine", 16), repeats)
         table["linearity"].append({"frequency_hz": f, "spl_error_db_linear": float(lin_spl - nl.spl_db),
                                    "thd_nonlinear": nl.thd, "seconds_linear": s_lin, "seconds_nonlinear": s_nl})
         say(f"{f:g} Hz: linear SPL off by {lin_spl - nl.spl_db:+.2f} dB, misses a THD of {100 * nl.thd:.1f} %")
     return {"generated": datetime.date.today().isoformat(), "repeats": repeats, "quick": quick,
             "references": {"z_disc_m": ref_z.tolist(), "eigenfrequencies_hz": ref_f.tolist(),
-                           "thd_elements": ref_n, "thd": {str(k): v for k, v in ref.items()}},
+                           "thd": {str(k): v for k, v in ref_thd.items()}, "convergence": refs},
             "quantities": table, "log": log}
 
 
-def pareto(path, rows, error_key, label_key, title, ylabel):
-    fig, ax = plt.subplots(figsize=(6, 4))
-    xs = [r["seconds"] for r in rows]
-    ys = [max(r[error_key], 1e-16) for r in rows]
-    ax.loglog(xs, ys, "o-")
-    for r, x, y in zip(rows, xs, ys):
-        ax.annotate(str(r[label_key]), (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
-    ax.set_xlabel("wall time [s] (median)")
+def pareto(path, series, error_key, label_key, title, ylabel, target=None):
+    """Error against the median wall time, one line per series ``{name: rows}``; log axes."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for name, rows in series.items():
+        rows = [r for r in rows if r.get(error_key) is not None]
+        xs = [r["seconds"] for r in rows]
+        ys = [max(r[error_key], 1e-16) for r in rows]
+        ax.loglog(xs, ys, "o-", label=name)
+        for r, x, y in zip(rows, xs, ys):
+            ax.annotate(str(r[label_key]), (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    if target is not None:
+        ax.axhline(target, color="grey", lw=0.8, ls="--")
+    ax.set_xlabel("wall time [s] (median, single-threaded BLAS)")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
+    if len(series) > 1:
+        ax.legend(fontsize=8)
     save(fig, path)
 
 
+def md_table(rows, columns):
+    out = ["| " + " | ".join(c for c, _ in columns) + " |", "|" + "---|" * len(columns)]
+    out += ["| " + " | ".join(fmt(r) for _, fmt in columns) + " |" for r in rows]
+    return out + [""]
+
+
+def _e(key):
+    return lambda r: "n/a" if r.get(key) is None else f"{r[key]:.2e}"
+
+
+def _ms(r):
+    return f"{1e3 * r['seconds_min']:.2f} / {1e3 * r['seconds']:.2f}"
+
+
+def _cheapest(rows, key, bound):
+    ok = [r for r in rows if r.get(key) is not None and r[key] <= bound]
+    return min(ok, key=lambda r: r["seconds"]) if ok else None
+
+
+def _reliable(rows, key, bound):
+    """The fewest elements from which every finer row meets ``bound`` (a coarse n that meets it by
+    chance, before the asymptotic range, does not count)."""
+    rows = sorted((r for r in rows if r.get(key) is not None), key=lambda r: r["elements"])
+    for i, r in enumerate(rows):
+        if all(x[key] <= bound for x in rows[i:]):
+            return r
+    return None
+
+
 def write_docs(result: dict, docs: Path) -> None:
-    q = result["quantities"]
-    pareto(docs / "accuracy_z_disc.png", q["z_disc"], "error", "elements", "disc position (0 and 2.5 kV)", "relative error")
-    pareto(docs / "accuracy_eigenfrequencies.png", q["eigenfrequencies"], "error", "elements",
+    q, conv = result["quantities"], result["references"]["convergence"]
+    n_col = ("n", lambda r: str(r["elements"]))
+    time_col = ("ms min / median", _ms)
+    pareto(docs / "accuracy_z_disc.png", {"elements": q["z_disc"]}, "error", "elements", "disc position (0 and 2.5 kV)", "relative error")
+    pareto(docs / "accuracy_eigenfrequencies.png", {"elements": q["eigenfrequencies"]}, "error", "elements",
            "first 8 eigenfrequencies (1.5 kV)", "largest relative error")
-    pareto(docs / "accuracy_spl.png", q["spl"], "error_db", "elements", "SPL curve 100-3000 Hz", "largest error [dB]")
-    thd16 = [r for r in q["thd"] if r["harmonics"] == 12]
-    pareto(docs / "accuracy_thd.png", thd16, "error", "elements", "THD at 400 and 2000 Hz (periodic solver)",
-           "largest relative error")
-    cosim48 = [dict(r, label=f"{r['method']} {r['rtol']:.0e}") for r in q["thd_cosim"] if r["sample_rate"] == 48000.0]
-    pareto(docs / "accuracy_thd_cosim.png", cosim48, "error", "label", "THD at 400 Hz by co-simulation, 48 kHz",
-           "relative error")
+    pareto(docs / "accuracy_spl.png", {"elements": q["spl"]}, "error_db", "elements", "SPL curve 100-3000 Hz", "largest error [dB]")
+    for f in ("400", "2000"):
+        rows = [r for r in q[f"thd_{f}"] if r["harmonics"] == 16]
+        series = {"plain refinement": rows}
+        if f == "2000":
+            series = {m: [r for r in q["thd_2000_methods"] if r["method"] == m]
+                      for m in ("plain", "Richardson (n, 2n)", "--accuracy")}
+        pareto(docs / f"accuracy_thd_{f}.png", series, "error", "label" if f == "2000" else "elements",
+               f"THD at {f} Hz (periodic solver, 16 harmonics)", "relative error", target=1e-2)
+    cosim = {f"{m} {r / 1e3:g} kHz": [dict(x, label=f"{x['rtol']:.0e}") for x in q["thd_cosim"]
+                                      if x["method"] == m and x["sample_rate"] == r]
+             for m in ("trbdf2", "esdirk3") for r in sorted({x["sample_rate"] for x in q["thd_cosim"]})}
+    pareto(docs / "accuracy_thd_cosim.png", {k: v for k, v in cosim.items() if v}, "error", "label",
+           "THD at 400 Hz by co-simulation (n = 5)", "relative error")
     lines = ["# The speed-accuracy trade, measured", "",
-             f"Generated {result['generated']} by `python tests/benchmarks/accuracy_study.py` (medians of "
-             f"{result['repeats']} runs on this machine; {'quick run' if result['quick'] else 'full run'}). "
-             "Errors are against converged references; the `--accuracy` option of `modes`, `spl`, `thd`, "
-             "`static` and of scenes reads the same table (`system/conedea/data/accuracy.json`).", "",
-             "References and their own convergence:", ""] + [f"- {line}" for line in result["log"] if line.startswith("reference")] + [""]
-
-    def table(rows, columns):
-        out = ["| " + " | ".join(c for c, _ in columns) + " |", "|" + "---|" * len(columns)]
-        for r in rows:
-            out.append("| " + " | ".join(fmt(r) for _, fmt in columns) + " |")
-        return out + [""]
-
-    e = lambda key: (lambda r: "n/a" if r.get(key) is None else f"{r[key]:.2e}")
-    ms = lambda r: f"{1e3 * r['seconds']:.2f}"
-    lines += ["## Number of elements", "", "n = 1 is the single-degree-of-freedom pumping model of a truncated cone "
-              "(the model of earlier cone-DEA work): one coordinate, the disc.", "",
+             f"Generated {result['generated']} by `python tests/benchmarks/accuracy_study.py` ({result['repeats']} "
+             f"repeats of each point, fewer (at least 3) for points over 0.5 s; {'quick run' if result['quick'] else 'full run'}); "
+             "times are the minimum and the median wall time with single-threaded BLAS on a shared 2-core "
+             "machine (the minimum is the steadier figure there). The scenes' `[accuracy] target` reads the "
+             "same table (`system/conedea/data/accuracy.json`); the command line's `--accuracy` refines "
+             "until its own error estimate meets the target (below).", "",
+             "## References", "",
+             "Each reference is the finest run of a refinement; the last doubling of n changed it by less "
+             "than 0.1 % (0.01 dB for the SPL curve):", ""]
+    lines += [f"- {line}" for line in result["log"] if line.startswith("reference")] + [""]
+    lines += md_table([{"name": k, **v} for k, v in conv.items()],
+                      [("quantity", lambda r: r["name"]), ("reference n", lambda r: str(r["elements"])),
+                       ("change of the last doubling", lambda r: f"{r['change_db']:.4f} dB" if "change_db" in r else f"{r['change']:.1e}"),
+                       ("converged (< 0.1 %)", lambda r: "yes" if (r.get("change_db", 0) < 0.0087 and r.get("change", 0) < 1e-3) else "NO")])
+    lines += ["## Number of elements", "", "n = 1 is the single-degree-of-freedom pumping model of a truncated "
+              "cone: one coordinate, the disc. Every quantity converges at second order in n (observed "
+              "orders in tests/test_convergence.py, tests/test_periodic_banded.py, tests/test_modes_sparse.py).", "",
               "### Disc position at 0 and 2.5 kV", "", "![](accuracy_z_disc.png)", ""]
-    lines += table(q["z_disc"], [("n", lambda r: str(r["elements"])), ("relative error", e("error")), ("ms", ms)])
-    lines += ["### First 8 eigenfrequencies at 1.5 kV (n >= 5: fewer elements have fewer than 8 modes)", "",
-              "![](accuracy_eigenfrequencies.png)", ""]
-    lines += table(q["eigenfrequencies"], [("n", lambda r: str(r["elements"])), ("largest relative error", e("error")), ("ms", ms)])
-    lines += ["### SPL curve, largest error over 100-3000 Hz", "", "![](accuracy_spl.png)", ""]
-    lines += ["The largest error sits at the anti-resonance dips, which move with the modes; the mean error "
+    lines += md_table(q["z_disc"], [n_col, ("relative error", _e("error")), time_col])
+    lines += ["### First 8 eigenfrequencies at 1.5 kV", "", "![](accuracy_eigenfrequencies.png)", ""]
+    lines += md_table(q["eigenfrequencies"], [n_col, ("largest relative error", _e("error")), time_col])
+    lines += ["### SPL curve, largest error over 100-3000 Hz", "", "![](accuracy_spl.png)", "",
+              "The largest error sits at the anti-resonance dips, which move with the modes; the mean error "
               "says more about the curve as a whole.", ""]
-    lines += table(q["spl"], [("n", lambda r: str(r["elements"])), ("largest [dB]", lambda r: f"{r['error_db']:.3f}"),
-                              ("mean [dB]", lambda r: f"{r['mean_error_db']:.3f}"), ("ms", ms)])
-    lines += ["### THD at 400 and 2000 Hz (periodic solver, H harmonics)", "", "![](accuracy_thd.png)", ""]
-    lines += table(q["thd"], [("n", lambda r: str(r["elements"])), ("H", lambda r: str(r["harmonics"])),
-                              ("largest relative error", e("error")), ("ms per point", ms)])
+    lines += md_table(q["spl"], [n_col, ("largest [dB]", lambda r: f"{r['error_db']:.3f}"),
+                                 ("mean [dB]", lambda r: f"{r['mean_error_db']:.4f}"), time_col])
+    for f in ("400", "2000"):
+        lines += [f"### THD at {f} Hz (periodic solver, H harmonics)", "", f"![](accuracy_thd_{f}.png)", ""]
+        lines += md_table(q[f"thd_{f}"], [n_col, ("H", lambda r: str(r["harmonics"])), ("THD", lambda r: f"{r['value']:.5f}"),
+                                          ("relative error", _e("error")), time_col])
+    lines += ["### THD at 2 kHz to 1 %: plain refinement, extrapolation, adaptive refinement", "",
+              "Richardson (n, 2n) is `v_2n + (v_2n - v_n)/3` (order 2); `--accuracy` doubles n from 10 until "
+              "its estimate meets the target (conedea/analysis/convergence.py). Errors below about 1.5e-4 are at "
+              "the reference's own error (its last doubling changed it by " + f"{conv['thd_2000']['change']:.1e}"
+              + ", a third of that at second order). A graded mesh and a modal reduction of the membrane were "
+              "not measured (not implemented).", ""]
+    lines += md_table(q["thd_2000_methods"], [("method", lambda r: r["method"]), ("settings", lambda r: r["label"]),
+                                              ("relative error", _e("error")), ("estimate", _e("estimate")), time_col])
+    methods = q["thd_2000_methods"]
+    plain = _reliable([dict(r, elements=int(r["label"].split()[2])) for r in methods if r["method"] == "plain"], "error", 1e-2)
+    pairs = [dict(r, elements=int(r["label"].split()[2].rstrip(","))) for r in methods if r["method"] == "Richardson (n, 2n)"]
+    best = {"plain refinement": plain, "Richardson (n, 2n)": _reliable(pairs, "error", 1e-2),
+            "--accuracy": _cheapest([r for r in methods if r["method"] == "--accuracy"], "error", 1e-2)}
+    lines += ["Cheapest to 1 %, counting a setting only where every finer one also meets it (n = 1-3 meet it "
+              "by chance: the THD at 2 kHz is not monotone in n below 80): "
+              + "; ".join(f"{m}: {b['label']}, error {b['error']:.1e}, in {b['seconds']:.2f} s (median)" if b else f"{m}: not reached"
+                          for m, b in best.items()) + ".", ""]
     lines += ["## Integrator, tolerance and communication step (co-simulation, n = 5, THD at 400 Hz)", "",
               "Error against the periodic solver on the same n = 5 model: what the time integration and the "
               "held input cost. The run stops at a detected steady state, so the time includes the transient.", "",
               "![](accuracy_thd_cosim.png)", ""]
-    lines += table(q["thd_cosim"], [("rate", lambda r: f"{r['sample_rate'] / 1e3:g} kHz"), ("method", lambda r: r["method"]),
-                                    ("rtol", lambda r: f"{r['rtol']:.0e}"), ("relative error", e("error")),
-                                    ("s", lambda r: f"{r['seconds']:.2f}")])
+    lines += md_table(q["thd_cosim"], [("rate", lambda r: f"{r['sample_rate'] / 1e3:g} kHz"), ("method", lambda r: r["method"]),
+                                       ("rtol", lambda r: f"{r['rtol']:.0e}"), ("relative error", _e("error")),
+                                       ("s min / median", lambda r: f"{r['seconds_min']:.2f} / {r['seconds']:.2f}")])
     lines += ["## Radiator level (SPL curve, n = 5)", ""]
-    lines += table(q["radiator"], [("level", lambda r: r["level"]),
-                                   ("largest error [dB]", lambda r: "no pressure" if r["error_db"] is None else f"{r['error_db']:.3f}"),
-                                   ("ms", ms)])
+    lines += md_table(q["radiator"], [("level", lambda r: r["level"]),
+                                      ("largest error [dB]", lambda r: "no pressure" if r["error_db"] is None else f"{r['error_db']:.3f}"),
+                                      time_col])
     lines += ["## Linear against nonlinear dynamics (sine, V0 = 1.5 kV, Va = 600 V, n = 5)", ""]
-    lines += table(q["linearity"], [("f", lambda r: f"{r['frequency_hz']:g} Hz"),
-                                    ("linear SPL error [dB]", lambda r: f"{r['spl_error_db_linear']:+.2f}"),
-                                    ("THD the linear model misses", lambda r: f"{100 * r['thd_nonlinear']:.1f} %"),
-                                    ("ms linear / nonlinear", lambda r: f"{1e3 * r['seconds_linear']:.1f} / {1e3 * r['seconds_nonlinear']:.1f}")])
-    lines += ["## Recommended settings", ""]
+    lines += md_table(q["linearity"], [("f", lambda r: f"{r['frequency_hz']:g} Hz"),
+                                       ("linear SPL error [dB]", lambda r: f"{r['spl_error_db_linear']:+.2f}"),
+                                       ("THD the linear model misses", lambda r: f"{100 * r['thd_nonlinear']:.1f} %"),
+                                       ("ms linear / nonlinear", lambda r: f"{1e3 * r['seconds_linear']:.1f} / {1e3 * r['seconds_nonlinear']:.1f}")])
+    lines += ["## Fewest elements per target (plain refinement, every finer n meeting it too)", ""]
     for target in (1e-1, 1e-2, 1e-3):
         picks = []
-        for name, key in (("z_disc", "error"), ("eigenfrequencies", "error"), ("thd", "error")):
-            ok = [r for r in q[name] if r[key] is not None and r[key] <= target]
-            picks.append(f"{name}: " + (f"n = {min(ok, key=lambda r: r['seconds'])['elements']}" if ok else "not reached"))
+        for name in ("z_disc", "eigenfrequencies", "thd_400", "thd_2000"):
+            r = _reliable([x for x in q[name] if x.get("harmonics", 16) == 16], "error", target)
+            picks.append(f"{name}: " + (f"n = {r['elements']}" if r else "not reached"))
         db = 20 * np.log10(1 + target)
-        ok = [r for r in q["spl"] if r["error_db"] <= db]
-        picks.append(f"spl ({db:.2f} dB): " + (f"n = {min(ok, key=lambda r: r['seconds'])['elements']}" if ok else "not reached"))
-        okc = [r for r in q["thd_cosim"] if r["error"] <= target]
-        if okc:
-            c = min(okc, key=lambda r: r["seconds"])
+        r = _reliable(q["spl"], "error_db", db)
+        picks.append(f"spl ({db:.2f} dB): " + (f"n = {r['elements']}" if r else "not reached"))
+        c = _cheapest(q["thd_cosim"], "error", target)
+        if c:
             picks.append(f"THD by co-simulation: {c['sample_rate'] / 1e3:g} kHz, {c['method']}, rtol {c['rtol']:.0e}")
         lines.append(f"- **{target:g} relative**: " + "; ".join(picks))
     lines += ["", "Time-domain results at a 48 kHz communication step carry an error of order w h/2 in phase (the "
@@ -259,13 +379,17 @@ def write_docs(result: dict, docs: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--docs-only", action="store_true", help="rebuild docs/accuracy.md and its plots from accuracy.json")
     args = ap.parse_args()
+    if args.docs_only:
+        write_docs(json.loads((ROOT / "system" / "conedea" / "data" / "accuracy.json").read_text()), ROOT / "docs")
+        return
     result = study(args.repeats, args.quick)
     data = ROOT / "system" / "conedea" / "data"
     data.mkdir(exist_ok=True)
-    (data / "accuracy.json").write_text(json.dumps({k: v for k, v in result.items() if k != "log"}, indent=1))
+    (data / "accuracy.json").write_text(json.dumps(result, indent=1))
     write_docs(result, ROOT / "docs")
     print(f"wrote {ROOT / 'docs' / 'accuracy.md'} and {data / 'accuracy.json'}")
 
