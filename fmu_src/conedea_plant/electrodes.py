@@ -46,7 +46,12 @@ import numpy as np
 import scipy.linalg as sla
 
 from . import kernels
+from .errors import ConedeaError
 from .model import ConeDEA
+
+
+class ElectrodeError(ConedeaError, ValueError):
+    """An RC line asked for without resistance (R_sq = R_s = 0 is the paper's ideal source)."""
 
 
 def has_resistance(params) -> bool:
@@ -90,7 +95,7 @@ class ElectrodeLine:
     def at(cls, model: ConeDEA, q0: np.ndarray, V0: float) -> "ElectrodeLine":
         R = ring_resistances(model)
         if np.any(R <= 0.0):
-            raise ValueError("the RC line needs R_sq > 0 or R_s > 0 (no line when both are 0)")
+            raise ElectrodeError("the RC line needs R_sq > 0 or R_s > 0 (no line when both are 0)")
         C, grad = element_capacitance_gradients(model, q0)
         return cls(1.0 / R, C, V0 * grad)
 
