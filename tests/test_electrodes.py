@@ -153,3 +153,32 @@ def test_bode_current_reports_power_impedance_and_charging(capsys):
     assert res["power_W_per_V2"] == pytest.approx(0.5 * Y.real, rel=1e-9)
     assert res["impedance_ohm"] == pytest.approx(1 / np.abs(Y), rel=1e-12)
     assert 0.05e-3 < res["charging_time_99_s"] < 0.2e-3
+
+
+def test_time_domain_line_follows_the_linear_response():
+    """The nonlinear RC plant (rc_rhs: the model's forces, the charge balance) integrated over one
+    period from the linear steady state of a 1 V, 1 kHz drive about 1.5 kV returns to it (a second
+    formulation of the linearisation, to the O(Va/V0) of the nonlinearity)."""
+    from scipy.integrate import solve_ivp
+
+    from conedea_plant.electrodes import rc_rhs
+
+    model = ConeDEA(default_parameters().replace(R_sq=1e5, R_s=1e3))
+    plant = LinearPlant.at_bias(model, 1500.0)
+    f, a = 1000.0, 1.0
+    w = 2 * np.pi * f
+    dq, dV = plant.electrode_line.response(plant.lin.stiffness, plant.lin.mass, plant.lin.damping,
+                                           model.disc, np.array([w]))
+    xhat = np.concatenate([dq[0, :, 0], 1j * w * dq[0, :, 0], dV[0, :, 0]])
+    x0 = np.concatenate([plant.q0, np.zeros(model.N), np.full(model.n, 1500.0)])
+    lin = lambda t: x0 + a * np.imag(xhat * np.exp(1j * w * t))  # noqa: E731
+    T = 1 / f
+    run = solve_ivp(lambda t, x: rc_rhs(model, x, 1500.0 + a * np.sin(w * t)), (0, T), lin(0.0),
+                    method="Radau", rtol=1e-10, atol=1e-14)
+    assert run.success
+    swing = a * np.abs(xhat)
+    error = np.abs(run.y[:, -1] - lin(T))
+    N, n = model.N, model.n
+    for part in (slice(0, N), slice(N, 2 * N), slice(2 * N, 2 * N + n)):  # q, v, element voltages
+        # measured 3.3e-4 (q), 1.0e-4 (v), 5e-8 (V_k): the O(Va / V0) = 6.7e-4 of the nonlinearity
+        assert np.max(error[part]) <= 1e-3 * np.max(swing[part])

@@ -29,6 +29,10 @@ solved per frequency by a banded LU (each element's voltage beside its outer edg
 bandwidth 4, O(N)), or densely (the reference, and with the air load's dense impedance). As ``R_sq, R_s -> 0`` every ``dV_k -> dV_a`` and the paper's
 plant returns; at exactly 0 the callers keep the paper's equations unchanged (no line is built).
 
+Time domain (:func:`rc_rhs`, for scipy integrators; the compiled integrator and the FMUs keep the
+ideal source): ``x = [q, v, V_1..V_n]``, ``M v' = f(q, v, 0, F) + sum_k (V_k^2/2) grad C_k``,
+``V_k' = (ladder current_k - V_k grad C_k . v) / C_k(q)`` (the charge balance above, expanded).
+
 Charging times: with the membrane held, ``C_d dV' = -L_g dV + g_1 e_1 dV_a``: the time constants
 are ``1 / eig(C_d^-1 L_g)``, and the charge after a step is
 ``Q(t)/Q_inf = 1 - C^T exp(-C_d^-1 L_g t) 1 / sum_k C_k`` (the paper's estimate: 100 kOhm/sq charges
@@ -212,3 +216,16 @@ class ElectrodeLine:
         digits as ``R -> 0``, where ``1 - dV_1`` cancels)."""
         charge = dV[:, :, 0] @ self.capacitances + dq[:, :, 0] @ self.coupling.sum(axis=1)
         return 1j * omega * charge
+
+
+def rc_rhs(model: ConeDEA, x: np.ndarray, V_a: float, F: float = 0.0) -> np.ndarray:
+    """``x'`` of the plant with the RC line (module docstring) at the amplifier's open-circuit
+    voltage ``V_a`` [V] and disc force ``F`` [N]; ``x = [q, v, V_1..V_n]``."""
+    N, n = model.N, model.n
+    q, v, V = x[:N], x[N:2 * N], x[2 * N:]
+    C, grad = element_capacitance_gradients(model, q)
+    g = 1.0 / ring_resistances(model)
+    f = model.generalized_force(q, v, 0.0, F) + grad @ (0.5 * V * V)
+    into = g * (np.concatenate([[V_a], V[:-1]]) - V)  # current into element k from outside
+    net = into - np.append(into[1:], 0.0)
+    return np.concatenate([v, model.mass_factor.solve(f), (net - V * (grad.T @ v)) / C])
