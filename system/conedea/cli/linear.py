@@ -75,19 +75,22 @@ def run_spl(args, params):
         for Va in amplitudes:
             curves.append(plant.spl_curve(freqs, Va, disc=args.disc, method=args.method))
     meta = {"disc_radiation": bool(args.disc), "air_loading": bool(args.air_loading),
-            "receptor_distance_m": params.h_r, "elements": params.n}
+            "receptor_distance_m": params.h_r, "elements": params.n,
+            "R_sq_ohm": params.R_sq, "R_s_ohm": params.R_s}
     if args.plot:
         disc = "with" if args.disc else "without"
+        line = (f", R_sq = {params.R_sq:g} ohm/sq, R_s = {params.R_s:g} ohm"
+                if params.R_sq > 0 or params.R_s > 0 else "")  # the electrodes' RC line
         if len(curves) == 1:
             c = curves[0]
             md = plants[biases[0]].modes_below(float(np.max(freqs)))
             plots_linear.spl(args.plot, freqs, c.spl_db, c.spl_pumping_db,
                              f"SPL at {params.h_r:g} m, V0 = {c.bias_voltage:g} V, Va = {c.amplitude:g} V, "
-                             f"n = {params.n}, {disc} disc (Fig. 4a)", md.frequencies_hz, md.kinds)
+                             f"n = {params.n}, {disc} disc{line} (Fig. 4a)", md.frequencies_hz, md.kinds)
         else:
             plots_linear.spl_family(args.plot, freqs,
                                     {f"V0 = {c.bias_voltage:g} V, Va = {c.amplitude:g} V": c.spl_db for c in curves},
-                                    f"SPL at {params.h_r:g} m, n = {params.n}, {disc} disc (Fig. 4b)")
+                                    f"SPL at {params.h_r:g} m, n = {params.n}, {disc} disc{line} (Fig. 4b)")
     rows = [{"bias_V": c.bias_voltage, "amplitude_V": c.amplitude, "spl_db": c.spl_db,
              "spl_pumping_db": c.spl_pumping_db, "pumping_mode_hz": c.pumping_mode_hz} for c in curves]
     if len(rows) == 1:
