@@ -3,12 +3,16 @@ default speaker, and the FMUs built once per test session into a temporary folde
 
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+# progress lines (after 5 s on a non-terminal) would interleave with the stderr that tests read
+os.environ.setdefault("CONEDEA_PROGRESS", "0")
 
 ROOT = Path(__file__).resolve().parents[1]
 

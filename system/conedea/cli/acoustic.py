@@ -4,12 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
 
-from conedea_plant import ConeDEA
-
-from conedea.analysis.directivity import directivity, parse_angles
-from conedea.analysis.linear import LinearPlant
 from conedea.cli.common import command, finite_float
 
 DEFAULT_ANGLES = "0,15,30,45,60,75,90"
@@ -41,6 +36,12 @@ def _text(res) -> str:
 @command("directivity", "SPL against the angle from the axis at h_r, and the directivity index (linear analysis)",
          _args, _text)
 def run_directivity(args, params):
+    import numpy as np
+
+    from conedea_plant import ConeDEA
+    from conedea.analysis.directivity import directivity, parse_angles
+    from conedea.analysis.linear import LinearPlant
+
     freqs = np.array(args.frequency or DEFAULT_FREQUENCIES, dtype=float)
     angles = parse_angles(args.angles)
     plant = LinearPlant.at_bias(ConeDEA(params), args.bias, air_loading=args.air_loading)

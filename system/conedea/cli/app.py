@@ -32,16 +32,65 @@ ACCURACY = {"static": ("z_disc_m", True, None, 5, 2560), "modes": ("frequencies_
 COMMAND_MODULES = ["conedea.cli.plant", "conedea.cli.linear", "conedea.cli.thd", "conedea.cli.system", "conedea.cli.paper",
                    "conedea.cli.design", "conedea.cli.acoustic"]
 
+#: every command: its module and one-line help. The parser imports only the module of the command
+#: used (``conedea --help`` imports none), so that help and a bad argument come at once; a test
+#: checks this index against what the modules register.
+COMMAND_INDEX = {
+    "static": ("conedea.cli.plant", "static equilibrium at a voltage and disc force (Fig. 2a)"),
+    "force-displacement": ("conedea.cli.plant", "force on the disc against its position at fixed voltage (Fig. 2b)"),
+    "modes": ("conedea.cli.plant", "eigenfrequencies and mode shapes of the linearised plant at a bias (Eq. 19, Fig. 3)"),
+    "limits": ("conedea.cli.plant", "the largest voltage with a stable static equilibrium, and why the branch ends there"),
+    "spl": ("conedea.cli.linear", "SPL at the on-axis receptor against frequency, linear analysis (Fig. 4a-b)"),
+    "bode": ("conedea.cli.linear", "Bode plot of voltage to disc displacement, pressure or current at a bias (Sect. 4.2)"),
+    "thd": ("conedea.cli.thd", "total harmonic distortion of the pressure at one drive point (Eq. 20)"),
+    "thd-sweep": ("conedea.cli.thd", "SPL and THD against frequency for several drives (Fig. 7), resumable and parallel"),
+    "imd": ("conedea.cli.thd", "modulation distortion of the f2 tone by f1 under a two-tone drive (IEC 60268-5)"),
+    "simulate": ("conedea.cli.system", "run a scene: the results it names, by the cheapest models that deliver them"),
+    "play": ("conedea.cli.system", "play a WAV file through the co-simulated speaker into a WAV of the predicted pressure"),
+    "build-fmus": ("conedea.cli.system", "build the driver, DEA and radiator FMUs for the speaker's number of elements"),
+    "paper": ("conedea.cli.paper", "every result of the paper's Sect. 4 for the speaker, with a report"),
+    "sensitivity": ("conedea.cli.design", "derivatives dQ/d ln p of SPL, THD, modes or z_disc with respect to parameters"),
+    "fit": ("conedea.cli.design", "identify parameters from a measured SPL curve or electrical admittance"),
+    "design": ("conedea.cli.design", "optimise parameters for a flat or loud SPL or a low THD, keeping the design stable"),
+    "study": ("conedea.cli.design", "Monte Carlo over manufacturing tolerances: the spread of SPL, THD, modes or z_disc"),
+    "directivity": ("conedea.cli.acoustic",
+                    "SPL against the angle from the axis at h_r, and the directivity index (linear analysis)"),
+}
 
-def build_parser() -> argparse.ArgumentParser:
-    for module in COMMAND_MODULES:
-        importlib.import_module(module)
-    parser = _Parser(prog="conedea", description="Cone dielectric elastomer loudspeaker model")
+
+class _DefaultsFormatter(argparse.HelpFormatter):
+    """Help that shows every default (unless the help already names it)."""
+
+    def _get_help_string(self, action) -> str:
+        text = action.help or ""
+        default = action.default
+        if ("default" not in text and "%(default)" not in text and default not in (None, False, [], argparse.SUPPRESS)
+                and action.option_strings):
+            text += " (default: %(default)s)"
+        return text
+
+
+def _chosen(argv: list[str] | None) -> str | None:
+    """The command named on the command line (the first word that is not an option)."""
+    for word in sys.argv[1:] if argv is None else argv:
+        if not word.startswith("-"):
+            return word
+    return None
+
+
+def build_parser(argv: list[str] | None = None, every: bool = False) -> argparse.ArgumentParser:
+    """The parser; the arguments of the command that ``argv`` names only (of all with ``every``)."""
+    chosen = _chosen(argv)
+    parser = _Parser(prog="conedea", description="Cone dielectric elastomer loudspeaker model",
+                     formatter_class=_DefaultsFormatter)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for cmd in _COMMANDS.values():
-        p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
-        cmd.add_arguments(p)
-        speaker_options(p)
+    for name, (module, help_text) in COMMAND_INDEX.items():
+        p = sub.add_parser(name, help=help_text, description=help_text, formatter_class=_DefaultsFormatter)
+        if every or name == chosen:
+            importlib.import_module(module)
+            cmd = _COMMANDS[name]
+            cmd.add_arguments(p)
+            speaker_options(p, accuracy=name in ACCURACY)
     return parser
 
 
@@ -141,7 +190,7 @@ def _foreign_error(exc: Exception) -> str | None:
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        parser = build_parser()
+        parser = build_parser(argv)
         args = parser.parse_args(argv)
         if args.command is None:
             parser.print_help(sys.stderr)
@@ -153,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", ConedeaWarning)
-                if args.accuracy is not None:
+                if getattr(args, "accuracy", None) is not None:
                     result = _run_to_accuracy(cmd, args, params)
                 else:
                     result = cmd.run(args, params)
@@ -177,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
             sys.stdout.write(dumps(result) + "\n")  # strict JSON: NaN and +-inf as null
         else:
             print(cmd.text(result))
-            if args.accuracy is not None:
+            if getattr(args, "accuracy", None) is not None:
                 acc = result["accuracy"]
                 order = acc["observed_order"]
                 print(f"accuracy: target {acc['target']:g}: error estimate {acc['error_estimate']:.3g} "

@@ -79,16 +79,17 @@ def finite_float(text: str) -> float:
     return value
 
 
-def speaker_options(parser: argparse.ArgumentParser) -> None:
+def speaker_options(parser: argparse.ArgumentParser, accuracy: bool = True) -> None:
     group = parser.add_argument_group("speaker")
     group.add_argument("--params", metavar="FILE", help="TOML parameter file in SI units (default: Table 1)")
     group.add_argument("--set", metavar="NAME=VALUE", action="append", default=[], dest="overrides",
                        help="override one parameter, SI units (repeatable)")
     group.add_argument("--elements", metavar="N", type=positive_int, help="number of membrane elements n")
-    group.add_argument("--accuracy", metavar="REL", type=finite_float, default=None,
-                       help="relative accuracy wanted (e.g. 1e-2): doubles the elements until the error estimate "
-                            "from the observed convergence meets it, Richardson-extrapolated where that is "
-                            "more accurate; reports error_estimate (static, modes, spl, thd)")
+    if accuracy:  # only where the command takes it
+        group.add_argument("--accuracy", metavar="REL", type=finite_float, default=None,
+                           help="relative accuracy wanted (e.g. 1e-2): doubles the elements until the error estimate "
+                                "from the observed convergence meets it, Richardson-extrapolated where that is "
+                                "more accurate; reports error_estimate (static, modes, spl, thd)")
     out = parser.add_argument_group("output")
     out.add_argument("--json", action="store_true", help="print the result as JSON on stdout (nothing else)")
     out.add_argument("--plot", metavar="FILE.png", help="draw the result into a PNG file")

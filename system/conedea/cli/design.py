@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
 
 from conedea.cli.common import UsageError, command, finite_float, positive_int
 
@@ -42,6 +41,8 @@ def _names(text: str, what: str) -> list[str]:
 
 
 def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
+    import numpy as np
+
     out = {}
     for item in items:
         try:
@@ -56,6 +57,8 @@ def _bounds(items: list[str]) -> dict[str, tuple[float, float]]:
 
 
 def _spec(args, name: str | None = None):
+    import numpy as np
+
     from conedea.design.quantities import QuantitySpec
 
     name = name or args.quantity
@@ -97,6 +100,8 @@ def _sens_args(p):
 
 
 def _sens_text(res) -> str:
+    import numpy as np
+
     lines = [f"d{res['quantity']}/d ln p [{res['sensitivity_unit']}] ({res['method']} method), V0 = {res['bias_V']:g} V"]
     for name, d in res["sensitivities"].items():
         if isinstance(d, list):
@@ -216,6 +221,8 @@ def _study_args(p):
 
 
 def _study_text(res) -> str:
+    import numpy as np
+
     st = res["statistics"]
     lines = [f"{res['succeeded']} of {res['samples']} samples ({res['failed']} failed), seed {res['seed']}: "
              + "; ".join(res["tolerances"])]

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
 
-from conedea_plant import ConeDEA
-
-from conedea.report import plots_linear
 from conedea.cli.common import UsageError, command, finite_float, point_count
-from conedea.analysis.linear import BODE_OUTPUTS, SOLVERS, LinearPlant, bode_data, frequency_grid, parse_frequencies
+
+#: the choices of --method and --output: the keys of conedea.analysis.linear's SOLVERS and BODE_OUTPUTS,
+#: named here so that help and a bad argument need not import the linear analysis (a test checks them)
+SOLVER_NAMES = ("dense", "banded", "modal")
+BODE_OUTPUT_NAMES = ("disc", "pressure", "current")
 
 GRID_DEFAULTS = {"fmin": 20.0, "fmax": 3000.0, "points": 400}
 
@@ -26,13 +26,16 @@ def _frequency_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--points", type=point_count, help=f"number of log-spaced frequencies (default {GRID_DEFAULTS['points']})")
     p.add_argument("--freqs", metavar="F1,F2,...", help="explicit frequencies [Hz] instead of a grid")
     p.add_argument("--disc", action="store_true", help="include the rigid disc's radiation (default: membrane only, Eq. 11)")
-    p.add_argument("--method", choices=["auto", *SOLVERS], default="auto",
+    p.add_argument("--method", choices=["auto", *SOLVER_NAMES], default="auto",
                    help="frequency-response solver (default auto: modal for small n, banded above)")
     p.add_argument("--air-loading", action="store_true",
                    help="couple the air's radiation impedance Z(w) into the motion (dense solve; default: in vacuo, the paper)")
 
 
-def _frequencies(args) -> np.ndarray:
+def _frequencies(args):
+    """The frequencies [Hz] the arguments name (an array)."""
+    from conedea.analysis.linear import frequency_grid, parse_frequencies
+
     grid = {k: getattr(args, k) for k in GRID_DEFAULTS}
     if args.freqs is not None:
         given = [f"--{k}" for k, v in grid.items() if v is not None]
@@ -65,6 +68,12 @@ def _spl_text(res) -> str:
 
 @command("spl", "SPL at the on-axis receptor against frequency, linear analysis (Fig. 4a-b)", _spl_args, _spl_text)
 def run_spl(args, params):
+    import numpy as np
+
+    from conedea_plant import ConeDEA
+    from conedea.report import plots_linear
+    from conedea.analysis.linear import LinearPlant
+
     freqs = _frequencies(args)
     biases = args.bias or [1500.0]
     amplitudes = args.amplitude or [200.0]
@@ -103,7 +112,7 @@ WHAT = {"disc": "disc displacement", "pressure": "on-axis pressure", "current": 
 
 def _bode_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bias", type=finite_float, default=1500.0, help="bias voltage V0 [V] (default 1500)")
-    p.add_argument("--output", choices=list(BODE_OUTPUTS), default="disc",
+    p.add_argument("--output", choices=list(BODE_OUTPUT_NAMES), default="disc",
                    help="disc displacement, pressure at the receptor, or current (admittance)")
     _frequency_args(p)
 
@@ -122,6 +131,12 @@ def _bode_text(res) -> str:
 @command("bode", "Bode plot of voltage to disc displacement, pressure or current at a bias (Sect. 4.2)",
          _bode_args, _bode_text)
 def run_bode(args, params):
+    import numpy as np
+
+    from conedea_plant import ConeDEA
+    from conedea.report import plots_linear
+    from conedea.analysis.linear import LinearPlant, bode_data
+
     freqs = _frequencies(args)
     plant = LinearPlant.at_bias(ConeDEA(params), args.bias, air_loading=args.air_loading)
     bd = bode_data(plant, args.output, freqs, disc=args.disc, method=args.method)

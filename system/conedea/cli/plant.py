@@ -4,14 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
 
-from conedea_plant import ConeDEA
-from conedea_plant.air_loading import air_load, modes_in_air
-from conedea_plant.linear import linearize, modes
-from conedea_plant.statics import equilibrium, force_displacement
-
-from conedea.report import plots
 from conedea.cli.common import UsageError, command, finite_float, point_count, positive_int
 
 
@@ -29,6 +22,10 @@ def _static_text(res) -> str:
 
 @command("static", "static equilibrium at a voltage and disc force (Fig. 2a)", _static_args, _static_text)
 def run_static(args, params):
+    from conedea_plant import ConeDEA
+    from conedea_plant.statics import equilibrium
+    from conedea.report import plots
+
     model = ConeDEA(params)
     eq0 = equilibrium(model, 0.0, args.force)
     eq = equilibrium(model, args.voltage, args.force, start=eq0)
@@ -61,6 +58,12 @@ def _fd_text(res) -> str:
 
 @command("force-displacement", "force on the disc against its position at fixed voltage (Fig. 2b)", _fd_args, _fd_text)
 def run_force_displacement(args, params):
+    import numpy as np
+
+    from conedea_plant import ConeDEA
+    from conedea_plant.statics import equilibrium, force_displacement
+    from conedea.report import plots
+
     if not args.z_min < args.z_max and args.points > 1:
         raise UsageError(f"--z-min ({args.z_min}) must be smaller than --z-max ({args.z_max})")
     voltages = args.voltage or [0.0]
@@ -95,7 +98,7 @@ def _order(text: str) -> int:
 
 
 def _modes_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--bias", type=finite_float, default=0.0, help="bias voltage V0 [V] (default 0)")
+    p.add_argument("--bias", type=finite_float, default=1500.0, help="bias voltage V0 [V] (default 1500, as spl, bode and thd)")
     p.add_argument("--fmax", type=finite_float, default=None, help="report every mode below this frequency [Hz]")
     p.add_argument("--count", type=positive_int, default=None,
                    help=f"report the lowest COUNT modes (default {DEFAULT_MODE_COUNT} without --fmax; "
@@ -116,6 +119,11 @@ def _modes_text(res) -> str:
 
 @command("modes", "eigenfrequencies and mode shapes of the linearised plant at a bias (Eq. 19, Fig. 3)", _modes_args, _modes_text)
 def run_modes(args, params):
+    from conedea_plant import ConeDEA
+    from conedea_plant.air_loading import air_load, modes_in_air
+    from conedea_plant.linear import linearize, modes
+    from conedea.report import plots
+
     if args.fmax is not None and not args.fmax > 0:
         raise UsageError(f"--fmax {args.fmax} Hz must be > 0")
     model = ConeDEA(params)
@@ -142,7 +150,11 @@ def run_modes(args, params):
 def _modes_of_order(args, params, model, eq, count):
     """``modes --order m`` (m >= 1): :mod:`conedea_plant.circumferential`; the plot shows the
     amplitudes (U_j, V_j) of each edge in the meridian plane Theta = 0."""
+    import numpy as np
+
     from conedea_plant.circumferential import edge_map, order_modes
+
+    from conedea.report import plots
 
     md = order_modes(model, eq.q, args.bias, args.order, count=count)
     keep = np.arange(md.frequencies_hz.size)
@@ -179,6 +191,7 @@ def _limits_text(res) -> str:
 @command("limits", "the largest voltage with a stable static equilibrium, and why the branch ends there",
          _limits_args, _limits_text)
 def run_limits(args, params):
+    from conedea_plant import ConeDEA
     from conedea_plant.statics import breakdown_voltage, limit_point
 
     if not args.tolerance > 0:

@@ -12,15 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from conedea_plant import ConedeaError, ConedeaWarning
-from conedea_plant.elements import spl_of_rms
-from conedea_plant.options import Options
 from conedea_plant.drives import MAPPING_NAMES, Wav
 
 from conedea.report.audio import SAMPLE_FORMATS, SCALES, AudioError, PressureWavWriter, input_wav_warnings
 from conedea.budget import MAX_STEPS, check_budget
 from conedea.cli.common import command, finite_float
 from conedea.io import check_not_input
-from conedea.report.progress import Progress
 
 
 def _simulate_args(p: argparse.ArgumentParser) -> None:
@@ -28,16 +25,45 @@ def _simulate_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="results/scene", help="folder of the results (default results/scene)")
 
 
+def _key_numbers(results) -> list[str]:
+    """One line per result with its key figures."""
+    lines = []
+    if "static" in results:
+        r = results["static"]
+        lines.append(f"static: z_disc = {1e3 * r['z_disc_m']:.4g} mm, C = {1e12 * r['capacitance_F']:.4g} pF "
+                     f"at {r['voltage_V']:g} V")
+    if "modes" in results:
+        f = results["modes"]["frequencies_hz"][:4]
+        lines.append("modes: " + ", ".join(f"{x:.1f}" for x in f) + " Hz" + (" ..." if len(results["modes"]["frequencies_hz"]) > 4 else ""))
+    if "spl" in results:
+        spl = [x for x in results["spl"]["spl_db"] if x is not None and x == x and abs(x) != float("inf")]
+        if spl:
+            lines.append(f"spl: {min(spl):.1f} to {max(spl):.1f} dB over {results['spl']['frequency_hz'][0]:g}-"
+                         f"{results['spl']['frequency_hz'][-1]:g} Hz")
+    if "thd" in results:
+        lines.append(f"thd: {100 * results['thd']['thd']:.3f} % at {results['thd']['frequency_hz']:g} Hz")
+    if "timeseries" in results:
+        t = results["timeseries"]
+        lines.append(f"time series: {t['rows']} rows every {1e6 * t['step_s']:.4g} us")
+    if "pressure" in results:
+        p = results["pressure"]
+        lines.append(f"pressure: peak {p['peak_pa']:.4g} Pa, {p['samples']} samples in {p['wav']}")
+    return lines
+
+
 def _simulate_text(res) -> str:
     lines = [f"scene {res['scene']} (n = {res['elements']})"]
     for path, results in res["plan"].items():
         lines.append(f"  {path}: {', '.join(results)}")
-    lines.append("files: " + ", ".join(res["files"] + ["scene.json"]))
+    lines += ["  " + line for line in _key_numbers(res["results"])]
+    lines.append(f"results in {res['out']}/: " + ", ".join(res["files"] + ["scene.json"]))
     return "\n".join(lines)
 
 
 @command("simulate", "run a scene: the results it names, by the cheapest models that deliver them", _simulate_args, _simulate_text)
 def run_simulate(args, params):
+    from conedea.report.progress import Progress
+
     from conedea.scenes import load_scene, run_scene
 
     scene = load_scene(args.scene)
@@ -76,6 +102,11 @@ def _play_text(res) -> str:
 @command("play", "play a WAV file through the co-simulated speaker into a WAV of the predicted pressure",
          _play_args, _play_text)
 def run_play(args, params):
+    from conedea_plant.elements import spl_of_rms
+
+    from conedea_plant.options import Options
+    from conedea.report.progress import Progress
+
     from conedea.cosim.master import CoSimulation
     from conedea.cosim.speaker import speaker_system
 

@@ -5,12 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
 
-from conedea.report import plots_thd
 from conedea.cli.common import UsageError, command, finite_float, point_count, positive_int
-from conedea.report.progress import Progress
-from conedea.analysis.distortion import DRIVES, run_sweep, thd_periodic, thd_voltage_part
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -22,9 +18,11 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def _thd_args(p: argparse.ArgumentParser) -> None:
+    from conedea_plant import drives
+
     _common(p)
     p.add_argument("--frequency", type=finite_float, default=400.0, help="drive frequency f [Hz] (default 400)")
-    p.add_argument("--drive", choices=list(DRIVES), default="sine", help="voltage waveform (default sine)")
+    p.add_argument("--drive", choices=list(drives.names("tone")), default="sine", help="voltage waveform (default sine)")
     p.add_argument("--method", choices=["periodic", "cosim"], default="periodic",
                    help="periodic steady state by harmonic balance (default) or the FMU co-simulation")
     p.add_argument("--causes", action="store_true",
@@ -62,6 +60,9 @@ def _warn_if_unresolved(params, bias: float, frequency_hz: float) -> None:
 
 @command("thd", "total harmonic distortion of the pressure at one drive point (Eq. 20)", _thd_args, _thd_text)
 def run_thd(args, params):
+    from conedea.report import plots_thd
+    from conedea.analysis.distortion import thd_periodic, thd_voltage_part
+
     _warn_if_unresolved(params, args.bias, args.frequency)
     if args.method == "cosim":
         if args.air_loading:
@@ -112,6 +113,12 @@ def _sweep_text(res) -> str:
 @command("thd-sweep", "SPL and THD against frequency for several drives (Fig. 7), resumable and parallel",
          _sweep_args, _sweep_text)
 def run_thd_sweep(args, params):
+    import numpy as np
+
+    from conedea.report import plots_thd
+    from conedea.report.progress import Progress
+    from conedea.analysis.distortion import DRIVES, run_sweep
+
     if not 0 < args.fmin <= args.fmax:
         raise UsageError(f"need 0 < --fmin <= --fmax (got {args.fmin:g} and {args.fmax:g} Hz)")
     drive_names = [d.strip() for d in args.drives.split(",") if d.strip()]
@@ -161,6 +168,7 @@ def _imd_text(res) -> str:
 @command("imd", "modulation distortion of the f2 tone by f1 under a two-tone drive (IEC 60268-5)", _imd_args, _imd_text)
 def run_imd(args, params):
     from conedea.analysis.intermodulation import imd_cosim, imd_periodic
+    from conedea.report import plots_thd
 
     if args.method == "cosim":
         point = imd_cosim(params, args.bias, args.amplitude, args.f1, args.f2, args.ratio, disc=args.disc)

@@ -32,7 +32,7 @@ from conedea.report import plots
 from conedea.report import plots_linear
 from conedea.report import converged as conv
 from conedea.report import plots_thd
-from conedea.report.progress import Progress
+from conedea.report.progress import Heartbeat, Progress
 
 BIAS = conv.BIAS  # V0 of Sect. 4.2-4.3 [V]
 
@@ -53,6 +53,7 @@ class Figure:
     settings: dict[str, Any] = field(default_factory=dict)
     error: str | None = None
     seconds: float = 0.0
+    notes: list[str] = field(default_factory=list)  # what we show where the paper says nothing
 
 
 @dataclass
@@ -82,6 +83,10 @@ def _write_csv(path: Path, header: list[str], columns: list) -> None:
 
 def _write_json(path: Path, data: Any) -> None:
     write_text(path, dumps(data, indent=1, default=str))
+
+
+#: how close a range of ours must come to a range the paper states, end by end (relative)
+RANGE_TOLERANCE = 0.2
 
 
 # --------------------------------------------------------------------------------- Fig. 2
@@ -117,7 +122,8 @@ def fig2(ctx: Context) -> Figure:
                   f"F(2.5 kV) - F(0 V) from {np.min(f25 - f0):.3f} N to {np.max(f25 - f0):.3f} N",
                   bool(np.all(f25 < f0))),
     ]
-    fig.settings = {"elements": p.n, "Newton relative residual": max(eq0.relative_residual, eq25.relative_residual)}
+    fig.settings = {"elements": p.n,
+                    "Newton relative residual": f"{max(eq0.relative_residual, eq25.relative_residual):.1e}"}
     return fig
 
 
@@ -313,14 +319,17 @@ def fig5(ctx: Context) -> Figure:
     t2k, s2k = r[2000.0]
 
     def within(values, lo, hi):
-        return bool(np.min(values) >= lo / 1.5 and np.max(values) <= hi * 1.5 and np.max(values) >= lo and np.min(values) <= hi)
+        """Our range matches the paper's ``lo`` to ``hi``: each end within RANGE_TOLERANCE of the paper's."""
+        return bool(abs(np.min(values) / lo - 1.0) <= RANGE_TOLERANCE and abs(np.max(values) / hi - 1.0) <= RANGE_TOLERANCE)
 
     fig.statements = [
         Statement("Sine drive: the THD ranges from 10 to 40 % at low frequency (400 Hz).",
-                  f"{100 * t400.min():.1f} - {100 * t400.max():.1f} % for Va = {amps[0]:g} - {amps[-1]:g} V",
+                  f"{100 * t400.min():.1f} - {100 * t400.max():.1f} % for Va = {amps[0]:g} - {amps[-1]:g} V "
+                  f"(holds if each end is within {100 * RANGE_TOLERANCE:.0f} % of the paper's)",
                   within(t400, 0.10, 0.40)),
         Statement("Sine drive: the THD is 2 - 10 % at 2 kHz.",
-                  f"{100 * t2k.min():.1f} - {100 * t2k.max():.1f} % for Va = {amps[0]:g} - {amps[-1]:g} V",
+                  f"{100 * t2k.min():.1f} - {100 * t2k.max():.1f} % for Va = {amps[0]:g} - {amps[-1]:g} V "
+                  f"(holds if each end is within {100 * RANGE_TOLERANCE:.0f} % of the paper's)",
                   within(t2k, 0.02, 0.10)),
         Statement("A larger amplitude increases both the SPL and the THD.",
                   f"SPL +{s400[-1] - s400[0]:.1f} dB and THD x{t400[-1] / t400[0]:.1f} at 400 Hz from "
@@ -475,8 +484,8 @@ def sound(ctx: Context) -> Figure:
                 rms = float(np.sqrt(np.mean(p**2)))
                 rows.append(f"{name}, {drive}: peak {out.peak_pa:.3f} Pa, {spl_of_rms(max(rms, 1e-30)):.1f} dB")
                 bar.update(len(fig.files) - len(signals))
-    fig.statements = [Statement("(no statement in the paper) The predicted pressure at 1 m as float WAV in pascal.",
-                                "; ".join(rows), None)]
+    fig.notes = ["The paper makes no statement on the sound. The predicted pressure at 1 m, as float WAV "
+                 "scaled to its peak (the pascal per full scale in each file's metadata): " + "; ".join(rows)]
     fig.settings = {"method": "co-simulation of the WAV driver and the fused speaker FMU (DEA and radiator)",
                     "sample rate": rate,
                     "bias_V": BIAS, "amplitude_V": 600.0, "integrator rtol": 1e-5}
@@ -507,11 +516,15 @@ def _markdown(figures: list[Figure], ctx: Context, total: float) -> str:
         data = [n for n in f.files if not n.endswith(".png")]
         if data:
             lines += ["Files: " + ", ".join(f"[{n}]({n})" for n in data), ""]
-        lines += ["| the paper says | we get | holds |", "|---|---|---|"]
-        for s in f.statements:
-            mark = "n/a" if s.holds is None else ("yes" if s.holds else "**no**")
-            lines.append(f"| {s.claim} | {s.ours} | {mark} |")
-        lines += ["", "Settings: " + ", ".join(f"{k}: {v}" for k, v in f.settings.items()) + f"; {f.seconds:.1f} s", ""]
+        if f.statements:
+            lines += ["| the paper says | we get | holds |", "|---|---|---|"]
+            for s in f.statements:
+                mark = "n/a" if s.holds is None else ("yes" if s.holds else "**no**")
+                lines.append(f"| {s.claim} | {s.ours} | {mark} |")
+        for note in f.notes:
+            lines += ["", note]
+        shown = {k: f"{v:.4g}" if isinstance(v, float) else v for k, v in f.settings.items()}
+        lines += ["", "Settings: " + ", ".join(f"{k}: {v}" for k, v in shown.items()) + f"; {f.seconds:.1f} s", ""]
     return "\n".join(lines) + "\n"
 
 
@@ -574,7 +587,8 @@ def run_paper(params: Parameters, out: str | Path = "results", quick: bool = Fal
             continue
         t = time.perf_counter()
         try:
-            fig = make(ctx)
+            with Heartbeat(f"paper: {make.__name__}", enabled=progress):
+                fig = make(ctx)
         except Exception as exc:  # a failed figure is reported, the others are kept
             fig = Figure(make.__name__, f"{make.__name__}: failed", error=f"{type(exc).__name__}: {exc}")
             write_text(out / f"{make.__name__}_error.txt", traceback.format_exc())
@@ -586,6 +600,6 @@ def run_paper(params: Parameters, out: str | Path = "results", quick: bool = Fal
     write_text(out / "report.html", _html(md, out))
     summary = {"out": str(out), "seconds": total, "quick": quick, "figures": [
         {"key": f.key, "title": f.title, "files": f.files, "error": f.error, "seconds": f.seconds,
-         "statements": [s.__dict__ for s in f.statements]} for f in figures]}
+         "statements": [s.__dict__ for s in f.statements], "notes": f.notes} for f in figures]}
     _write_json(out / "summary.json", summary)
     return summary
