@@ -165,3 +165,18 @@ def test_added_mass_state_space_approaches_the_full_impedance_at_low_frequency()
         full = 1j * w * plant.node_response([w])[0, :, 0]  # node velocities per volt
         errors.append(np.max(np.abs(x[1:1 + N] / full - 1)))
     assert errors[0] < 1e-3 and errors[0] < errors[1] < errors[2]
+
+
+def test_scene_air_loading_reaches_the_linear_path_and_the_cosimulation_refuses_it(tmp_path):
+    from conedea.scenes import SceneError, run_scene, scene_from_mapping
+
+    base = {"driver": {"kind": "sine", "bias": 1500.0, "amplitude": 200.0, "frequency": 400.0},
+            "simulation": {"air_loading": True}}
+    scene = scene_from_mapping({**base, "results": {"want": ["modes"]}})
+    summary = run_scene(scene, tmp_path / "out", progress=None)
+    wet = summary["results"]["modes"]["frequencies_hz"]
+    model = ConeDEA(default_parameters())
+    lin = linearize(model, 1500.0)
+    assert wet == pytest.approx(modes_in_air(lin, air_load(model, lin.equilibrium.q)).frequencies_hz.tolist(), rel=1e-12)
+    with pytest.raises(SceneError, match="air_loading = true: the co-simulation"):
+        scene_from_mapping({**base, "results": {"want": ["pressure"]}})

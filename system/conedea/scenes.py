@@ -23,6 +23,7 @@ A scene is a TOML file::
     scheme = "gauss-seidel"    # or "jacobi"
     rtol = 1e-6                # the DEA integrator's relative tolerance
     disc_radiation = false
+    air_loading = false        # the air's radiation impedance (static, modes, spl, periodic thd only)
 
     [spl]                      # small-signal SPL curve
     fmin = 20.0
@@ -73,7 +74,7 @@ RESULT_PATHS: dict[str, tuple[str, bool]] = {
     "pressure": (COSIM, True),
 }
 SECTIONS = {"speaker": {"params", "elements", "set"}, "driver": None, "results": {"want"},
-            "simulation": {"duration", "sample_rate", "scheme", "rtol", "disc_radiation"},
+            "simulation": {"duration", "sample_rate", "scheme", "rtol", "disc_radiation", "air_loading"},
             "spl": {"fmin", "fmax", "points"}, "thd": {"method"}, "accuracy": {"target"}}
 #: results -> their quantity in the accuracy table (docs/accuracy.md)
 ACCURACY_QUANTITY = {"static": "z_disc", "modes": "eigenfrequencies", "spl": "spl", "thd": "thd"}
@@ -179,7 +180,8 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
     for w in want:
         if w not in RESULT_PATHS:
             problems.append(f"unknown result '{w}'{_suggest(w, RESULT_PATHS)}")
-    sim = {"duration": 0.05, "sample_rate": 48000.0, "scheme": "gauss-seidel", "rtol": 1e-6, "disc_radiation": False}
+    sim = {"duration": 0.05, "sample_rate": 48000.0, "scheme": "gauss-seidel", "rtol": 1e-6, "disc_radiation": False,
+           "air_loading": False}
     sim.update(data.get("simulation", {}))
     for key in ("duration", "sample_rate", "rtol"):
         if not (_number(sim[key]) and sim[key] > 0):
@@ -202,6 +204,8 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
         problems.append(f"[simulation] scheme = {sim['scheme']!r} must be 'gauss-seidel' or 'jacobi'")
     if not isinstance(sim["disc_radiation"], bool):
         problems.append(f"[simulation] disc_radiation = {sim['disc_radiation']!r} must be true or false")
+    if not isinstance(sim["air_loading"], bool):
+        problems.append(f"[simulation] air_loading = {sim['air_loading']!r} must be true or false")
     spl = {"fmin": 20.0, "fmax": 3000.0, "points": 200}
     spl.update(data.get("spl", {}))
     if not (_number(spl["fmin"]) and _number(spl["fmax"]) and 0 < spl["fmin"] < spl["fmax"]):
@@ -216,6 +220,9 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
         problems.append(f"result 'thd' needs a single-tone drive ({', '.join(drives.names('tone'))}; "
                         f"the scene has '{kind}')")
     timed = [w for w in want if RESULT_PATHS.get(w, ("",))[0] == COSIM] + (["thd"] if thd["method"] == "cosim" else [])
+    if timed and sim["air_loading"] is True:
+        problems.append(f"[simulation] air_loading = true: the co-simulation behind {', '.join(timed)} has no air "
+                        "load (the linear and periodic paths have); remove them or set air_loading = false")
     if timed and kind in drives.DRIVES and not drives.DRIVES[kind].fmu_model:
         problems.append(f"result(s) {', '.join(timed)} need a driver FMU; the {kind} drive has none "
                         f"(choose {', '.join(drives.names('fmu'))})")
@@ -314,14 +321,21 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
         if "modes" in scene.want:
             from conedea_plant.linear import linearize, modes
 
-            md = modes(linearize(model, bias))
+            lin = linearize(model, bias)
+            if scene.simulation["air_loading"]:
+                from conedea_plant.air_loading import air_load, modes_in_air
+
+                md = modes_in_air(lin, air_load(model, lin.equilibrium.q))
+            else:
+                md = modes(lin)
             results["modes"] = {"bias_V": bias, "frequencies_hz": md.frequencies_hz.tolist(), "kinds": list(md.kinds)}
         if "spl" in scene.want:
             from conedea.analysis.linear import LinearPlant
             from conedea.report.plots_linear import spl as plot_spl
 
             f = np.geomspace(scene.spl["fmin"], scene.spl["fmax"], int(scene.spl["points"]))
-            curve = LinearPlant.at_bias(model, bias).spl_curve(f, float(scene.driver["amplitude"]),
+            plant = LinearPlant.at_bias(model, bias, air_loading=bool(scene.simulation["air_loading"]))
+            curve = plant.spl_curve(f, float(scene.driver["amplitude"]),
                                                                  disc=bool(scene.simulation["disc_radiation"]))
             results["spl"] = {"frequency_hz": f.tolist(), "spl_db": curve.spl_db.tolist(),
                               "spl_pumping_db": curve.spl_pumping_db.tolist()}
@@ -336,7 +350,8 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
 
                 point = thd_cosim(*args, disc=bool(scene.simulation["disc_radiation"]), fmu_dir=fmu_dir)
             else:
-                point = thd_periodic(*args, disc=bool(scene.simulation["disc_radiation"]))
+                point = thd_periodic(*args, disc=bool(scene.simulation["disc_radiation"]),
+                                     air_loading=bool(scene.simulation["air_loading"]))
             results["thd"] = {k: v for k, v in point.as_dict().items() if k != "waveform"}
         timeseries = [w for w in scene.want if RESULT_PATHS[w][0] == COSIM]
         if timeseries:
