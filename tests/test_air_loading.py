@@ -180,3 +180,14 @@ def test_scene_air_loading_reaches_the_linear_path_and_the_cosimulation_refuses_
     assert wet == pytest.approx(modes_in_air(lin, air_load(model, lin.equilibrium.q)).frequencies_hz.tolist(), rel=1e-12)
     with pytest.raises(SceneError, match="air_loading = true: the co-simulation"):
         scene_from_mapping({**base, "results": {"want": ["pressure"]}})
+
+
+def test_thd_sweep_air_loading_reaches_every_point(tmp_path):
+    from conedea.analysis.distortion import run_sweep, thd_periodic
+
+    params = default_parameters()
+    point = run_sweep(params, 1500.0, 600.0, [500.0], ["sine"], tmp_path / "sw", harmonics_count=4, workers=1,
+                      air_loading=True)[0]
+    wet = thd_periodic(params, 1500.0, 600.0, 500.0, harmonics_count=4, air_loading=True)
+    dry = thd_periodic(params, 1500.0, 600.0, 500.0, harmonics_count=4)
+    assert point["thd"] == pytest.approx(wet.thd, rel=1e-12) and abs(wet.thd - dry.thd) > 0.01

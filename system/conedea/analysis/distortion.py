@@ -175,9 +175,10 @@ def _point_task(args: tuple) -> dict[str, Any]:
     """A picklable task for process pools and Dask workers."""
     values, bias, amplitude, frequency, drive, harmonics_count, disc, *rest = args
     waveform = bool(rest[0]) if rest else False
+    air = bool(rest[1]) if len(rest) > 1 else False
     try:
         return thd_periodic(parameters_from_mapping(values), bias, amplitude, frequency, drive,
-                            harmonics_count, disc, waveform).as_dict()
+                            harmonics_count, disc, waveform, air_loading=air).as_dict()
     except ConedeaError as exc:
         return {"drive": drive, "frequency_hz": frequency, "amplitude_V": amplitude, "error": str(exc)}
 
@@ -215,8 +216,9 @@ def _key(point: dict[str, Any]) -> tuple[str, float]:
 def run_sweep(params: Parameters, bias: float, amplitude: float, frequencies: Iterable[float],
               drives_wanted: Iterable[str], out_dir: str | Path, harmonics_count: int = 16, disc: bool = False,
               workers: int | None = None, dask_address: str | None = None,
-              progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
-    """Every (drive, frequency) point, resumed from ``out_dir`` and written there as it finishes."""
+              progress: Callable[[int, int], None] | None = None, air_loading: bool = False) -> list[dict[str, Any]]:
+    """Every (drive, frequency) point, resumed from ``out_dir`` and written there as it finishes
+    (with the air's radiation impedance on every harmonic if ``air_loading``)."""
     frequencies = [float(f) for f in frequencies]
     drives_wanted = list(drives_wanted)
     for d in drives_wanted:
@@ -224,7 +226,7 @@ def run_sweep(params: Parameters, bias: float, amplitude: float, frequencies: It
     out = ensure_folder(out_dir)
     with locked(out, ".sweep.lock", wait=False, what="another thd-sweep"):
         return _sweep_locked(params, bias, amplitude, frequencies, drives_wanted, out, harmonics_count, disc,
-                             workers, dask_address, progress)
+                             workers, dask_address, progress, air_loading)
 
 
 #: the entries every kept sweep point has (a record without them is computed again)
@@ -259,9 +261,11 @@ def resume_points(points_file: Path) -> dict[tuple[str, float], dict[str, Any]]:
 
 
 def _sweep_locked(params, bias, amplitude, frequencies, drives_wanted, out, harmonics_count, disc,
-                  workers, dask_address, progress) -> list[dict[str, Any]]:
+                  workers, dask_address, progress, air_loading=False) -> list[dict[str, Any]]:
     settings = {"parameters": params.as_dict(), "bias_V": bias, "amplitude_V": amplitude,
                 "harmonics": harmonics_count, "disc_radiation": disc}
+    if air_loading:  # only when on: the settings of earlier sweeps (without it) still match
+        settings["air_loading"] = True
     settings_file, points_file = out / "sweep.json", out / "points.jsonl"
     if settings_file.exists():
         try:
@@ -276,7 +280,7 @@ def _sweep_locked(params, bias, amplitude, frequencies, drives_wanted, out, harm
     todo = [(d, f) for d in drives_wanted for f in frequencies if (d, f) not in done]
     total = len(drives_wanted) * len(frequencies)
     values = params.as_dict()
-    tasks = [(values, bias, amplitude, f, d, harmonics_count, disc) for d, f in todo]
+    tasks = [(values, bias, amplitude, f, d, harmonics_count, disc, False, air_loading) for d, f in todo]
     try:
         sink = open(points_file, "a", encoding="utf-8")
     except OSError as exc:

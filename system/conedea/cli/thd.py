@@ -99,6 +99,8 @@ def _sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="results/thd-sweep", help="folder of the resumable per-point results")
     p.add_argument("--workers", type=positive_int, default=None, help="parallel processes (default: every core)")
     p.add_argument("--dask", metavar="tcp://HOST:PORT", default=None, help="run the points on a Dask cluster")
+    p.add_argument("--air-loading", action="store_true",
+                   help="the air's radiation impedance on every harmonic of the periodic solver (default off, the paper)")
 
 
 def _sweep_text(res) -> str:
@@ -129,7 +131,8 @@ def run_thd_sweep(args, params):
     _warn_if_unresolved(params, args.bias, float(np.max(freqs)))
     with Progress("thd-sweep", len(freqs) * len(drive_names)) as bar:
         points = run_sweep(params, args.bias, args.amplitude, freqs, drive_names, args.out, args.harmonics,
-                           args.disc, args.workers, args.dask, progress=lambda done, total: bar.update(done))
+                           args.disc, args.workers, args.dask, progress=lambda done, total: bar.update(done),
+                           air_loading=args.air_loading)
     curves = {d: {"thd": [p["thd"] for p in points if p["drive"] == d],
                   "spl_db": [p["spl_db"] for p in points if p["drive"] == d]} for d in drive_names}
     res = {"frequency_hz": freqs, "curves": curves, "bias_V": args.bias, "amplitude_V": args.amplitude,
