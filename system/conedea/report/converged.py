@@ -7,7 +7,7 @@ tests/test_modes_sparse.py): every quantity converges at second order in n, so
   changes the first 8 frequencies by about 1e-5);
 - the SPL curve from n = 800 (the last doubling changes it by about 0.04 dB at the anti-resonances);
 - the THD and the SPL of the fundamental from the Richardson extrapolation ``v_2n + (v_2n - v_n)/3``
-  of n = 80 and 160 (quick: 40 and 80), whose estimate ``|v_2n - v_n| / 3`` is reported with it
+  of n = 80 and 160 (quick: at fewer points), whose estimate ``|v_2n - v_n| / 3`` is reported with it
   (at 2 kHz the THD of n = 80, 160 extrapolates to within 0.05 % of n = 1280).
 """
 
@@ -26,7 +26,9 @@ SPL_ELEMENTS = 800
 
 
 def thd_pair(quick: bool) -> tuple[int, int]:
-    return (40, 80) if quick else (80, 160)
+    """n = 40 and 80 extrapolate the square-rooted drive's THD at 2 kHz to 70 % off (pre-asymptotic):
+    quick runs take fewer points, not fewer elements."""
+    return (80, 160)
 
 
 def converged_modes(params: Parameters, bias: float, fmax: float) -> tuple[ConeDEA, Any, Modes]:
@@ -134,7 +136,7 @@ def ratio_offset(n: int, quick: bool, data, cv) -> tuple[str, str]:
 def sweep_offset(n: int, quick: bool, freqs, curves, cv) -> tuple[str, str]:
     parts = []
     for d in ("sine", "sqrt"):
-        coarse = np.array(curves[d]["thd"])[::3]
+        coarse = np.array(curves[d]["thd"])[:: cv["step"]]
         fine = np.array([cv["points"][(BIAS, 600.0, f, d)]["thd"] for f in cv["frequencies"]])
         rel = coarse / fine - 1
         k = int(np.argmax(np.abs(rel)))

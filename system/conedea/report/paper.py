@@ -274,16 +274,18 @@ def _ranges(ctx, data, drive):
 
 def _converged_points(ctx: Context) -> dict:
     """The converged model's THD points for Figs. 5-7 (computed once): the amplitudes of Figs. 5-6
-    (quick: three of them) and every third frequency of Fig. 7, both drives."""
+    (quick: the largest) and every third frequency of Fig. 7 (quick: every fifth), both
+    drives."""
     if "converged" in ctx.cache:
         return ctx.cache["converged"]
-    amps = np.array([200.0, 600.0, 1000.0]) if ctx.quick else np.linspace(200.0, 1000.0, 9)
-    freqs = _fig7_frequencies(ctx)[::3]
+    amps = np.array([1000.0]) if ctx.quick else np.linspace(200.0, 1000.0, 9)
+    step = 5 if ctx.quick else 3
+    freqs = _fig7_frequencies(ctx)[::step]
     specs = [(BIAS, a, f, d) for d in ("sine", "sqrt") for f in (400.0, 2000.0) for a in amps]
     specs += [(BIAS, 600.0, f, d) for d in ("sine", "sqrt") for f in freqs]
     with ctx.bar("converged model", 2 * len(specs)) as bar:
         points = conv.converged_thd(ctx.params, specs, ctx.quick, ctx.workers, progress=lambda d, t: bar.update(d))
-    ctx.cache["converged"] = {"amplitudes": amps, "frequencies": freqs, "points": points}
+    ctx.cache["converged"] = {"amplitudes": amps, "frequencies": freqs, "step": step, "points": points}
     return ctx.cache["converged"]
 
 
@@ -340,8 +342,8 @@ def fig5(ctx: Context) -> Figure:
                   bool(np.median(t400) > np.median(t2k))),
         Statement(*conv.thd_offset(ctx.params.n, ctx.quick, [(f"{f:g} Hz, Va = {a:g} V", data["points"][("sine", f, a)]["thd"],
                                      cv["points"][(BIAS, a, f, "sine")]["thd"], cv["points"][(BIAS, a, f, "sine")]["estimate"])
-                                    for f in (400.0, 2000.0) for a in (cv["amplitudes"][0], 600.0, cv["amplitudes"][-1])
-                                    if a in amps]), None),
+                                    for f in (400.0, 2000.0) for a in sorted({cv["amplitudes"][0], 600.0, cv["amplitudes"][-1]})
+                                    if (BIAS, a, f, "sine") in cv["points"]]), None),
     ]
     fig.settings = {"method": "periodic steady state (harmonic balance)", "harmonics": 12 if ctx.quick else 16,
                     "elements": ctx.params.n, "bias_V": BIAS}
