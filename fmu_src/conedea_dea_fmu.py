@@ -60,15 +60,13 @@ class ConeDEADynamics(ConedeaSlave):
         self._integ.plant_outputs(self._y)
         self._integrator.charge_outputs(self._y, self.n_elements, float(self.V), float(h))
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         if self.failed is not None or self._integ is None:
             return self.refuse_step()
         V, F = self.V, self.F_ext
         if not (math.isfinite(V) and math.isfinite(F)):
             return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
                               f"{self.non_finite_inputs((('V', V), ('F_ext', F)))} is not finite; step discarded")
-        if not step_size > 0.0:
-            return self.error(f"{self.instance_name}: communication step {step_size} s must be > 0")
         try:
             self._integ.step(step_size, V, F)
         except self._integration_error as exc:
@@ -79,14 +77,14 @@ class ConeDEADynamics(ConedeaSlave):
         return True
 
     # ------------------------------------------------------------------ FMU state
-    def _get_fmu_state(self):
+    def save_state(self):
         values = {v.name: v.getter() for v in self.vars.values()
                   if v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)}
         return {"values": values, "integ": None if self._integ is None else self._integ.state.copy(),
                 "y": self._y.copy(), "t": self._t, "failed": self.failed,
                 "breakdown": self._breakdown.snapshot()}
 
-    def _set_fmu_state(self, state):
+    def restore_state(self, state):
         by_name = {v.name: v for v in self.vars.values()}
         for name, value in state["values"].items():
             if by_name[name].setter is not None:

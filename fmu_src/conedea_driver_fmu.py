@@ -15,29 +15,12 @@ initialisation by the drive itself (one set of bounds and messages); a bad one i
 later step is discarded.
 """
 
-import sys
-
 from conedea_fmu_common import ConedeaSlave, Fmi2Causality, Fmi2Variability, Integer, String, submodule
-
-#: pythonfmu 0.7's loader (findClass in PySlaveInstance.cpp) executes the slave script once more and
-#: then releases a reference to the script module's globals that it never took. A thin script
-#: without functions has nothing else holding its globals: they were freed at the first instance
-#: (measured: the second instance in a process failed with "module has no attribute
-#: 'ConeDEADriverSine'"). Each definition of a driver class (the import, and each of the loader's
-#: executions) takes one reference here, so the loader's release leaves the globals alive.
-_LOADER_REFERENCES: list = []
-
 
 class DriverSlave(ConedeaSlave):
     """A voltage driver: parameters from the drive's settings, output ``V``."""
 
     drive_name = ""
-
-    def __init_subclass__(cls, **kwargs):
-        super().__init_subclass__(**kwargs)
-        module = sys.modules.get(cls.__module__)
-        if module is not None:
-            _LOADER_REFERENCES.append(vars(module))
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -75,17 +58,14 @@ class DriverSlave(ConedeaSlave):
     def initial_dependencies(self, name):
         return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.parameter]
 
-    def do_step(self, current_time, step_size):
-        if self.failed is not None:
-            return self.refuse_step()
+    def step(self, current_time, step_size):
         self.V = self._drive.voltage(current_time + step_size)
         return True
 
-    def _get_fmu_state(self):
-        return {"values": self._settings(), "V": self.V, "failed": self.failed, "t0": self._t0,
-                "drive": self._drive}
+    def save_state(self):
+        return {"values": self._settings(), "V": self.V, "drive": self._drive}
 
-    def _set_fmu_state(self, state):
+    def restore_state(self, state):
         for name, value in state["values"].items():
             setattr(self, name, value)
-        self.V, self.failed, self._t0, self._drive = state["V"], state["failed"], state["t0"], state["drive"]
+        self.V, self._drive = state["V"], state["drive"]

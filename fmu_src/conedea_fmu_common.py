@@ -1,124 +1,28 @@
-"""What every conedea FMU slave shares: finding the physics core, the build configuration, helpers.
+"""What every conedea FMU slave shares: the base class with the FMI 2.0 life cycle and call
+discipline (:class:`ConedeaSlave`), the variable declarations of the DEA, radiator and speaker, and
+the drivers' base class.
 
-Bundled into each FMU next to the slave script (``resources/``). No physics here.
-
-Which ``conedea_plant`` a slave uses
-------------------------------------
-Every FMU bundles the physics core in ``resources/conedea_plant`` and records its content hash in
-``resources/conedea_fmu_build.json``. numba caches compiled kernels keyed by the source folder, and an
-FMU is extracted into a new temporary folder at every load, so kernels imported from ``resources/``
-compile again each time (seconds). The slave therefore prefers an importable ``conedea_plant`` at a
-stable path whose sources are *identical* to the bundled ones (same hash), and falls back to the
-bundled copy otherwise:
-
-1. a ``conedea_plant`` already imported in the process: used if its hash matches; if it differs
-   (another version), the bundled copy is imported under a private alias so that both coexist;
-2. else an installed one (found on ``sys.path`` without ``resources/``): used if its hash matches;
-3. else the bundled copy, imported as ``conedea_plant``.
+Bundled into each FMU next to the slave script (``resources/``), with :mod:`conedea_fmu_core`
+(which physics core to import). No physics here.
 """
 
 from __future__ import annotations
 
-import hashlib
-import importlib
-import importlib.util
-import json
 import math
 import sys
 from pathlib import Path
-
-import numpy as np
 from xml.etree.ElementTree import SubElement
 
-from pythonfmu import Fmi2Slave
+from conedea_fmu_core import CONFIG, CORE, core_hash, load_core, read_config, submodule  # noqa: F401
+
+import numpy as np  # noqa: E402  (after conedea_fmu_core: it finds the site-packages)
+from pythonfmu import Fmi2Slave  # noqa: E402
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
-from pythonfmu.variables import Boolean, Integer, Real, String
+from pythonfmu.variables import Boolean, Integer, Real, String  # noqa: E402
 
-CORE = "conedea_plant"
-CONFIG = "conedea_fmu_build.json"
-_CORES: dict[str, object] = {}
-
-
-def core_hash(package_dir: str | Path) -> str:
-    """SHA-256 over the core's sources and data (relative paths and contents, sorted)."""
-    root = Path(package_dir)
-    digest = hashlib.sha256()
-    files = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in (".py", ".toml")
-                   and "__pycache__" not in p.parts)
-    for f in files:
-        digest.update(f.relative_to(root).as_posix().encode())
-        digest.update(b"\0")
-        digest.update(f.read_bytes())
-        digest.update(b"\0")
-    return digest.hexdigest()
-
-
-def read_config(resources: str | Path) -> dict:
-    return json.loads((Path(resources) / CONFIG).read_text(encoding="utf-8"))
-
-
-def _package_dir(module) -> Path | None:
-    file = getattr(module, "__file__", None)
-    return Path(file).resolve().parent if file else None
-
-
-def _matches(module, expected: str) -> bool:
-    folder = _package_dir(module)
-    return folder is not None and core_hash(folder) == expected
-
-
-def _import_alias(bundled: Path, alias: str):
-    if alias in sys.modules:
-        return sys.modules[alias]
-    spec = importlib.util.spec_from_file_location(alias, bundled / "__init__.py",
-                                                  submodule_search_locations=[str(bundled)])
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[alias] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-def load_core(resources: str | Path):
-    """The ``conedea_plant`` module to use (see the module docstring); returns ``(module, origin)``."""
-    resources = Path(resources).resolve()
-    config = read_config(resources)
-    expected = config["core_hash"]
-    if expected in _CORES:
-        return _CORES[expected]
-    bundled = resources / CORE
-    result = None
-    if CORE in sys.modules:
-        module = sys.modules[CORE]
-        if _matches(module, expected):
-            result = (module, f"the imported {_package_dir(module)}")
-        else:
-            result = (_import_alias(bundled, f"{CORE}_{expected[:12]}"),
-                      "the bundled copy (the imported conedea_plant differs)")
-    else:
-        saved = list(sys.path)
-        sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != resources]
-        try:
-            module = importlib.import_module(CORE)
-            if _matches(module, expected):
-                result = (module, f"the installed {_package_dir(module)}")
-        except Exception:  # absent or broken: the bundled copy it is
-            pass
-        finally:
-            sys.path[:] = saved
-        if result is None:
-            for name in [m for m in sys.modules if m == CORE or m.startswith(CORE + ".")]:
-                del sys.modules[name]
-            importlib.invalidate_caches()
-            module = importlib.import_module(CORE)
-            result = (module, "the bundled copy")
-    _CORES[expected] = result
-    return result
-
-
-def submodule(core, name: str):
-    """``core.name`` (works for the aliased copy too)."""
-    return importlib.import_module(f"{core.__name__}.{name}")
+#: see ConedeaSlave.__init_subclass__
+_LOADER_REFERENCES: list = []
 
 
 class ConedeaSlave(Fmi2Slave):
@@ -140,6 +44,16 @@ class ConedeaSlave(Fmi2Slave):
     parameter).
     """
 
+    def __init_subclass__(cls, **kwargs):
+        # pythonfmu 0.7's loader (findClass in PySlaveInstance.cpp) executes the slave script once
+        # more at every instantiation and then releases a reference to the script module's globals
+        # that it never took: freed, the next instance failed ("module has no attribute ...").
+        # Each execution defines the slave class again: take one reference here for each.
+        super().__init_subclass__(**kwargs)
+        module = sys.modules.get(cls.__module__)
+        if module is not None:
+            _LOADER_REFERENCES.append(vars(module))
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.config = read_config(self.resources)
@@ -150,7 +64,7 @@ class ConedeaSlave(Fmi2Slave):
         self.failed: str | None = None
         self._mode = "instantiated"  # -> "init" (enterInitializationMode) -> "step" (exit...)
         self._dirty = True  # the initial outputs are to be computed again
-        self._t0 = 0.0
+        self._t0 = self._t_next = 0.0  # the start time, where the next step begins
         # the audio rate the blocks are made for (a master may choose any other step)
         self.default_experiment = DefaultExperiment(start_time=0.0, step_size=1.0 / 48000.0)
         self.log(f"{self.instance_name}: physics core {self.version} from {self.core_origin}")
@@ -164,7 +78,7 @@ class ConedeaSlave(Fmi2Slave):
         """Prepare stepping, after a successful :meth:`compute_initial_outputs`."""
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._t0 = float(start_time)
+        self._t0 = self._t_next = float(start_time)
         self._dirty = True
 
     def enter_initialization_mode(self):
@@ -181,6 +95,8 @@ class ConedeaSlave(Fmi2Slave):
             self.failed = None
         except self.core.ConedeaError as exc:
             self.fail(f"{self.instance_name}: initialisation failed: {exc}")
+        except Exception as exc:  # noqa: BLE001 (a bug: logged, never fatal)
+            self.fail(f"{self.instance_name}: initialisation failed: {type(exc).__name__}: {exc}")
 
     def exit_initialization_mode(self):
         self.refresh_initial_outputs()
@@ -190,6 +106,8 @@ class ConedeaSlave(Fmi2Slave):
                 self.start()
             except self.core.ConedeaError as exc:
                 self.fail(f"{self.instance_name}: initialisation failed: {exc}")
+            except Exception as exc:  # noqa: BLE001 (a bug: logged, never fatal)
+                self.fail(f"{self.instance_name}: initialisation failed: {type(exc).__name__}: {exc}")
 
     def changed(self) -> None:
         """A parameter or an input was set: the initial outputs are stale."""
@@ -263,50 +181,199 @@ class ConedeaSlave(Fmi2Slave):
                                        description="number of membrane elements (fixed at build time)",
                                        getter=lambda: n))
 
-    # ---------------------------------------------------------------- fast Real access
-    # pythonfmu's get_real/set_real check every variable's type and convert every value; these look
-    # the accessor up by value reference (a wrong reference still raises, as before)
-    def _real_accessors(self):
-        self._real_get = {vr: v.getter for vr, v in self.vars.items() if isinstance(v, Real)}
-        self._real_set = {vr: v.setter for vr, v in self.vars.items()
-                          if isinstance(v, Real) and v.setter is not None}
+    # ---------------------------------------------------------------- call discipline
+    # Every FMI callback catches its own errors: pythonfmu turns an escaping exception into fmi2Fatal
+    # and drops the instance's Python object. A refused call logs why and, through conedea's FMI
+    # front (conedea.cosim.fmu_binary), answers fmi2Error; the instance stays usable.
+    def refuse(self, message: str, status=Fmi2Status.error) -> bool:
+        """Refuse the FMI call under way with ``status`` and the log ``message``; returns False."""
+        self.log(message, status)
+        front = self._front()
+        if front is not None:
+            front(int(status))
+        return False
+
+    def _front(self):
+        try:
+            return self.__dict__["_front_fn"]
+        except KeyError:
+            pass
+        fn = None
+        try:
+            import ctypes
+            import os
+
+            path = Path(self.resources).parent / "binaries" / "linux64" / f"{type(self).__name__}.so"
+            fn = ctypes.CDLL(str(path), mode=os.RTLD_NOLOAD | os.RTLD_NOW).conedea_fmi_refuse
+            fn.argtypes, fn.restype = [ctypes.c_int], None
+        except (OSError, AttributeError, TypeError):  # no front (built without a C compiler, or the builder)
+            fn = None
+        self._front_fn = fn
+        return fn
+
+    def _access(self):
+        """Per type: the accessors by value reference and the references that may be set now."""
+        try:
+            return self.__dict__["_acc"]
+        except KeyError:
+            pass
+        acc = {"get": {vr: v.getter for vr, v in self.vars.items()},
+               "set": {vr: v.setter for vr, v in self.vars.items()}}
+        for kind in (Real, Integer, Boolean, String):
+            mine = [(vr, v) for vr, v in self.vars.items() if isinstance(v, kind) and v.setter is not None
+                    and v.variability != Fmi2Variability.constant
+                    and v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)]
+            acc[kind, "init"] = frozenset(vr for vr, _ in mine)
+            acc[kind, "step"] = frozenset(vr for vr, v in mine if v.causality == Fmi2Causality.input
+                                          or v.variability == Fmi2Variability.tunable)
+            acc[kind] = frozenset(vr for vr, v in self.vars.items() if isinstance(v, kind))
+        self._acc = acc
+        return acc
+
+    def _set_problem(self, vrs, kind) -> str:
+        for vr in vrs:
+            var = self.vars.get(vr)
+            if var is None:
+                return f"no variable has the value reference {vr}"
+            if not isinstance(var, kind):
+                return f"{var.name} is a {type(var).__name__}, not a {kind.__name__}"
+            if var.variability == Fmi2Variability.constant:
+                return f"{var.name} is a constant"
+            if var.causality not in (Fmi2Causality.parameter, Fmi2Causality.input) or var.setter is None:
+                return f"{var.name} is an {var.causality.name}: only parameters and inputs are set"
+            if self._mode in ("step", "terminated"):
+                return (f"{var.name} is a fixed parameter: it cannot change after initialisation "
+                        f"(it stays {var.getter()!r})")
+        return "a variable cannot be set now"
+
+    def _set(self, vrs, values, kind) -> None:
+        try:
+            acc = self._access()
+            allowed = acc[kind, "step" if self._mode in ("step", "terminated") else "init"]
+            if not allowed.issuperset(vrs):
+                self.refuse(f"{self.instance_name}: fmi2Set{kind.__name__} refused, nothing set: "
+                            f"{self._set_problem(vrs, kind)}")
+                return
+            setters = acc["set"]
+            for vr, value in zip(vrs, values):
+                setters[vr](value)
+            self._dirty = True  # the initial outputs are stale (see the class docstring)
+        except Exception as exc:  # noqa: BLE001 (never fatal)
+            self.refuse(f"{self.instance_name}: fmi2Set{kind.__name__} failed: {type(exc).__name__}: {exc}")
+
+    def _get(self, vrs, kind, convert, zero):
+        try:
+            if self._dirty and self._mode == "init":
+                self.refresh_initial_outputs()
+            acc = self._access()
+            if not acc[kind].issuperset(vrs):
+                bad = next(vr for vr in vrs if vr not in acc[kind])
+                self.refuse(f"{self.instance_name}: fmi2Get{kind.__name__} refused: no {kind.__name__} "
+                            f"variable has the value reference {bad}")
+                return [zero] * len(vrs)
+            getters = acc["get"]
+            return [convert(getters[vr]()) for vr in vrs]
+        except Exception as exc:  # noqa: BLE001 (never fatal)
+            self.refuse(f"{self.instance_name}: fmi2Get{kind.__name__} failed: {type(exc).__name__}: {exc}")
+            return [zero] * len(vrs)
 
     def get_real(self, vrs):
-        if self._dirty and self._mode == "init":
-            self.refresh_initial_outputs()
-        try:
-            g = self._real_get
-        except AttributeError:
-            self._real_accessors()
-            g = self._real_get
-        return [g[vr]() for vr in vrs]
+        return self._get(vrs, Real, float, 0.0)
+
+    def get_integer(self, vrs):
+        return self._get(vrs, Integer, int, 0)
+
+    def get_boolean(self, vrs):
+        return self._get(vrs, Boolean, bool, False)
+
+    def get_string(self, vrs):
+        return self._get(vrs, String, str, "")
 
     def set_real(self, vrs, values):
-        try:
-            s = self._real_set
-        except AttributeError:
-            self._real_accessors()
-            s = self._real_set
-        for vr, value in zip(vrs, values):
-            s[vr](value)
-        self._dirty = True
+        self._set(vrs, values, Real)
 
-    # every set marks the initial outputs stale (see the class docstring)
     def set_integer(self, vrs, values):
-        super().set_integer(vrs, values)
-        self._dirty = True
+        self._set(vrs, values, Integer)
 
     def set_boolean(self, vrs, values):
-        super().set_boolean(vrs, values)
-        self._dirty = True
+        self._set(vrs, values, Boolean)
 
     def set_string(self, vrs, values):
-        super().set_string(vrs, values)
-        self._dirty = True
+        self._set(vrs, values, String)
+
+    # ---------------------------------------------------------------- stepping and FMU state
+    def step(self, current_time: float, step_size: float) -> bool:
+        """One communication step, after :meth:`do_step`'s checks (the subclass's hook); False
+        discards it (log why first)."""
+        raise NotImplementedError
+
+    def _step_problem(self, t, h) -> str | None:
+        if self._mode != "step":
+            return "the instance is not in its stepping mode (fmi2ExitInitializationMode first)"
+        if not (math.isfinite(h) and h > 0.0):
+            return f"the communication step {h!r} s must be finite and > 0"
+        if not (math.isfinite(t) and abs(t - self._t_next) <= 1e-3 * h + 1e-12 * abs(t)):
+            return (f"the communication point t = {t!r} s is not where the last step ended "
+                    f"(t = {self._t_next!r} s); to repeat or go back, restore a saved FMU state")
+        return None
+
+    def do_step(self, current_time, step_size):
+        try:
+            problem = self._step_problem(current_time, step_size)
+            if problem is not None:
+                return self.refuse(f"{self.instance_name}: doStep refused: {problem}")
+            if self.failed is not None:
+                return self.refuse_step()
+            if self.step(current_time, step_size):
+                self._t_next = current_time + step_size
+                return True
+            return False
+        except Exception as exc:  # noqa: BLE001 (never fatal)
+            return self.refuse(f"{self.instance_name}: doStep at t = {current_time!r} s failed: "
+                               f"{type(exc).__name__}: {exc}")
+
+    def terminate(self):
+        self._mode = "terminated"
+
+    def save_state(self):
+        """The subclass's part of an FMU state (copies)."""
+        return None
+
+    def restore_state(self, state) -> None:
+        """Restore what :meth:`save_state` returned."""
+
+    def _get_fmu_state(self):
+        try:
+            return {"owner": id(self), "base": (self._mode, self._dirty, self._t0, self._t_next, self.failed),
+                    "slave": self.save_state()}
+        except Exception as exc:  # noqa: BLE001 (never fatal)
+            self.refuse(f"{self.instance_name}: fmi2GetFMUstate failed: {type(exc).__name__}: {exc}")
+            return {"owner": None}
+
+    def _set_fmu_state(self, state):
+        try:
+            if not isinstance(state, dict) or state.get("owner") != id(self):
+                self.refuse(f"{self.instance_name}: fmi2SetFMUstate refused: not a state of this "
+                            "instance; nothing changed")
+                return
+            self.restore_state(state["slave"])
+            self._mode, self._dirty, self._t0, self._t_next, self.failed = state["base"]
+        except Exception as exc:  # noqa: BLE001 (never fatal)
+            self.refuse(f"{self.instance_name}: fmi2SetFMUstate failed: {type(exc).__name__}: {exc}")
+
+    # canSerializeFMUstate is false; conedea's FMI front answers fmi2Error before these run. Without
+    # it they give an empty state that fmi2SetFMUstate refuses (pythonfmu: an exception is fatal).
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        return b""
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes):
+        return {"owner": None}
 
     # ---------------------------------------------------------------- errors
     def error(self, message: str, status=Fmi2Status.error) -> bool:
-        """Log ``message`` and remember the failure; returns False (do_step's discard)."""
+        """A step the physics cannot take: log ``message``; returns False (fmi2Discard)."""
         self.log(message, status)
         return False
 

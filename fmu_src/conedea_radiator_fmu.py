@@ -47,7 +47,7 @@ class ConeDEARadiator(ConedeaSlave):
                                                 theta=math.radians(float(self.theta)))
         self.p = 0.0  # at rest before t0: no sound has arrived
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         if self.failed is not None or self._rad is None:
             return self.refuse_step()
         n = self.n_elements
@@ -63,13 +63,13 @@ class ConeDEARadiator(ConedeaSlave):
         self.p = p
         return True
 
-    def _get_fmu_state(self):
+    def save_state(self):
         return {"u": list(self._u), "p": self.p, "failed": self.failed,
                 "rad": None if self._rad is None else self._rad.snapshot(),
                 "params": {s.name: getattr(self, s.name) for s in self._specs} | {"theta": self.theta},
                 "disc_radiation": self.disc_radiation}
 
-    def _set_fmu_state(self, state):
+    def restore_state(self, state):
         self._u = list(state["u"])
         self.p = state["p"]
         self.failed = state["failed"]

@@ -66,7 +66,7 @@ class ConeDEASpeaker(ConedeaSlave):
         return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.input
                 or (v.causality == Fmi2Causality.parameter and v.name not in ("method", "rtol", "h_max"))]
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         speaker = self._speaker
         if speaker is None or self.failed is not None:
             return self.refuse_step()
@@ -74,8 +74,6 @@ class ConeDEASpeaker(ConedeaSlave):
         if not (math.isfinite(V) and math.isfinite(F)):
             return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
                               f"{self.non_finite_inputs((('V', V), ('F_ext', F)))} is not finite; step discarded")
-        if not step_size > 0.0:
-            return self.error(f"{self.instance_name}: communication step {step_size} s must be > 0")
         part, code, info = speaker.step(current_time, step_size, V, F)
         if part is None:
             self.p = speaker.p
@@ -89,13 +87,13 @@ class ConeDEASpeaker(ConedeaSlave):
                           + speaker.dea_failure(code, info))
 
     # ------------------------------------------------------------------ FMU state
-    def _get_fmu_state(self):
+    def save_state(self):
         values = {v.name: v.getter() for v in self.vars.values()
                   if v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)}
         return {"values": values, "speaker": None if self._speaker is None else self._speaker.snapshot(),
                 "p": self.p, "t": self._t, "failed": self.failed, "breakdown": self._breakdown.snapshot()}
 
-    def _set_fmu_state(self, state):
+    def restore_state(self, state):
         by_name = {v.name: v for v in self.vars.values()}
         for name, value in state["values"].items():
             if by_name[name].setter is not None:

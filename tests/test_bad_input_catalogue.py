@@ -330,7 +330,6 @@ def test_fmu_input_or_parameter(slave_factory, fmus, name, start, inputs, fragme
     assert info.value.status == 2  # fmi2Discard: the host decides, nothing crashed
     assert any(fragment in m for m in s.messages), s.messages[-3:]
     if inputs:  # a bad input spoils one step only: fixed, the same instance goes on
-        s.t -= H48
         s.set({k: 0.0 if k != "V" else 1500.0 for k in inputs})
         s.step(H48)
 

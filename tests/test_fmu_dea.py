@@ -172,7 +172,6 @@ def test_non_finite_input_is_discarded_with_a_message(slave_factory, fmus, bad):
     assert info.value.status == DISCARD
     assert any("V = " in m and "not finite" in m for m in s.messages)
     assert s.get(["z_disc", "v_disc"]) == before  # the state is left as it was
-    s.t -= H48
     s.set({"V": 1500.0})
     s.step(H48)  # the master can go on after fixing the input
 
@@ -197,7 +196,6 @@ def test_folding_element_is_discarded_with_a_message(slave_factory, fmus):
             s.step(1e-4)
     assert info.value.status == DISCARD
     assert any("discarded" in m and "loss of tension" in m and "element" in m for m in s.messages), s.messages[-3:]
-    s.t -= 1e-4
     s.set({"V": 30000.0})
     with pytest.raises(FMICallException):
         s.step(1e-3)

@@ -114,7 +114,7 @@ def test_going_back_without_restoring_state_is_discarded(fmus):
     s.t = 0.0  # the master repeats the first step without restoring a state
     with pytest.raises(FMICallException):
         s.step(H48)
-    assert any("not after the last sample" in m for m in s.messages)
+    assert any("is not where the last step ended" in m for m in s.messages)
     s.close()
 
 

@@ -129,7 +129,7 @@ def test_going_back_without_restoring_state_is_discarded(slave_factory, fmus):
     s.t = 0.0
     with pytest.raises(FMICallException):
         s.step(H48)
-    assert any("not after the last sample" in m for m in s.messages)
+    assert any("is not where the last step ended" in m for m in s.messages)
 
 
 def test_fmu_directory_expects_exactly_what_the_build_makes(fmus):

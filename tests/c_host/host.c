@@ -3,8 +3,8 @@
  *   host UNZIPPED_FMU_DIR MODEL_IDENTIFIER GUID VR_V VR_OUT
  *
  * instantiates the FMU, initialises it at V = 1500 V, steps 1 ms at 48 kHz with V = 2000 V and prints
- * the statuses and the output VR_OUT. It needs the Python library preloaded (LD_PRELOAD) and a
- * PYTHONPATH with numpy, scipy and numba; see docs/fmu.md. Used by tests/test_fmu_c_host.py. */
+ *  the statuses and the output VR_OUT. A conedea FMU built on this machine needs no set-up (no
+ * LD_PRELOAD, no PYTHONPATH); see docs/fmu.md. Used by tests/test_fmu_c_host.py. */
 #include <dlfcn.h>
 #include <stdio.h>
 #include <stdlib.h>

@@ -33,6 +33,8 @@ from xml.etree import ElementTree as ET
 
 from conedea.io import atomic_path, locked
 
+from conedea.cosim import fmu_binary
+
 def _sources() -> tuple[Path, Path]:
     """The slave scripts' folder and the physics core: a source tree's ``fmu_src`` if this module
     sits in one (``<clone>/system/conedea/cosim``), else the installed packages (the wheel installs
@@ -52,6 +54,7 @@ def _sources() -> tuple[Path, Path]:
 
 FMU_SRC, CORE_DIR = _sources()
 COMMON = FMU_SRC / "conedea_fmu_common.py"
+CORE_LOADER = FMU_SRC / "conedea_fmu_core.py"
 DEFAULT_OUT = Path("build") / "fmu"
 
 DRIVER = FMU_SRC / "conedea_driver_fmu.py"
@@ -121,7 +124,7 @@ def _fix_model_description(xml: bytes, payload_digest: str) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def _rewrite(fmu: Path) -> None:
+def _rewrite(fmu: Path, front: bytes | None = None) -> None:
     with zipfile.ZipFile(fmu) as zin:
         entries = {name: zin.read(name) for name in zin.namelist() if not name.endswith("/")}
     payload = hashlib.sha256()
@@ -135,6 +138,8 @@ def _rewrite(fmu: Path) -> None:
     probe.attrib.pop("generationDateAndTime", None)
     payload.update(ET.tostring(probe))
     entries["modelDescription.xml"] = _fix_model_description(md, payload.hexdigest())
+    for note in fmu_binary.install(entries, ET.fromstring(md).find("CoSimulation").get("modelIdentifier"), front):
+        print(f"{fmu.name}: {note}", file=sys.stderr)
     with atomic_path(fmu) as tmp, zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zout:
         for name in sorted(entries):
             info = zipfile.ZipInfo(name, date_time=FIXED_DATE)
@@ -165,7 +170,8 @@ def _build_locked(elements: int, out: Path, quiet: bool) -> list[Path]:
     from conedea_fmu_common import core_hash
 
     version = _core_version()
-    config = {"elements": int(elements), "core_version": version, "core_hash": core_hash(CORE_DIR)}
+    config = {"elements": int(elements), "core_version": version, "core_hash": core_hash(CORE_DIR),
+              "site_packages": site_packages()}
     if quiet:
         logging.getLogger("pythonfmu").setLevel(logging.WARNING)
     built = []
@@ -176,17 +182,37 @@ def _build_locked(elements: int, out: Path, quiet: bool) -> list[Path]:
         # a clean copy of the core without caches, so that the archive holds sources only
         core = Path(tmp) / "conedea_plant"
         shutil.copytree(CORE_DIR, core, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+        front, why_not = fmu_binary.build_front(Path(tmp))
+        if why_not:
+            print(f"conedea FMUs without the FMI front: {why_not}", file=sys.stderr)
+        front = front.read_bytes() if front is not None else None
         scripts = Path(tmp) / "drivers"
         scripts.mkdir()
-        jobs = [(FMU_SRC / script, [core, COMMON, cfg]) for script in SLAVES]
-        jobs += [(script, [core, COMMON, DRIVER, cfg]) for script in driver_scripts(scripts)]
+        jobs = [(FMU_SRC / script, [core, COMMON, CORE_LOADER, cfg]) for script in SLAVES]
+        jobs += [(script, [core, COMMON, CORE_LOADER, DRIVER, cfg]) for script in driver_scripts(scripts)]
         for script, files in jobs:
             fmu = Path(FmuBuilder.build_FMU(script, dest=staging, project_files=files,
                                             canGetAndSetFMUstate=True, needsExecutionTool=True))
-            _rewrite(fmu)
+            _rewrite(fmu, front)
             os.replace(fmu, out / fmu.name)
             built.append(out / fmu.name)
     return built
+
+
+def site_packages() -> list[str]:
+    """The folders this Python imports numpy, scipy, numba, pythonfmu and conedea_plant from, recorded
+    in the FMU so that a host that is not a Python process finds them without PYTHONPATH (on the
+    machine the FMU was built on; see docs/fmu.md)."""
+    import importlib.util
+
+    folders = []
+    for name in ("numpy", "scipy", "numba", "pythonfmu", "conedea_plant"):
+        spec = importlib.util.find_spec(name)
+        if spec is not None and spec.origin:
+            folder = str(Path(spec.origin).resolve().parents[1])
+            if folder not in folders:
+                folders.append(folder)
+    return folders
 
 
 def _core_version() -> str:

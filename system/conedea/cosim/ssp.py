@@ -32,6 +32,8 @@ NS = {
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 FMU_TYPE = "application/x-fmu-sharedlibrary"
+#: the name of the parameter set of every component (Ecos: ``init(parameter_set=PARAMETER_SET)``)
+PARAMETER_SET = "conedea"
 
 
 class SspError(ConedeaError, ValueError):
@@ -53,6 +55,7 @@ def _value_text(kind: str, value: Any) -> str:
 def ssd_xml(system: SystemSpec, sources: dict[str, str], stop_time: float | None = None) -> str:
     """The SSD text of ``system``; ``sources`` maps component names to their path in the archive."""
     descriptions = check_system(system)
+    connected = {c.target for c in system.connections}
     root = ET.Element(_q("ssd", "SystemStructureDescription"), {"version": "1.0", "name": system.name})
     sys_el = ET.SubElement(root, _q("ssd", "System"), {"name": system.name})
     elements = ET.SubElement(sys_el, _q("ssd", "Elements"))
@@ -62,14 +65,18 @@ def ssd_xml(system: SystemSpec, sources: dict[str, str], stop_time: float | None
                            {"name": comp.name, "type": FMU_TYPE, "source": sources[comp.name]})
         connectors = ET.SubElement(el, _q("ssd", "Connectors"))
         for v in descriptions[comp.name].modelVariables:
-            if v.causality in ("input", "output") or (v.causality == "parameter" and v.name in comp.start_values):
+            # no connector for an input left unconnected: fmpy's simulate_ssp wires such a connector
+            # to the connection before it (the DEA's F_ext got the driver's V)
+            if (v.causality == "output" or (v.causality == "input" and (comp.name, v.name) in connected)
+                    or (v.causality == "parameter" and v.name in comp.start_values)):
                 c = ET.SubElement(connectors, _q("ssd", "Connector"), {"name": v.name, "kind": v.causality})
                 ET.SubElement(c, _q("ssc", v.type))
         if comp.start_values:
             bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
             binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
             values = ET.SubElement(binding, _q("ssd", "ParameterValues"))
-            pset = ET.SubElement(values, _q("ssv", "ParameterSet"), {"version": "1.0", "name": comp.name})
+            # one name for every component's set: Ecos applies the one set named at init
+            pset = ET.SubElement(values, _q("ssv", "ParameterSet"), {"version": "1.0", "name": PARAMETER_SET})
             params = ET.SubElement(pset, _q("ssv", "Parameters"))
             for name, value in comp.start_values.items():
                 kind = variables[name].type
