@@ -41,12 +41,18 @@ class DriverSlave(ConedeaSlave):
             kind, convert = String, str
         else:
             self.parameter(name, float(setting.default), setting.fmu_description(), setting.unit or None)
+            self.limits(name, minimum=0.0 if setting.bound in ("> 0", ">= 0") else None,
+                        nominal=abs(float(setting.default)) or None)
             return
         setattr(self, name, setting.default)
         self.register_variable(kind(
             name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
             description=setting.fmu_description(),
             getter=lambda: getattr(self, name), setter=lambda v: self._assign(name, convert(v))))
+        if setting.bound == "mapping":
+            by_code = {code: key for key, code in self.drives.MAPPING_NAMES.items()}
+            self.enumeration(name, "SignalMapping", [(by_code[code], code, text)
+                                                     for code, text in sorted(self.drives.MAPPINGS.items())])
 
     def _settings(self) -> dict:
         return {s.symbol: getattr(self, s.symbol) for s in self.drive_class.all_settings()}

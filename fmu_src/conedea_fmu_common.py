@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from xml.etree.ElementTree import SubElement
+from xml.etree.ElementTree import Element, SubElement
 
 from conedea_fmu_core import CONFIG, CORE, core_hash, load_core, read_config, submodule  # noqa: F401
 
@@ -65,8 +65,11 @@ class ConedeaSlave(Fmi2Slave):
         self._mode = "instantiated"  # -> "init" (enterInitializationMode) -> "step" (exit...)
         self._dirty = True  # the initial outputs are to be computed again
         self._t0 = self._t_next = 0.0  # the start time, where the next step begins
-        # the audio rate the blocks are made for (a master may choose any other step)
-        self.default_experiment = DefaultExperiment(start_time=0.0, step_size=1.0 / 48000.0)
+        self._xml_extra: dict[str, dict[str, str]] = {}  # name -> min/max/nominal of its <Real>
+        self._enumerations: dict[str, tuple[str, list]] = {}  # name -> (type, items)
+        # 50 kHz: a whole number of nanoseconds (libcosim's clock); a master may choose any step
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.1, tolerance=1e-4,
+                                                    step_size=2e-5)
         self.log(f"{self.instance_name}: physics core {self.version} from {self.core_origin}")
 
     # ---------------------------------------------------------------- life cycle
@@ -123,8 +126,41 @@ class ConedeaSlave(Fmi2Slave):
         return [v.name for v in self.vars.values()
                 if v.causality in (Fmi2Causality.input, Fmi2Causality.parameter)]
 
+    def limits(self, name: str, minimum=None, maximum=None, nominal=None) -> None:
+        """``min``/``max``/``nominal`` of the Real variable ``name`` in the model description."""
+        extra = self._xml_extra.setdefault(name, {})
+        for key, value in (("min", minimum), ("max", maximum), ("nominal", nominal)):
+            if value is not None:
+                extra[key] = repr(float(value))
+
+    def enumeration(self, name: str, type_name: str, items) -> None:
+        """Declare the Integer variable ``name`` as an enumeration of ``(item, value, description)``."""
+        self._enumerations[name] = (type_name, list(items))
+
+    def _declare_types(self, root) -> None:
+        types = {}
+        for sv in root.find("ModelVariables"):
+            name = sv.get("name")
+            if name in self._xml_extra:
+                sv[0].attrib.update(self._xml_extra[name])
+            if name in self._enumerations:
+                type_name, items = self._enumerations[name]
+                old = sv[0]
+                sv.remove(old)
+                SubElement(sv, "Enumeration", {"declaredType": type_name,
+                                               **({"start": old.get("start")} if old.get("start") else {})})
+                types[type_name] = items
+        if types:
+            definitions = Element("TypeDefinitions")
+            for type_name, items in types.items():
+                enum = SubElement(SubElement(definitions, "SimpleType", name=type_name), "Enumeration")
+                for item, value, text in items:
+                    SubElement(enum, "Item", name=item, value=str(value), description=text)
+            root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
+
     def to_xml(self, model_options=dict()):  # noqa: B006 (pythonfmu's signature)
         root = super().to_xml(model_options)
+        self._declare_types(root)
         structure = root.find("ModelStructure")
         names = [v.name for v in self.vars.values()]
         index = {name: i + 1 for i, name in enumerate(names)}
@@ -416,8 +452,20 @@ def declare_plant_parameters(slave: ConedeaSlave, names=None) -> list:
     start = table1(slave.core)
     specs = [s for s in parameters.SPECS if s.name != "n" and (s.name in names if names is not None else s.fmu)]
     for spec in specs:
-        slave.parameter(spec.name, float(start[spec.name]), f"{spec.description} ({spec.bound})", spec.unit)
+        value = float(start[spec.name])
+        slave.parameter(spec.name, value, f"{spec.description} ({spec.bound})", spec.unit)
+        slave.limits(spec.name, minimum=bound_minimum(spec.bound), nominal=abs(value) if value else None)
     return specs
+
+
+def bound_minimum(bound: str) -> float | None:
+    """The lower limit in a bound's text (``"t0 > 0"``, ``">= 1"``, ``"0 < r_i < r_o"``), or None.
+    FMI's ``min`` is inclusive: a strict bound gives its limit too."""
+    import re
+
+    number = r"(-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)"
+    match = re.search(r">=?\s*" + number + r"\s*$", bound) or re.match(r"^\s*" + number + r"\s*<", bound)
+    return float(match.group(1)) if match else None
 
 
 def method_codes(core) -> dict[str, int]:
@@ -429,12 +477,16 @@ def declare_integrator_parameters(slave: ConedeaSlave) -> None:
     """``method`` (the fixed code of an integrator, ``integrator.METHOD_CODES``), ``rtol``, ``h_max``."""
     codes = method_codes(slave.core)
     slave.method = codes["esdirk3"]
+    ordered = sorted(codes.items(), key=lambda x: x[1])
     slave.register_variable(Integer(
         "method", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-        description="integrator: " + ", ".join(f"{c} = {m}" for m, c in sorted(codes.items(), key=lambda x: x[1])),
-        getter=lambda: slave.method, setter=lambda v: setattr(slave, "method", v)))
+        description="integrator: " + ", ".join(f"{c} = {m}" for m, c in ordered),
+        getter=lambda: slave.method, setter=lambda v: slave._assign("method", int(v))))
+    slave.enumeration("method", "IntegratorMethod", [(m, c, f"the {m} integrator") for m, c in ordered])
     slave.parameter("rtol", 1e-4, "relative tolerance of the integrator (1e-14 .. 0.1)", "1")
+    slave.limits("rtol", minimum=1e-14, maximum=0.1, nominal=1e-4)
     slave.parameter("h_max", 1e-3, "largest internal step of the integrator", "s")
+    slave.limits("h_max", minimum=0.0, nominal=1e-3)
 
 
 def declare_disc_radiation(slave: ConedeaSlave) -> None:

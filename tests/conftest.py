@@ -141,7 +141,7 @@ class Slave:
             kind = self.types[name]
             if kind == "Real":
                 self.fmu.setReal([self.vr[name]], [float(value)])
-            elif kind == "Integer":
+            elif kind in ("Integer", "Enumeration"):
                 self.fmu.setInteger([self.vr[name]], [int(value)])
             elif kind == "Boolean":
                 self.fmu.setBoolean([self.vr[name]], [bool(value)])

@@ -12,6 +12,8 @@ from scipy.integrate import solve_ivp
 from conedea_plant import ConeDEA, default_parameters
 from conedea_plant.statics import equilibrium
 
+from conedea.cosim.fmu_build import SPELLING, UNITS
+
 H48 = 1.0 / 48000.0
 DISCARD = 2
 
@@ -218,7 +220,7 @@ def test_model_descriptions_declare_names_units_and_table1_starts(fmus):
             continue
         v = by_name[spec.name]
         assert v.causality == "parameter" and v.variability == "fixed"
-        assert v.unit == spec.unit and spec.description in v.description
+        assert v.unit == SPELLING.get(spec.unit, spec.unit) and spec.description in v.description
         assert float(v.start) == getattr(table1, spec.name)
     assert by_name["a_n[1]"].unit == "m/s2" and by_name["i"].unit == "A"
     rad = {v.name: v for v in read_model_description(str(fmus["ConeDEARadiator"])).modelVariables}
@@ -258,3 +260,59 @@ def test_initial_voltage_beyond_the_instability_is_reported(slave_factory, fmus)
     with pytest.raises(FMICallException) as info:
         s.step(H48)
     assert info.value.status == DISCARD
+
+
+def test_unit_definitions_are_consistent_si(fmus):
+    """Every unit once, with SI base-unit exponents that obey the definitions of the derived units
+    (N = kg m/s2, Pa = N/m2, J = N m = V C, F = C/V, Hz = 1/s), and every compound unit the sum of
+    its parts; the model descriptions declare exactly those."""
+    def dims(unit):
+        return {k: e for k, e in UNITS[unit].items() if e}
+
+    def add(*terms):
+        total = {}
+        for sign, unit in terms:
+            for k, e in UNITS[unit].items():
+                total[k] = total.get(k, 0) + sign * e
+        return {k: e for k, e in total.items() if e}
+
+    assert dims("N") == add((1, "kg"), (1, "m/s2"))
+    assert dims("Pa") == add((1, "N"), (-1, "m2"))
+    assert add((1, "V"), (1, "C")) == add((1, "N"), (1, "m"))  # a joule both ways
+    assert dims("F") == add((1, "C"), (-1, "V"))
+    assert dims("C") == add((1, "A"), (1, "s"))
+    assert dims("Hz") == add((-1, "s"))
+    assert dims("m/s") == add((1, "m"), (-1, "s")) and dims("m/s2") == add((1, "m/s"), (-1, "s"))
+    assert dims("m2") == add((1, "m"), (1, "m")) and dims("kg/m3") == add((1, "kg"), (-1, "m2"), (-1, "m"))
+    assert dims("N/m") == add((1, "N"), (-1, "m")) and dims("F/m") == add((1, "F"), (-1, "m"))
+    assert dims("Pa.s") == add((1, "Pa"), (1, "s")) and dims("kg/s") == add((1, "kg"), (-1, "s"))
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    for name, path in fmus.items():
+        root = ET.fromstring(zipfile.ZipFile(path).read("modelDescription.xml"))
+        declared = {u.get("name"): {k: int(e) for k, e in u.find("BaseUnit").attrib.items()}
+                    for u in root.iter("Unit")}
+        used = {r.get("unit") for r in root.iter("Real") if r.get("unit")}
+        assert used == set(declared), name
+        assert all(declared[u] == UNITS[u] for u in declared), name
+
+
+def test_limits_enumerations_and_default_experiment(fmus):
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmus["ConeDEADynamics"]))
+    v = {x.name: x for x in md.modelVariables}
+    # min from the parameter table's bounds (inclusive in FMI: a strict "> 0" gives 0), nominal Table 1
+    assert float(v["lambda_p"].min) == 1.0 and float(v["t0"].min) == 0.0 and float(v["eta"].min) == 0.0
+    assert v["C20"].min is None and v["l_e"].min is None  # bounds "finite"
+    assert float(v["rho_e"].nominal) == 1230.0 and float(v["r_i"].nominal) == 16.5e-3
+    assert (float(v["rtol"].min), float(v["rtol"].max)) == (1e-14, 0.1)
+    method = v["method"]
+    assert method.type == "Enumeration"
+    assert [(i.name, int(i.value)) for i in method.declaredType.items] == [("trbdf2", 1), ("esdirk3", 2)]
+    ex = md.defaultExperiment
+    assert (float(ex.startTime), float(ex.stopTime), float(ex.tolerance)) == (0.0, 0.1, 1e-4)
+    assert float(ex.stepSize) * 1e9 == round(float(ex.stepSize) * 1e9)  # whole nanoseconds (libcosim)
+    sweep = {x.name: x for x in read_model_description(str(fmus["ConeDEADriverSweep"])).modelVariables}
+    assert [i.name for i in sweep["mapping"].declaredType.items] == ["sine", "sqrt"]

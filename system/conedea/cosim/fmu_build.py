@@ -14,7 +14,7 @@ The FMUs are made deterministic and ``fmpy validate``-clean by rewriting each ar
 pythonfmu has built it: entries sorted with a fixed time stamp; in ``modelDescription.xml`` the
 generation date dropped, the GUID derived from the archive's content, and the unit that each
 slave writes at the end of a variable's description (``"... [Pa]"``) declared as the variable's
-``unit`` and under ``UnitDefinitions``.
+``unit`` and under ``UnitDefinitions`` with its SI base-unit exponents, spelt one way (``UNITS``).
 """
 
 from __future__ import annotations
@@ -98,6 +98,20 @@ def driver_scripts(folder: Path) -> list[Path]:
 FIXED_DATE = (1980, 1, 1, 0, 0, 0)
 
 
+#: every unit the slaves write, spelt one way (the SI symbols, "2" for squares, "." for products)
+#: with its SI base-unit exponents (FMI 2.0 ``BaseUnit``); "1" is dimensionless
+UNITS = {
+    "1": {}, "m": {"m": 1}, "s": {"s": 1}, "kg": {"kg": 1}, "A": {"A": 1},
+    "Hz": {"s": -1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2}, "m2": {"m": 2},
+    "kg/m3": {"kg": 1, "m": -3}, "kg/s": {"kg": 1, "s": -1}, "N": {"kg": 1, "m": 1, "s": -2},
+    "N/m": {"kg": 1, "s": -2}, "Pa": {"kg": 1, "m": -1, "s": -2}, "Pa.s": {"kg": 1, "m": -1, "s": -1},
+    "V": {"kg": 1, "m": 2, "s": -3, "A": -1}, "C": {"s": 1, "A": 1},
+    "F": {"kg": -1, "m": -2, "s": 4, "A": 2}, "F/m": {"kg": -1, "m": -3, "s": 4, "A": 2},
+}
+#: other spellings in the slaves' texts (the parameter table's) -> the one above
+SPELLING = {"kg/m^3": "kg/m3", "Pa*s": "Pa.s", "m/s^2": "m/s2", "m^2": "m2"}
+
+
 def _fix_model_description(xml: bytes, payload_digest: str) -> bytes:
     root = ET.fromstring(xml)
     root.attrib.pop("generationDateAndTime", None)
@@ -109,15 +123,20 @@ def _fix_model_description(xml: bytes, payload_digest: str) -> bytes:
         real = v.find("Real")
         text = v.get("description", "")
         if real is not None and text.endswith("]") and " [" in text:
-            unit = text[text.rindex(" [") + 2:-1]
+            written = text[text.rindex(" [") + 2:-1]
+            unit = SPELLING.get(written, written)
+            if unit not in UNITS:
+                raise SystemExit(f"variable {v.get('name')}: unit '{written}' is not in fmu_build.UNITS")
             real.set("unit", unit)
+            v.set("description", text[:text.rindex(" [")] + f" [{unit}]")
             units.add(unit)
     for old in root.findall("UnitDefinitions"):
         root.remove(old)
     if units:
         definitions = ET.Element("UnitDefinitions")
         for unit in sorted(units):
-            ET.SubElement(definitions, "Unit", name=unit)
+            ET.SubElement(ET.SubElement(definitions, "Unit", name=unit), "BaseUnit",
+                          {k: str(e) for k, e in UNITS[unit].items()})
         position = list(root).index(root.find("CoSimulation")) + 1
         root.insert(position, definitions)
     ET.indent(root, space="  ")

@@ -51,7 +51,7 @@ from conedea.io import AtomicFile, output_error
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 #: links from one source to one target up to this many are copied one by one (see Session._step_plan)
 SCALAR_COPY_LIMIT = 8
-_PY_TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,), "String": (str,)}
+_PY_TYPES = {"Real": (float, int), "Integer": (int,), "Enumeration": (int,), "Boolean": (bool,), "String": (str,)}
 
 
 class SystemDescriptionError(ConedeaError, ValueError):
@@ -201,7 +201,7 @@ class _Component:
     def set_start_values(self) -> None:
         for name, value in self.spec.start_values.items():
             var = self.vars[name]
-            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
+            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Enumeration": self.fmu.setInteger,
                       "Boolean": self.fmu.setBoolean, "String": self.fmu.setString}[var.type]
             setter([var.valueReference], [value])
 

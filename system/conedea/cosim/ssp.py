@@ -67,6 +67,8 @@ def ssd_xml(system: SystemSpec, sources: dict[str, str], stop_time: float | None
         for v in descriptions[comp.name].modelVariables:
             # no connector for an input left unconnected: fmpy's simulate_ssp wires such a connector
             # to the connection before it (the DEA's F_ext got the driver's V)
+            if v.causality == "parameter" and v.type == "Enumeration" and v.name in comp.start_values:
+                continue  # bound only at its default (below): the FMU's own start applies
             if (v.causality == "output" or (v.causality == "input" and (comp.name, v.name) in connected)
                     or (v.causality == "parameter" and v.name in comp.start_values)):
                 c = ET.SubElement(connectors, _q("ssd", "Connector"), {"name": v.name, "kind": v.causality})
@@ -80,6 +82,13 @@ def ssd_xml(system: SystemSpec, sources: dict[str, str], stop_time: float | None
             params = ET.SubElement(pset, _q("ssv", "Parameters"))
             for name, value in comp.start_values.items():
                 kind = variables[name].type
+                if kind == "Enumeration":
+                    # SSP 1.0 binds an enumeration by item name against the SSD's own enumeration
+                    # definitions; the FMUs' defaults need no binding, other values are refused
+                    if int(value) != int(variables[name].start):
+                        raise SspError(f"'{comp.name}.{name}' = {value}: an enumeration other than its "
+                                       f"default ({variables[name].start}) cannot be bound in this SSD")
+                    continue
                 p = ET.SubElement(params, _q("ssv", "Parameter"), {"name": name})
                 attrs = {"value": _value_text(kind, value)}
                 ET.SubElement(p, _q("ssv", kind), attrs)
