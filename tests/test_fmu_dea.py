@@ -267,13 +267,14 @@ def test_unit_definitions_are_consistent_si(fmus):
     (N = kg m/s2, Pa = N/m2, J = N m = V C, F = C/V, Hz = 1/s), and every compound unit the sum of
     its parts; the model descriptions declare exactly those."""
     def dims(unit):
-        return {k: e for k, e in UNITS[unit].items() if e}
+        return {k: e for k, e in UNITS[unit].items() if e and k != "factor"}
 
     def add(*terms):
         total = {}
         for sign, unit in terms:
             for k, e in UNITS[unit].items():
-                total[k] = total.get(k, 0) + sign * e
+                if k != "factor":
+                    total[k] = total.get(k, 0) + sign * e
         return {k: e for k, e in total.items() if e}
 
     assert dims("N") == add((1, "kg"), (1, "m/s2"))
@@ -286,12 +287,15 @@ def test_unit_definitions_are_consistent_si(fmus):
     assert dims("m2") == add((1, "m"), (1, "m")) and dims("kg/m3") == add((1, "kg"), (-1, "m2"), (-1, "m"))
     assert dims("N/m") == add((1, "N"), (-1, "m")) and dims("F/m") == add((1, "F"), (-1, "m"))
     assert dims("Pa.s") == add((1, "Pa"), (1, "s")) and dims("kg/s") == add((1, "kg"), (-1, "s"))
+    assert dims("V/m") == add((1, "V"), (-1, "m")) and dims("kg.m2") == add((1, "kg"), (1, "m2"))
+    assert add((1, "Ohm"), (1, "A")) == dims("V")  # Ohm's law
     import xml.etree.ElementTree as ET
     import zipfile
 
     for name, path in fmus.items():
         root = ET.fromstring(zipfile.ZipFile(path).read("modelDescription.xml"))
-        declared = {u.get("name"): {k: int(e) for k, e in u.find("BaseUnit").attrib.items()}
+        declared = {u.get("name"): {k: float(e) if k == "factor" else int(e)
+                                    for k, e in u.find("BaseUnit").attrib.items()}
                     for u in root.iter("Unit")}
         used = {r.get("unit") for r in root.iter("Real") if r.get("unit")}
         assert used == set(declared), name

@@ -107,9 +107,11 @@ UNITS = {
     "N/m": {"kg": 1, "s": -2}, "Pa": {"kg": 1, "m": -1, "s": -2}, "Pa.s": {"kg": 1, "m": -1, "s": -1},
     "V": {"kg": 1, "m": 2, "s": -3, "A": -1}, "C": {"s": 1, "A": 1},
     "F": {"kg": -1, "m": -2, "s": 4, "A": 2}, "F/m": {"kg": -1, "m": -3, "s": 4, "A": 2},
+    "V/m": {"kg": 1, "m": 1, "s": -3, "A": -1}, "Ohm": {"kg": 1, "m": 2, "s": -3, "A": -2},
+    "kg.m2": {"kg": 1, "m": 2}, "rad": {"rad": 1}, "deg": {"rad": 1, "factor": 0.017453292519943295},
 }
 #: other spellings in the slaves' texts (the parameter table's) -> the one above
-SPELLING = {"kg/m^3": "kg/m3", "Pa*s": "Pa.s", "m/s^2": "m/s2", "m^2": "m2"}
+SPELLING = {"kg/m^3": "kg/m3", "Pa*s": "Pa.s", "m/s^2": "m/s2", "m^2": "m2", "ohm": "Ohm", "kg*m^2": "kg.m2"}
 
 
 def _fix_model_description(xml: bytes, payload_digest: str) -> bytes:
@@ -136,7 +138,7 @@ def _fix_model_description(xml: bytes, payload_digest: str) -> bytes:
         definitions = ET.Element("UnitDefinitions")
         for unit in sorted(units):
             ET.SubElement(ET.SubElement(definitions, "Unit", name=unit), "BaseUnit",
-                          {k: str(e) for k, e in UNITS[unit].items()})
+                          {k: repr(e) if k == "factor" else str(e) for k, e in UNITS[unit].items()})
         position = list(root).index(root.find("CoSimulation")) + 1
         root.insert(position, definitions)
     ET.indent(root, space="  ")
