@@ -126,4 +126,8 @@ def test_driver_fmus_keep_their_published_variables(fmus):
     for model, names in expected.items():
         md = read_model_description(str(fmus[model]))
         assert [v.name for v in md.modelVariables] == names, model
-        assert {v.name: v.type for v in md.modelVariables}.get("mapping", "Integer") == "Integer"
+        # mapping: an enumeration (set with fmi2SetInteger, as an Integer was) of the codes 1 and 2
+        mapping = {v.name: v for v in md.modelVariables}.get("mapping")
+        if mapping is not None:
+            assert mapping.type == "Enumeration"
+            assert [(i.name, int(i.value)) for i in mapping.declaredType.items] == [("sine", 1), ("sqrt", 2)]
