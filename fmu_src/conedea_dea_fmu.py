@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import math
 
-from conedea_fmu_common import (BreakdownMonitor, ConedeaSlave, Fmi2Causality, declare_integrator_parameters,
-                                declare_plant_inputs, declare_plant_outputs, declare_plant_parameters,
-                                plant_setup, submodule)
+from conedea_fmu_common import ConedeaSlave, Fmi2Causality, submodule
+from conedea_fmu_plant import (BreakdownMonitor, declare_integrator_parameters, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, plant_setup)
 
 
 class ConeDEADynamics(ConedeaSlave):

@@ -13,11 +13,8 @@ import math
 
 import numpy as np
 
-from conedea_fmu_common import (RADIATOR_PARAMETERS, ConedeaSlave, declare_disc_radiation, declare_receptor_angle,
-                                receptor_angle_problems,
-                                declare_plant_parameters, declare_pressure_output,
-                                declare_radiator_inputs, radiator_failure, radiator_problems,
-                                submodule)
+from conedea_fmu_common import ConedeaSlave, submodule
+from conedea_fmu_plant import (RADIATOR_PARAMETERS, declare_disc_radiation, declare_receptor_angle, receptor_angle_problems, declare_plant_parameters, declare_pressure_output, declare_radiator_inputs, radiator_failure, radiator_problems)
 
 
 class ConeDEARadiator(ConedeaSlave):

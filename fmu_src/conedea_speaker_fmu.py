@@ -13,12 +13,8 @@ from __future__ import annotations
 
 import math
 
-from conedea_fmu_common import (BreakdownMonitor, RADIATOR_PARAMETERS, ConedeaSlave, Fmi2Causality,
-                                declare_disc_radiation, declare_integrator_parameters, declare_receptor_angle,
-                                receptor_angle_problems,
-                                declare_plant_inputs, declare_plant_outputs, declare_plant_parameters,
-                                declare_pressure_output, plant_setup, radiator_failure,
-                                radiator_problems, submodule)
+from conedea_fmu_common import ConedeaSlave, Fmi2Causality, submodule
+from conedea_fmu_plant import (BreakdownMonitor, RADIATOR_PARAMETERS, declare_disc_radiation, declare_integrator_parameters, declare_receptor_angle, receptor_angle_problems, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, declare_pressure_output, plant_setup, radiator_failure, radiator_problems)
 
 
 class ConeDEASpeaker(ConedeaSlave):

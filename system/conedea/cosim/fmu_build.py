@@ -55,6 +55,7 @@ def _sources() -> tuple[Path, Path]:
 FMU_SRC, CORE_DIR = _sources()
 COMMON = FMU_SRC / "conedea_fmu_common.py"
 CORE_LOADER = FMU_SRC / "conedea_fmu_core.py"
+PLANT_DECLARATIONS = FMU_SRC / "conedea_fmu_plant.py"
 DEFAULT_OUT = Path("build") / "fmu"
 
 DRIVER = FMU_SRC / "conedea_driver_fmu.py"
@@ -209,7 +210,7 @@ def _build_locked(elements: int, out: Path, quiet: bool) -> list[Path]:
         front = front.read_bytes() if front is not None else None
         scripts = Path(tmp) / "drivers"
         scripts.mkdir()
-        jobs = [(FMU_SRC / script, [core, COMMON, CORE_LOADER, cfg]) for script in SLAVES]
+        jobs = [(FMU_SRC / script, [core, COMMON, CORE_LOADER, PLANT_DECLARATIONS, cfg]) for script in SLAVES]
         jobs += [(script, [core, COMMON, CORE_LOADER, DRIVER, cfg]) for script in driver_scripts(scripts)]
         for script, files in jobs:
             fmu = Path(FmuBuilder.build_FMU(script, dest=staging, project_files=files,
