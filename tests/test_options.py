@@ -90,3 +90,63 @@ def test_the_module_examples_hold():
     import conedea_plant.options as module
 
     assert doctest.testmod(module).failed == 0
+
+
+# ------------------------------------------------------------------ the options reach the paths
+def test_linear_dynamics_of_a_square_rooted_drive_are_free_of_distortion(table1):
+    """V^2 of the square-rooted drive is a pure tone (Eq. 22), so the linearised mechanics under the
+    exact load (V^2/2) dC/dq radiate its fundamental only: THD 0 to rounding. The sine drive's
+    V^2 = V0^2 + Va^2/2 + 2 V0 Va sin(wt) - (Va^2/2) cos(2wt) has a second harmonic, so its linear
+    THD is not 0."""
+    from conedea.analysis.distortion import thd_point
+
+    linear = Options(dynamics="linear")
+    sqrt = thd_point(table1, 1500.0, 600.0, 400.0, "sqrt", linear)
+    sine = thd_point(table1, 1500.0, 600.0, 400.0, "sine", linear)
+    assert sqrt.method == "linear" and sqrt.thd < 1e-12
+    assert sine.thd > 0.01
+
+
+def test_the_command_line_reads_the_options_it_offers(capsys):
+    from conedea.analysis.linear import LinearPlant
+    from conedea.cli import main
+    from conedea_plant import ConeDEA, default_parameters
+    import json
+    import numpy as np
+
+    assert main(["spl", "--freqs", "100,1000", "--radiator", "far-field", "--json"]) == 0
+    far = json.loads(capsys.readouterr().out)
+    plant = LinearPlant.at_bias(ConeDEA(default_parameters()), 1500.0)
+    want = plant.spl_curve(np.array([100.0, 1000.0]), 200.0, level="far-field").spl_db
+    assert far["radiator"] == "far-field" and np.allclose(far["spl_db"], want, rtol=0, atol=1e-12)
+    assert main(["thd", "--dynamics", "linear", "--drive", "sqrt", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["thd"] < 1e-12
+    # an option a command does not read is not offered
+    assert main(["static", "--integrator", "trbdf2"]) == 2
+    assert "unrecognized arguments: --integrator" in capsys.readouterr().err
+    assert main(["spl", "--radiator", "none"]) == 2
+    assert "radiator = 'none' is not available for the linear analysis's pressure" in capsys.readouterr().err
+
+
+def test_commands_with_nothing_to_draw_do_not_offer_plot(capsys):
+    from conedea.cli import main
+
+    for argv in (["build-fmus", "--plot", "x.png"], ["paper", "--plot", "x.png"]):
+        assert main(argv) == 2
+        assert "unrecognized arguments: --plot" in capsys.readouterr().err
+
+
+def test_a_scene_chooses_the_integrator_and_the_fmus_get_it(tmp_path):
+    from conedea.cosim.speaker import speaker_system
+    from conedea.scenes import _cosim_options, scene_from_mapping
+    from conedea_plant.integrator import METHOD_CODES
+
+    scene = scene_from_mapping({"driver": {"kind": "sine", "bias": 1500.0, "amplitude": 600.0, "frequency": 400.0},
+                                "results": {"want": ["disc_motion"]},
+                                "options": {"integrator": "trbdf2", "h_max": 1e-4}})
+    options = _cosim_options(scene)
+    assert options.radiator == "none" and options.rtol == 1e-6  # no pressure wanted; the scene's rtol
+    system = speaker_system(scene.params, "sine", {"V0": 1500.0, "Va": 600.0, "f": 400.0}, options, fmu_dir=tmp_path)
+    dea = next(c for c in system.components if c.name == "dea")
+    assert [c.name for c in system.components] == ["driver", "dea"]
+    assert dea.start_values["method"] == METHOD_CODES["trbdf2"] and dea.start_values["h_max"] == 1e-4

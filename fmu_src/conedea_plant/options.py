@@ -61,39 +61,42 @@ class Option:
     high: float | None = None
     unit: str = ""
 
-    def allowed(self) -> str:
+    def allowed(self, label: str | None = None) -> str:
         """The allowed values, as the end of an error line or a help text."""
+        label = label or self.name
         if self.values is not None:
-            return f"{self.name} is one of " + ", ".join(repr(v) for v in self.values)
+            return f"{label} is one of " + ", ".join(repr(v) for v in self.values)
         if self.kind is bool:
-            return f"{self.name} is true or false"
-        return f"{self.name} is {'an integer' if self.kind is int else 'a number'} {self._bounds()}"
+            return f"{label} is true or false"
+        return f"{label} is {'an integer' if self.kind is int else 'a number'} {self._bounds(label)}"
 
-    def _bounds(self) -> str:
-        bounds = " ".join(x for x in (f"{self.low:g} <=" if self.low is not None else "", self.name,
+    def _bounds(self, label: str) -> str:
+        bounds = " ".join(x for x in (f"{self.low:g} <=" if self.low is not None else "", label,
                                        f"<= {self.high:g}" if self.high is not None else "") if x)
         return bounds + (f" [{self.unit}]" if self.unit else "")
 
-    def check(self, value: Any) -> Any:
-        """``value`` normalised to the option's type, or :class:`OptionError` (one line)."""
+    def check(self, value: Any, label: str | None = None) -> Any:
+        """``value`` normalised to the option's type, or :class:`OptionError` (one line naming the
+        option, or ``label``: the key a scene spells it with)."""
+        label = label or self.name
         if value is None and self.default is None:
             return None
         if self.values is not None:
             if isinstance(value, str) and value in self.values:
                 return value
             hint = _close(value, self.values) if isinstance(value, str) else ""
-            raise OptionError(f"{self.name} = {value!r} is not allowed{hint}; {self.allowed()}")
+            raise OptionError(f"{label} = {value!r} is not allowed{hint}; {self.allowed(label)}")
         if self.kind is bool:
             if isinstance(value, bool):
                 return value
-            raise OptionError(f"{self.name} = {value!r} is not allowed; {self.allowed()}")
+            raise OptionError(f"{label} = {value!r} is not allowed; {self.allowed(label)}")
         ok_type = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
         if self.kind is int:
             ok_type = ok_type and float(value).is_integer()
         if not ok_type:
-            raise OptionError(f"{self.name} = {value!r} is not allowed; {self.allowed()}")
+            raise OptionError(f"{label} = {value!r} is not allowed; {self.allowed(label)}")
         if (self.low is not None and value < self.low) or (self.high is not None and value > self.high):
-            raise OptionError(f"{self.name} = {value!r} violates {self._bounds()}")
+            raise OptionError(f"{label} = {value!r} violates {self._bounds(label)}")
         return self.kind(value)
 
     def parse(self, text: str) -> Any:

@@ -20,10 +20,16 @@ A scene is a TOML file::
     [simulation]               # for the time-domain results
     duration = 0.05            # [s]
     sample_rate = 48000.0      # communication rate [Hz]
-    scheme = "gauss-seidel"    # or "jacobi"
-    rtol = 1e-6                # the DEA integrator's relative tolerance
+
+    [options]                  # fidelity options (conedea_plant.options: every name of its table)
+    integrator = "esdirk3"     # or "trbdf2"
+    rtol = 1e-6                # the DEA integrator's relative tolerance (a scene's default: 1e-6)
+    radiator = "retarded"      # "far-field" (linear analysis), "none" (no pressure)
+    dynamics = "nonlinear"     # "linear": THD of the linearised mechanics under the exact load
+    disc_radiation = false
     disc_radiation = false
     air_loading = false        # the air's radiation impedance (static, modes, spl, periodic thd only)
+    scheme = "gauss-seidel"    # or "jacobi"
 
     [spl]                      # small-signal SPL curve
     fmin = 20.0
@@ -31,10 +37,14 @@ A scene is a TOML file::
     points = 200
 
     [thd]
-    method = "periodic"        # or "cosim"
+    method = "periodic"        # or "cosim": the option steady_state
 
     [accuracy]                 # optional: a relative error; picks the cheapest measured settings
     target = 1e-2              # (elements; for the co-simulation also the rate and the tolerance)
+
+Older spellings of options stay accepted where they were: ``[simulation]`` ``rtol``,
+``disc_radiation``, ``scheme`` and ``[thd]`` ``method`` (:data:`OPTION_KEYS`); ``[speaker]
+elements`` is the parameter ``n``. An option given twice is refused.
 
 Paths (:data:`RESULT_PATHS`): ``static`` and ``modes`` need the static and linear analysis only;
 ``spl`` the linear state-space path (no time simulation); ``thd`` the periodic steady-state solver
@@ -54,8 +64,8 @@ from typing import Any, Callable
 import numpy as np
 
 from conedea_plant import ConeDEA, ConedeaError, ConedeaWarning, Parameters, default_parameters, drives, load_parameters
-from conedea_plant.integrator import RTOL_RANGE
-from conedea_plant.options import Options
+from conedea_plant.options import DEFAULT, OptionError, Options
+from conedea_plant.options import option as option_spec
 from conedea_plant.parameters import apply_overrides
 
 from conedea.budget import MAX_STEPS, MAX_VALUES
@@ -75,7 +85,14 @@ RESULT_PATHS: dict[str, tuple[str, bool]] = {
 }
 SECTIONS = {"speaker": {"params", "elements", "set"}, "driver": None, "results": {"want"},
             "simulation": {"duration", "sample_rate", "scheme", "rtol", "disc_radiation", "air_loading"},
-            "spl": {"fmin", "fmax", "points"}, "thd": {"method"}, "accuracy": {"target"}}
+            "spl": {"fmin", "fmax", "points"}, "thd": {"method"}, "accuracy": {"target"},
+            "options": None}  # [options]: the names of the options table, checked by it
+#: (section, key) -> the fidelity option it sets (the [options] table takes every option by name)
+OPTION_KEYS = {("simulation", "rtol"): "rtol", ("simulation", "disc_radiation"): "disc_radiation",
+               ("simulation", "scheme"): "scheme", ("simulation", "air_loading"): "air_loading",
+               ("thd", "method"): "steady_state"}
+#: a scene's own defaults of options the table leaves to the path
+SCENE_OPTIONS = {"rtol": 1e-6}
 #: results -> their quantity in the accuracy table (docs/accuracy.md)
 ACCURACY_QUANTITY = {"static": "z_disc", "modes": "eigenfrequencies", "spl": "spl", "thd": "thd"}
 
@@ -100,7 +117,7 @@ class Scene:
     want: tuple[str, ...]
     simulation: dict[str, Any] = field(default_factory=dict)
     spl: dict[str, Any] = field(default_factory=dict)
-    thd: dict[str, Any] = field(default_factory=dict)
+    options: Options = DEFAULT  # the fidelity options (the scene's defaults filled in)
     source: str = "the scene"
     accuracy: dict[str, Any] | None = None  # the target and the settings it chose
 
@@ -109,15 +126,14 @@ class Scene:
         plan: dict[str, list[str]] = {}
         for result in self.want:
             path = RESULT_PATHS[result][0]
-            if result == "thd" and self.thd.get("method") == "cosim":
+            if result == "thd" and self.options.steady_state == "cosim":
                 path = COSIM
             plan.setdefault(path, []).append(result)
         return plan
 
     @property
     def needs_radiator(self) -> bool:
-        return any(RESULT_PATHS[r][1] for r in self.want) or (
-            "thd" in self.want and self.thd.get("method") == "cosim")
+        return any(RESULT_PATHS[r][1] for r in self.want)
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -180,15 +196,21 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
     for w in want:
         if w not in RESULT_PATHS:
             problems.append(f"unknown result '{w}'{_suggest(w, RESULT_PATHS)}")
-    sim = {"duration": 0.05, "sample_rate": 48000.0, "scheme": "gauss-seidel", "rtol": 1e-6, "disc_radiation": False,
-           "air_loading": False}
-    sim.update(data.get("simulation", {}))
-    for key in ("duration", "sample_rate", "rtol"):
+    sim = {"duration": 0.05, "sample_rate": 48000.0}
+    sim.update({k: v for k, v in data.get("simulation", {}).items() if ("simulation", k) not in OPTION_KEYS})
+    for key in ("duration", "sample_rate"):
         if not (_number(sim[key]) and sim[key] > 0):
             problems.append(f"[simulation] {key} = {sim[key]!r} must be > 0")
-    if _number(sim["rtol"]) and not RTOL_RANGE[0] <= sim["rtol"] <= RTOL_RANGE[1]:
-        problems.append(f"[simulation] rtol = {sim['rtol']!r} violates {RTOL_RANGE[0]:g} <= rtol <= {RTOL_RANGE[1]:g} "
-                        "(the DEA integrator's relative tolerance)")
+    options = _scene_options(data, problems)
+    if "elements" in options.given():
+        if "elements" in speaker:
+            problems.append("elements given twice: [speaker] elements and [options] elements")
+        elif not problems:
+            params = options.apply(params)
+    if "step" in options.given():
+        if "sample_rate" in data.get("simulation", {}):
+            problems.append("the communication step given twice: [simulation] sample_rate and [options] step")
+        sim["sample_rate"] = 1.0 / options.step
     if _number(sim["duration"]) and _number(sim["sample_rate"]) and any(RESULT_PATHS[w][0] == COSIM for w in want
                                                                         if w in RESULT_PATHS):
         steps = sim["duration"] * sim["sample_rate"]
@@ -200,29 +222,17 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
         elif steps * columns > MAX_VALUES:
             problems.append(f"[simulation] {steps:.4g} steps x {columns} recorded columns = {steps * columns:.4g} "
                             f"values exceeds the budget of {MAX_VALUES:.4g} (about 5 GB of CSV)")
-    if sim["scheme"] not in ("gauss-seidel", "jacobi"):
-        problems.append(f"[simulation] scheme = {sim['scheme']!r} must be 'gauss-seidel' or 'jacobi'")
-    if not isinstance(sim["disc_radiation"], bool):
-        problems.append(f"[simulation] disc_radiation = {sim['disc_radiation']!r} must be true or false")
-    if not isinstance(sim["air_loading"], bool):
-        problems.append(f"[simulation] air_loading = {sim['air_loading']!r} must be true or false")
     spl = {"fmin": 20.0, "fmax": 3000.0, "points": 200}
     spl.update(data.get("spl", {}))
     if not (_number(spl["fmin"]) and _number(spl["fmax"]) and 0 < spl["fmin"] < spl["fmax"]):
         problems.append(f"[spl] needs numbers 0 < fmin < fmax [Hz] (got fmin = {spl['fmin']!r}, fmax = {spl['fmax']!r})")
     if not (isinstance(spl["points"], int) and not isinstance(spl["points"], bool) and spl["points"] >= 1):
         problems.append(f"[spl] points = {spl['points']!r} must be an integer >= 1")
-    thd = {"method": "periodic"}
-    thd.update(data.get("thd", {}))
-    if thd["method"] not in ("periodic", "cosim"):
-        problems.append(f"[thd] method = {thd['method']!r} must be 'periodic' or 'cosim'")
     if "thd" in want and kind in drives.DRIVES and not drives.DRIVES[kind].tone:
         problems.append(f"result 'thd' needs a single-tone drive ({', '.join(drives.names('tone'))}; "
                         f"the scene has '{kind}')")
-    timed = [w for w in want if RESULT_PATHS.get(w, ("",))[0] == COSIM] + (["thd"] if thd["method"] == "cosim" else [])
-    if timed and sim["air_loading"] is True:
-        problems.append(f"[simulation] air_loading = true: the co-simulation behind {', '.join(timed)} has no air "
-                        "load (the linear and periodic paths have); remove them or set air_loading = false")
+    timed = [w for w in want if RESULT_PATHS.get(w, ("",))[0] == COSIM] + (
+        ["thd"] if "thd" in want and options.steady_state == "cosim" else [])
     if timed and kind in drives.DRIVES and not drives.DRIVES[kind].fmu_model:
         problems.append(f"result(s) {', '.join(timed)} need a driver FMU; the {kind} drive has none "
                         f"(choose {', '.join(drives.names('fmu'))})")
@@ -233,21 +243,24 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
 
         try:
             rows = [choose(ACCURACY_QUANTITY[w], float(target)) for w in want if w in ACCURACY_QUANTITY]
-            if rows and "elements" not in speaker:
+            if rows and "elements" not in speaker and "elements" not in options.given():
                 n = max(int(r["elements"]) for r in rows)
                 params = params.replace(n=n)
                 chosen["elements"] = n
-            if any(RESULT_PATHS[w][0] == COSIM for w in want) or thd["method"] == "cosim":
+            if any(RESULT_PATHS[w][0] == COSIM for w in want) or options.steady_state == "cosim":
                 row = choose("thd_cosim", float(target))
-                for key in ("sample_rate", "rtol"):
-                    if key not in data.get("simulation", {}):
-                        sim[key] = row[key]
-                        chosen[key] = row[key]
+                if "sample_rate" not in data.get("simulation", {}) and "step" not in options.given():
+                    sim["sample_rate"] = chosen["sample_rate"] = row["sample_rate"]
+                if "rtol" not in options.given():
+                    options = options.replace(rtol=row["rtol"])
+                    chosen["rtol"] = row["rtol"]
         except ConedeaError as exc:
             problems.append(f"[accuracy] {exc}")
+    if not problems:
+        problems += _path_problems(options, want)
     if problems:
         raise SceneError(problems)
-    return Scene(params, driver, tuple(want), sim, spl, thd, source,
+    return Scene(params, driver, tuple(want), sim, spl, options, source,
                  {"target": target, "chosen": chosen} if target is not None else None)
 
 
@@ -278,6 +291,53 @@ def scene_drive(driver: dict[str, Any], model=None) -> drives.Drive:
     return drives.DRIVES[driver["kind"]].from_keys({k: v for k, v in driver.items() if k != "kind"}, model)
 
 
+def _scene_options(data: dict[str, Any], problems: list[str]) -> Options:
+    """The fidelity options of a scene: its [options] table and the older keys of
+    :data:`OPTION_KEYS`, each checked by the options table (problems appended, not raised)."""
+    values: dict[str, Any] = {}
+    where: dict[str, str] = {}
+    given = [("options", key, key) for key in data.get("options", {})]
+    given += [(section, key, name) for (section, key), name in OPTION_KEYS.items() if key in data.get(section, {})]
+    for section, key, name in given:
+        try:
+            spec = option_spec(name)
+            values[name] = spec.check(data[section][key], label=key)
+        except OptionError as exc:
+            problems.append(f"[{section}] {exc}")
+            continue
+        if name in where:
+            problems.append(f"the option {name} given twice: {where[name]} and [{section}] {key}")
+        where[name] = f"[{section}] {key}"
+    return Options(values)
+
+
+def _path_problems(options: Options, want) -> list[str]:
+    """Option values the paths of the wanted results cannot honour (each path's own check)."""
+    problems = []
+    checks: list[Callable[[], Any]] = []
+    if "spl" in want:
+        from conedea.analysis.linear import pressure_arguments
+
+        checks.append(lambda: pressure_arguments(options))
+    if "thd" in want:
+        from conedea.analysis.distortion import thd_path
+
+        checks.append(lambda: thd_path(options))
+    if any(RESULT_PATHS[w][0] == COSIM for w in want) or ("thd" in want and options.steady_state == "cosim"):
+        from conedea.cosim.speaker import check_options
+
+        timeseries = options.replace(radiator=options.radiator if "pressure" in want else "none")
+        checks.append(lambda: check_options(timeseries))
+    for check in checks:
+        try:
+            check()
+        except OptionError as exc:
+            problems.append(str(exc))
+    if "pressure" in want and options.radiator == "none":
+        problems.append("result 'pressure' needs a radiator (the scene has radiator = 'none')")
+    return problems
+
+
 def driver_start_values(driver: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     """The drive's name and its driver FMU's start values for a scene's [driver] table."""
     cls = drives.DRIVES[driver["kind"]]
@@ -287,75 +347,96 @@ def driver_start_values(driver: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     return cls.name, cls.values_from_keys({k: v for k, v in driver.items() if k != "kind"})
 
 
+@dataclass
+class _Run:
+    """What every result's function of a scene run shares."""
+
+    scene: Scene
+    out: Path
+    summary: dict[str, Any]
+    progress: Callable[[str, float], None] | None
+    fmu_dir: Any
+
+    @property
+    def bias(self) -> float:
+        return float(self.scene.driver["bias"])
+
+    @property
+    def model(self) -> ConeDEA:
+        return ConeDEA(self.scene.params)
+
+    def keep(self, path: Path) -> Path:
+        """``path`` was written: list it (only files really written are listed)."""
+        self.summary["files"].append(Path(path).name)
+        return path
+
+
+def _static(run: _Run) -> dict[str, Any]:
+    from conedea_plant.statics import equilibrium
+
+    from conedea.report import plots
+
+    p, bias, model = run.scene.params, run.bias, run.model
+    eq0 = equilibrium(model, 0.0)
+    eq = equilibrium(model, bias, start=eq0)
+    r, z = eq.nodes
+    run.keep(plots.profiles(run.out / "static_profiles.png", {"0 V": eq0.nodes, f"{bias:g} V": (r, z)}, p.r_i, p.r_o))
+    return {"voltage_V": bias, "z_disc_m": eq.z_disc, "capacitance_F": eq.capacitance,
+            "r_m": r.tolist(), "z_m": z.tolist()}
+
+
+def _modes(run: _Run) -> dict[str, Any]:
+    from conedea_plant.linear import linearize, modes
+
+    md = modes(linearize(run.model, run.bias))
+    return {"bias_V": run.bias, "frequencies_hz": md.frequencies_hz.tolist(), "kinds": list(md.kinds)}
+
+
+def _spl(run: _Run) -> dict[str, Any]:
+    from conedea.analysis.linear import LinearPlant, pressure_arguments
+    from conedea.report.plots_linear import spl as plot_spl
+
+    scene, p = run.scene, run.scene.params
+    f = np.geomspace(scene.spl["fmin"], scene.spl["fmax"], int(scene.spl["points"]))
+    curve = LinearPlant.at_bias(run.model, run.bias).spl_curve(f, float(scene.driver["amplitude"]),
+                                                                 **pressure_arguments(scene.options))
+    run.keep(plot_spl(run.out / "spl.png", f, curve.spl_db, curve.spl_pumping_db,
+                      f"SPL at {p.h_r:g} m, V0 = {run.bias:g} V, Va = {scene.driver['amplitude']:g} V, n = {p.n}"))
+    return {"frequency_hz": f.tolist(), "spl_db": curve.spl_db.tolist(), "spl_pumping_db": curve.spl_pumping_db.tolist()}
+
+
+def _thd(run: _Run) -> dict[str, Any]:
+    from conedea.analysis.distortion import thd_point
+
+    d = run.scene.driver
+    point = thd_point(run.scene.params, run.bias, float(d["amplitude"]), float(d["frequency"]), d["kind"],
+                      run.scene.options, fmu_dir=run.fmu_dir)
+    return {k: v for k, v in point.as_dict().items() if k != "waveform"}
+
+
+#: result -> the function computing it from a scene run (the time series are one co-simulation)
+RESULT_FUNCTIONS: dict[str, Callable[[_Run], dict[str, Any]]] = {
+    "static": _static, "modes": _modes, "spl": _spl, "thd": _thd}
+
+
 def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], None] | None = None,
               fmu_dir=None) -> dict[str, Any]:
     """Compute every result of ``scene`` into ``out``; return a summary (also written as scene.json)."""
-    from conedea.report import plots
-
     out = ensure_folder(out)
-    p = scene.params
-    plan = scene.plan()
-    summary: dict[str, Any] = {"scene": scene.source, "elements": p.n, "plan": plan, "results": {}, "files": [],
+    summary: dict[str, Any] = {"scene": scene.source, "elements": scene.params.n, "plan": scene.plan(),
+                               "options": scene.options.given(), "results": {}, "files": [],
                                "accuracy": scene.accuracy}
-    model = ConeDEA(p)
-    bias = float(scene.driver["bias"])
+    run = _Run(scene, out, summary, progress, fmu_dir)
     results = summary["results"]
-
-    def keep(path: Path) -> Path:
-        """``path`` was written: list it (only files really written are listed)."""
-        summary["files"].append(Path(path).name)
-        return path
-
     # scene.json is written however the run ends: a failure in a later path (say the
     # co-simulation) or SIGINT keeps the results of the earlier ones, with the error beside them
     try:
-        if "static" in scene.want:
-            from conedea_plant.statics import equilibrium
-
-            eq0 = equilibrium(model, 0.0)
-            eq = equilibrium(model, bias, start=eq0)
-            r, z = eq.nodes
-            results["static"] = {"voltage_V": bias, "z_disc_m": eq.z_disc, "capacitance_F": eq.capacitance,
-                                 "r_m": r.tolist(), "z_m": z.tolist()}
-            keep(plots.profiles(out / "static_profiles.png", {"0 V": eq0.nodes, f"{bias:g} V": (r, z)}, p.r_i, p.r_o))
-        if "modes" in scene.want:
-            from conedea_plant.linear import linearize, modes
-
-            lin = linearize(model, bias)
-            if scene.simulation["air_loading"]:
-                from conedea_plant.air_loading import air_load, modes_in_air
-
-                md = modes_in_air(lin, air_load(model, lin.equilibrium.q))
-            else:
-                md = modes(lin)
-            results["modes"] = {"bias_V": bias, "frequencies_hz": md.frequencies_hz.tolist(), "kinds": list(md.kinds)}
-        if "spl" in scene.want:
-            from conedea.analysis.linear import LinearPlant
-            from conedea.report.plots_linear import spl as plot_spl
-
-            f = np.geomspace(scene.spl["fmin"], scene.spl["fmax"], int(scene.spl["points"]))
-            plant = LinearPlant.at_bias(model, bias, air_loading=bool(scene.simulation["air_loading"]))
-            curve = plant.spl_curve(f, float(scene.driver["amplitude"]),
-                                                                 disc=bool(scene.simulation["disc_radiation"]))
-            results["spl"] = {"frequency_hz": f.tolist(), "spl_db": curve.spl_db.tolist(),
-                              "spl_pumping_db": curve.spl_pumping_db.tolist()}
-            keep(plot_spl(out / "spl.png", f, curve.spl_db, curve.spl_pumping_db,
-                          f"SPL at {p.h_r:g} m, V0 = {bias:g} V, Va = {scene.driver['amplitude']:g} V, n = {p.n}"))
-        if "thd" in scene.want:
-            from conedea.analysis.distortion import thd_periodic
-
-            args = (p, bias, float(scene.driver["amplitude"]), float(scene.driver["frequency"]), scene.driver["kind"])
-            if scene.thd["method"] == "cosim":
-                from conedea.analysis.distortion_cosim import thd_cosim
-
-                point = thd_cosim(*args, disc=bool(scene.simulation["disc_radiation"]), fmu_dir=fmu_dir)
-            else:
-                point = thd_periodic(*args, disc=bool(scene.simulation["disc_radiation"]),
-                                     air_loading=bool(scene.simulation["air_loading"]))
-            results["thd"] = {k: v for k, v in point.as_dict().items() if k != "waveform"}
-        timeseries = [w for w in scene.want if RESULT_PATHS[w][0] == COSIM]
+        for name in scene.want:
+            if name in RESULT_FUNCTIONS:
+                results[name] = RESULT_FUNCTIONS[name](run)
+        timeseries = [w for w in scene.want if w not in RESULT_FUNCTIONS]
         if timeseries:
-            _run_cosim(scene, timeseries, out, keep, progress, fmu_dir, results)
+            _run_cosim(run, timeseries)
     except ConedeaError as exc:
         summary["error"] = str(exc)
         raise
@@ -367,12 +448,19 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
     return summary
 
 
-def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, results):
+def _cosim_options(scene: Scene) -> Options:
+    """The options of a scene's co-simulation: the radiator only if the pressure is wanted."""
+    return scene.options.with_defaults(**SCENE_OPTIONS).replace(radiator="retarded" if scene.needs_radiator else "none")
+
+
+def _run_cosim(run: _Run, wanted: list[str]) -> None:
+    """The co-simulation of the time-series results; what it computed goes into the summary however it ends."""
     from conedea.report import plots
     from conedea.report.audio import PressureWavWriter
     from conedea.cosim.master import CoSimulation
     from conedea.cosim.speaker import speaker_system
 
+    scene, keep, progress = run.scene, run.keep, run.progress
     p = scene.params
     kind, start = driver_start_values(scene.driver)
     if kind == "wav":
@@ -382,9 +470,8 @@ def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, results):
 
         for problem in input_wav_warnings(start["file"]):
             warnings.warn(ConedeaWarning(problem), stacklevel=2)
-    options = Options(radiator="retarded" if scene.needs_radiator else "none",
-                      disc_radiation=bool(scene.simulation["disc_radiation"]), rtol=float(scene.simulation["rtol"]))
-    system = speaker_system(p, kind, start, options, fmu_dir=fmu_dir)
+    options = _cosim_options(scene)
+    system = speaker_system(p, kind, start, options, fmu_dir=run.fmu_dir)
     record = [("driver", "V")]
     if "disc_motion" in wanted:
         record += [("dea", "z_disc"), ("dea", "v_disc")]
@@ -396,7 +483,7 @@ def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, results):
         record += [("radiator", "p")]
     rate = float(scene.simulation["sample_rate"])
     h = 1.0 / rate
-    csv = out / "timeseries.csv"
+    csv = run.out / "timeseries.csv"
     names = ["time"] + [f"{c}.{v}" for c, v in record]
     steps = int(round(float(scene.simulation["duration"]) / h))
     # memory flat in the duration: the rows stream to the CSV, the pressure to the WAV writer, and
@@ -405,13 +492,13 @@ def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, results):
     sinks = [plot_rows.add]
     wav = None
     if "pressure" in wanted:
-        wav = PressureWavWriter(out / "pressure.wav", rate)
+        wav = PressureWavWriter(run.out / "pressure.wav", rate)
         column = names.index("radiator.p")
         sinks.append(lambda rows: wav.write(rows[:, column]))
     found: dict[str, Any] = {}
     try:
         CoSimulation(system).run(float(scene.simulation["duration"]), h, record=record,
-                                 scheme=scene.simulation["scheme"], output=csv, keep=False, sinks=sinks,
+                                 scheme=options.scheme, output=csv, keep=False, sinks=sinks,
                                  progress=(lambda frac: progress("co-simulation", frac)) if progress else None)
     finally:  # however the run ended, what it computed is kept: the CSV, the figure and the sound so far
         if csv.is_file() and plot_rows.rows:
@@ -421,7 +508,7 @@ def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, results):
             shown = ["driver.V", "radiator.p", "dea.z_disc", "dea.v_disc", "dea.i", "dea.C"]
             shown += [n for n in names if n.startswith("dea.z[")]
             curves = {name: (res["time"], res[name]) for name in shown if name in names}
-            keep(plots.timeseries(out / "timeseries.png", curves, f"{kind} drive, n = {p.n}"))
+            keep(plots.timeseries(run.out / "timeseries.png", curves, f"{kind} drive, n = {p.n}"))
         if wav is not None and wav.frames:
             written = wav.close()
             keep(written.path)
@@ -429,8 +516,7 @@ def _run_cosim(scene, wanted, out, keep, progress, fmu_dir, results):
                                  "pascal_per_full_scale": written.pascal_per_full_scale}
         elif wav is not None:
             wav.discard()
-        results.update(found)
-    return found
+        run.summary["results"].update(found)
 
 
 #: rows of a co-simulation kept in memory for its figure

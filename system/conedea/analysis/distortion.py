@@ -37,6 +37,7 @@ from conedea_plant import ConeDEA, ConedeaError, Parameters
 from conedea_plant import drives
 from conedea_plant.distortion import Harmonics, harmonics as fit_harmonics
 from conedea_plant.linear import linearize
+from conedea_plant.options import DEFAULT, OptionError, Options
 from conedea_plant.parameters import parameters_from_mapping
 from conedea_plant.periodic import periodic_steady_state
 from conedea_plant.elements import spl_of_amplitude
@@ -141,6 +142,71 @@ def thd_voltage_part(params: Parameters, bias: float, amplitude: float, frequenc
                      disc: bool = False) -> float:
     """THD due to the quadratic voltage term (see :func:`voltage_part`)."""
     return voltage_part(params, bias, amplitude, frequency, drive, disc).thd
+
+
+def thd_linear(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
+               disc: bool = False, waveform: bool = False) -> ThdPoint:
+    """One THD point of the *linear* dynamics (fidelity option ``dynamics = "linear"``): the plant
+    linearised about the drive's rms voltage under the exact load ``(V^2/2) dC/dq``
+    (:func:`voltage_part`), so only the quadratic voltage term distorts."""
+    h = voltage_part(params, bias, amplitude, frequency, drive, disc)
+    wave = None
+    if waveform:
+        t = np.arange(512) / (512 * frequency)
+        k = np.arange(1, HARMONICS + 1)
+        p = np.sin(2 * np.pi * frequency * np.outer(t, k) + h.phases) @ h.amplitudes
+        wave = {"time_s": t.tolist(), "pressure_pa": p.tolist()}
+    return ThdPoint(drive, bias, amplitude, frequency, h.thd, h.amplitudes.tolist(),
+                    float(20 * np.log10(h.amplitudes[0] / math.sqrt(2) / P_REF)), "linear",
+                    {"elements": params.n, "dynamics": "linear", "disc_radiation": disc}, wave)
+
+
+def _periodic(params, bias, amplitude, frequency, drive, options, waveform, fmu_dir):
+    return thd_periodic(params, bias, amplitude, frequency, drive, options.harmonics, options.disc_radiation, waveform,
+                        air_loading=options.air_loading)
+
+
+def _linear(params, bias, amplitude, frequency, drive, options, waveform, fmu_dir):
+    return thd_linear(params, bias, amplitude, frequency, drive, options.disc_radiation, waveform)
+
+
+def _cosim(params, bias, amplitude, frequency, drive, options, waveform, fmu_dir):
+    from conedea.analysis.distortion_cosim import thd_cosim  # the FMU path: imported only when asked for
+
+    options = options.with_defaults(rtol=1e-7)
+    rate = 1.0 / options.step if options.step is not None else 48000.0
+    return thd_cosim(params, bias, amplitude, frequency, drive, disc=options.disc_radiation, rtol=options.rtol,
+                     sample_rate=rate, waveform=waveform, fmu_dir=fmu_dir, method=options.integrator)
+
+
+#: (steady_state, dynamics) fidelity options -> how a THD point is computed
+THD_PATHS: dict[tuple[str, str], Callable[..., ThdPoint]] = {
+    ("periodic", "nonlinear"): _periodic,
+    ("periodic", "linear"): _linear,
+    ("cosim", "nonlinear"): _cosim,
+}
+
+
+def thd_path(options: Options) -> Callable[..., ThdPoint]:
+    """The function of :data:`THD_PATHS` the fidelity ``options`` choose, or one line saying why none."""
+    options.require("radiator", ("retarded",), "a THD point (the periodic solver and the radiator FMU)")
+    key = (options.steady_state, options.dynamics)
+    if key not in THD_PATHS:
+        raise OptionError(f"dynamics = {options.dynamics!r} is not available with steady_state = "
+                          f"{options.steady_state!r} (there: " + ", ".join(
+                              repr(d) for s, d in THD_PATHS if s == options.steady_state) + ")")
+    if options.air_loading and key != ("periodic", "nonlinear"):
+        raise OptionError("air_loading = True is available for the periodic solver with nonlinear dynamics only "
+                          "(the DEA FMU and the linear-dynamics THD have no air load)")
+    return THD_PATHS[key]
+
+
+def thd_point(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
+              options: Options = DEFAULT, waveform: bool = False, fmu_dir=None) -> ThdPoint:
+    """One THD point by the path the fidelity ``options`` choose (:data:`THD_PATHS`): ``steady_state``
+    (periodic solver or co-simulation), ``dynamics``, ``disc_radiation``, ``harmonics`` (periodic),
+    ``integrator``, ``rtol`` and ``step`` (co-simulation), ``elements``."""
+    return thd_path(options)(options.apply(params), bias, amplitude, frequency, drive, options, waveform, fmu_dir)
 
 
 # ----------------------------------------------------------------------------------------- sweeps

@@ -441,17 +441,19 @@ class LinearPlant:
         return solver(self, omega)
 
     def pressure_per_volt(self, omega: np.ndarray, disc: bool = False, method: str = "auto",
-                          dq: np.ndarray | None = None) -> np.ndarray:
-        """``p_hat / dV`` [Pa/V] at ``omega`` [rad/s] (exact retarded times, Eqs. 11-14)."""
+                          dq: np.ndarray | None = None, level: str = "retarded") -> np.ndarray:
+        """``p_hat / dV`` [Pa/V] at ``omega`` [rad/s] (exact retarded times, Eqs. 11-14, or the
+        radiator ``level`` of :func:`conedea_plant.radiator.element_transfer`)."""
         dq = self.node_response(omega, method) if dq is None else dq
-        P = pressure_kernel(self.model, self.q0, omega, disc=disc)
+        P = pressure_kernel(self.model, self.q0, omega, disc=disc, level=level)
         return np.einsum("fi,fi->f", P, dq[:, :, 0])
 
-    def pressure_response(self, frequency_hz, disc: bool = False, method: str = "auto") -> control.FrequencyResponseData:
+    def pressure_response(self, frequency_hz, disc: bool = False, method: str = "auto",
+                          level: str = "retarded") -> control.FrequencyResponseData:
         """The on-axis pressure ``p`` [Pa] from ``[dV, dF]`` as a ``control.FrequencyResponseData``."""
         omega = _omega(frequency_hz)
         dq = self.node_response(omega, method)
-        P = pressure_kernel(self.model, self.q0, omega, disc=disc)
+        P = pressure_kernel(self.model, self.q0, omega, disc=disc, level=level)
         data = np.einsum("fi,fij->jf", P, dq)[None]  # (1 output, 2 inputs, F)
         return control.frd(data, omega, inputs=["dV", "dF"], outputs=["p"],
                            name=f"pressure_V0_{self.bias_voltage:g}V")
@@ -492,7 +494,8 @@ class LinearPlant:
         if problem is not None:
             warnings.warn(problem, UnresolvedFrequencyWarning, stacklevel=3)
 
-    def spl_curve(self, frequency_hz, amplitude: float, disc: bool = False, method: str = "auto") -> SplCurve:
+    def spl_curve(self, frequency_hz, amplitude: float, disc: bool = False, method: str = "auto",
+                  level: str = "retarded") -> SplCurve:
         """SPL [dB] and its pumping-mode part for ``V = V0 + amplitude sin(w t)`` (Fig. 4a).
 
         Warns (:class:`UnresolvedFrequencyWarning`) where ``frequency_hz`` exceeds the highest
@@ -504,7 +507,7 @@ class LinearPlant:
         omega = _omega(f)
         self.warn_if_unresolved(f)
         dq = self.node_response(omega, method)[:, :, 0]
-        P = pressure_kernel(self.model, self.q0, omega, disc=disc)
+        P = pressure_kernel(self.model, self.q0, omega, disc=disc, level=level)
         p = np.einsum("fi,fi->f", P, dq)
         md = self.pumping_mode
         phi1 = md.shapes[:, 0]
@@ -733,14 +736,15 @@ BODE_OUTPUTS = {
 }
 
 
-def bode_data(plant: LinearPlant, output: str, frequency_hz, disc: bool = False, method: str = "auto") -> BodeData:
+def bode_data(plant: LinearPlant, output: str, frequency_hz, disc: bool = False, method: str = "auto",
+              level: str = "retarded") -> BodeData:
     """Voltage to disc displacement, on-axis pressure or current (admittance) at ``frequency_hz``."""
     try:
         name, signal, unit = BODE_OUTPUTS[output]
     except KeyError:
         raise AnalysisInputError(f"unknown Bode output '{output}' (choose from {', '.join(BODE_OUTPUTS)})") from None
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
-    kwargs = {"disc": disc} if output == "pressure" else {}
+    kwargs = {"disc": disc, "level": level} if output == "pressure" else {}
     H = getattr(plant, name)(f, method=method, **kwargs).frdata[0, 0]
     plant.warn_if_unresolved(f)
     p = plant.model.params
@@ -750,6 +754,14 @@ def bode_data(plant: LinearPlant, output: str, frequency_hz, disc: bool = False,
         phase = np.unwrap(phase)
     return BodeData(output, signal, unit, f, H, np.abs(H), np.degrees(phase), delay,
                     bool(disc) and output == "pressure")
+
+
+# ---------------------------------------------------------------------------- fidelity options
+def pressure_arguments(options) -> dict:
+    """The keyword arguments (``disc``, ``method``, ``level``) of this module's pressure functions
+    from the fidelity options (:mod:`conedea_plant.options`); the radiator level ``none`` is refused."""
+    level = options.require("radiator", ("retarded", "far-field"), "the linear analysis's pressure")
+    return {"disc": options.disc_radiation, "method": options.solver, "level": level}
 
 
 # ---------------------------------------------------------------------------- families of curves

@@ -19,9 +19,6 @@ def _args(p: argparse.ArgumentParser) -> None:
                    help="frequency [Hz] (repeatable; default 400, 1000, 3000)")
     p.add_argument("--angles", default=DEFAULT_ANGLES, metavar="A1,A2,...",
                    help=f"angles from the axis [deg], 0..90 (default {DEFAULT_ANGLES})")
-    p.add_argument("--disc", action="store_true", help="include the rigid disc's radiation (default: membrane only, Eq. 11)")
-    p.add_argument("--air-loading", action="store_true",
-                   help="couple the air's radiation impedance into the membrane's motion (default: in vacuo, the paper)")
 
 
 def _text(res) -> str:
@@ -34,7 +31,7 @@ def _text(res) -> str:
 
 
 @command("directivity", "SPL against the angle from the axis at h_r, and the directivity index (linear analysis)",
-         _args, _text)
+         _args, _text, options=("disc_radiation", "air_loading"))
 def run_directivity(args, params):
     import numpy as np
 
@@ -44,8 +41,8 @@ def run_directivity(args, params):
 
     freqs = np.array(args.frequency or DEFAULT_FREQUENCIES, dtype=float)
     angles = parse_angles(args.angles)
-    plant = LinearPlant.at_bias(ConeDEA(params), args.bias, air_loading=args.air_loading)
-    res = directivity(plant, freqs, angles, args.amplitude, disc=args.disc)
+    plant = LinearPlant.at_bias(ConeDEA(params), args.bias, air_loading=args.options.air_loading)
+    res = directivity(plant, freqs, angles, args.amplitude, disc=args.options.disc_radiation)
     if args.plot:
         from conedea.report import plots_directivity
 

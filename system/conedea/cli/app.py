@@ -21,7 +21,8 @@ from typing import Any
 from conedea_plant import ConedeaError, ConedeaWarning, Parameters
 
 from conedea.io import dumps
-from conedea.cli.common import _COMMANDS, Command, UsageError, _Parser, speaker_options, speaker_parameters
+from conedea.cli.common import (_COMMANDS, Command, UsageError, _Parser, command_options, fidelity_options,
+                                speaker_options, speaker_parameters)
 
 #: commands that take --accuracy: the result field refined, whether its error is relative (else
 #: in its own units, dB), how many entries are compared, and the first and largest element counts
@@ -90,7 +91,8 @@ def build_parser(argv: list[str] | None = None, every: bool = False) -> argparse
             importlib.import_module(module)
             cmd = _COMMANDS[name]
             cmd.add_arguments(p)
-            speaker_options(p, accuracy=name in ACCURACY)
+            fidelity_options(p, cmd)
+            speaker_options(p, accuracy=name in ACCURACY, plots=cmd.plots)
     return parser
 
 
@@ -196,6 +198,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.print_help(sys.stderr)
             return 2
         cmd = _COMMANDS[args.command]
+        args.options = command_options(cmd, args)
         params = speaker_parameters(args)
         caught: list[warnings.WarningMessage] = []
         failed = True
@@ -235,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
                       + (f"observed order {order:.2f}, " if order is not None else "")
                       + "n = " + ", ".join(str(lv["elements"]) for lv in acc["levels"]) + ")"
                       + ("" if acc["reached"] else "; target NOT reached"))
-            if args.plot:
+            if getattr(args, "plot", None):
                 print(f"figure written to {args.plot}")
         sys.stdout.flush()
     except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error of ours

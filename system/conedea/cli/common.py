@@ -6,10 +6,11 @@ from __future__ import annotations
 
 import argparse
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from conedea_plant import ConedeaError, Parameters, default_parameters, load_parameters
+from conedea_plant.options import OPTIONS, OptionError, Options, option
 from conedea_plant.parameters import apply_overrides
 
 from conedea.budget import MAX_POINTS
@@ -26,20 +27,33 @@ class Command:
     add_arguments: Callable[[argparse.ArgumentParser], None]
     run: Callable[[argparse.Namespace, Parameters], dict[str, Any]]
     text: Callable[[dict[str, Any]], str]
+    options: dict[str, Any] = field(default_factory=dict)  # fidelity option -> this command's default
+    aliases: dict[str, tuple[str, ...]] = field(default_factory=dict)  # option -> further flags
+    plots: bool = True  # offers --plot (a command with nothing to draw does not)
 
 
 _COMMANDS: dict[str, Command] = {}
 
+#: flags every command spells the same way for a fidelity option, besides ``--NAME``
+ALIASES = {"disc_radiation": ("--disc",)}
+
 
 def command(name: str, help: str, add_arguments: Callable[[argparse.ArgumentParser], None],
-            text: Callable[[dict[str, Any]], str]):
-    """Register ``run(args, params) -> result dict`` as the command ``name``.
+            text: Callable[[dict[str, Any]], str], options: dict[str, Any] | tuple[str, ...] = (),
+            aliases: dict[str, tuple[str, ...]] | None = None, plots: bool = True):
+    """Register ``run(args, params) -> result`` as the command ``name``.
 
-    ``text(result)`` renders the result for a person (without ``--json``).
+    ``text(result)`` renders the result for a person (without ``--json``). ``options`` names the
+    fidelity options (:mod:`conedea_plant.options`) the command reads, each with the command's own
+    default (None: the table's); they become flags ``--NAME`` (plus ``aliases``) and reach ``run``
+    as ``args.options``, one :class:`~conedea_plant.options.Options`.
     """
+    defaults = dict.fromkeys(options) if isinstance(options, tuple) else dict(options)
+    for opt in defaults:
+        option(opt)  # a misspelt option name fails at import, not at a user's call
 
     def register(run):
-        _COMMANDS[name] = Command(name, help, add_arguments, run, text)
+        _COMMANDS[name] = Command(name, help, add_arguments, run, text, defaults, dict(aliases or {}), plots)
         return run
 
     return register
@@ -79,7 +93,47 @@ def finite_float(text: str) -> float:
     return value
 
 
-def speaker_options(parser: argparse.ArgumentParser, accuracy: bool = True) -> None:
+def _option_type(spec):
+    def parse(text: str):
+        try:
+            return spec.parse(text)
+        except OptionError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    parse.__name__ = spec.name
+    return parse
+
+
+def fidelity_options(parser: argparse.ArgumentParser, cmd: Command) -> None:
+    """The fidelity flags of the options ``cmd`` reads, generated from the options table."""
+    if not cmd.options:
+        return
+    group = parser.add_argument_group("fidelity", "model choices trading speed for accuracy (docs/architecture.md)")
+    for name in OPTIONS:  # in the table's order
+        if name not in cmd.options:
+            continue
+        spec = OPTIONS[name]
+        flags = [f"--{name.replace('_', '-')}", *ALIASES.get(name, ()), *cmd.aliases.get(name, ())]
+        default = cmd.options[name] if cmd.options[name] is not None else spec.default
+        shown = "" if default is None else f"; default {default}"
+        if spec.kind is bool:
+            group.add_argument(*flags, dest=f"option_{name}", action="store_true", default=None,
+                               help=f"{spec.help}{shown.replace('True', 'on').replace('False', 'off')}")
+            continue
+        metavar = "{" + ",".join(spec.values) + "}" if spec.values else name.upper()
+        unit = f" [{spec.unit}]" if spec.unit else ""
+        group.add_argument(*flags, dest=f"option_{name}", metavar=metavar, type=_option_type(spec), default=None,
+                           help=f"{spec.help}{unit}{shown}")
+
+
+def command_options(cmd: Command, args: argparse.Namespace) -> Options:
+    """The options given on the command line over the command's own defaults."""
+    given = {name: getattr(args, f"option_{name}", None) for name in cmd.options}
+    return Options({k: v for k, v in given.items() if v is not None}).with_defaults(
+        **{k: v for k, v in cmd.options.items() if v is not None})
+
+
+def speaker_options(parser: argparse.ArgumentParser, accuracy: bool = True, plots: bool = True) -> None:
     group = parser.add_argument_group("speaker")
     group.add_argument("--params", metavar="FILE", help="TOML parameter file in SI units (default: Table 1)")
     group.add_argument("--set", metavar="NAME=VALUE", action="append", default=[], dest="overrides",
@@ -92,7 +146,8 @@ def speaker_options(parser: argparse.ArgumentParser, accuracy: bool = True) -> N
                                 "more accurate; reports error_estimate (static, modes, spl, thd)")
     out = parser.add_argument_group("output")
     out.add_argument("--json", action="store_true", help="print the result as JSON on stdout (nothing else)")
-    out.add_argument("--plot", metavar="FILE.png", help="draw the result into a PNG file")
+    if plots:
+        out.add_argument("--plot", metavar="FILE.png", help="draw the result into a PNG file")
 
 
 def speaker_parameters(args: argparse.Namespace) -> Parameters:

@@ -25,11 +25,6 @@ def _frequency_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fmax", type=finite_float, help=f"highest frequency [Hz] (default {GRID_DEFAULTS['fmax']:g})")
     p.add_argument("--points", type=point_count, help=f"number of log-spaced frequencies (default {GRID_DEFAULTS['points']})")
     p.add_argument("--freqs", metavar="F1,F2,...", help="explicit frequencies [Hz] instead of a grid")
-    p.add_argument("--disc", action="store_true", help="include the rigid disc's radiation (default: membrane only, Eq. 11)")
-    p.add_argument("--method", choices=["auto", *SOLVER_NAMES], default="auto",
-                   help="frequency-response solver (default auto: modal for small n, banded above)")
-    p.add_argument("--air-loading", action="store_true",
-                   help="couple the air's radiation impedance Z(w) into the motion (dense solve; default: in vacuo, the paper)")
 
 
 def _frequencies(args):
@@ -66,13 +61,18 @@ def _spl_text(res) -> str:
     return "\n".join(lines)
 
 
-@command("spl", "SPL at the on-axis receptor against frequency, linear analysis (Fig. 4a-b)", _spl_args, _spl_text)
+#: the fidelity options of the linear analysis (``--method`` is the solver's older name)
+LINEAR_OPTIONS = {"options": ("radiator", "disc_radiation", "air_loading", "solver"), "aliases": {"solver": ("--method",)}}
+
+
+@command("spl", "SPL at the on-axis receptor against frequency, linear analysis (Fig. 4a-b)", _spl_args, _spl_text,
+         **LINEAR_OPTIONS)
 def run_spl(args, params):
     import numpy as np
 
     from conedea_plant import ConeDEA
     from conedea.report import plots_linear
-    from conedea.analysis.linear import LinearPlant
+    from conedea.analysis.linear import LinearPlant, pressure_arguments
 
     freqs = _frequencies(args)
     biases = args.bias or [1500.0]
@@ -80,14 +80,15 @@ def run_spl(args, params):
     model = ConeDEA(params)
     curves, plants = [], {}
     for V0 in biases:
-        plants[V0] = plant = plants.get(V0) or LinearPlant.at_bias(model, V0, air_loading=args.air_loading)
+        plants[V0] = plant = plants.get(V0) or LinearPlant.at_bias(model, V0, air_loading=args.options.air_loading)
         for Va in amplitudes:
-            curves.append(plant.spl_curve(freqs, Va, disc=args.disc, method=args.method))
-    meta = {"disc_radiation": bool(args.disc), "air_loading": bool(args.air_loading),
-            "receptor_distance_m": params.h_r, "elements": params.n,
+            curves.append(plant.spl_curve(freqs, Va, **pressure_arguments(args.options)))
+    disc_on = args.options.disc_radiation
+    meta = {"disc_radiation": disc_on, "air_loading": args.options.air_loading,
+            "receptor_distance_m": params.h_r, "elements": params.n, "radiator": args.options.radiator,
             "R_sq_ohm": params.R_sq, "R_s_ohm": params.R_s}
     if args.plot:
-        disc = "with" if args.disc else "without"
+        disc = "with" if disc_on else "without"
         line = (f", R_sq = {params.R_sq:g} ohm/sq, R_s = {params.R_s:g} ohm"
                 if params.R_sq > 0 or params.R_s > 0 else "")  # the electrodes' RC line
         if len(curves) == 1:
@@ -129,17 +130,19 @@ def _bode_text(res) -> str:
 
 
 @command("bode", "Bode plot of voltage to disc displacement, pressure or current at a bias (Sect. 4.2)",
-         _bode_args, _bode_text)
+         _bode_args, _bode_text, **LINEAR_OPTIONS)
 def run_bode(args, params):
     import numpy as np
 
     from conedea_plant import ConeDEA
     from conedea.report import plots_linear
-    from conedea.analysis.linear import LinearPlant, bode_data
+    from conedea.analysis.linear import LinearPlant, bode_data, pressure_arguments
 
     freqs = _frequencies(args)
-    plant = LinearPlant.at_bias(ConeDEA(params), args.bias, air_loading=args.air_loading)
-    bd = bode_data(plant, args.output, freqs, disc=args.disc, method=args.method)
+    plant = LinearPlant.at_bias(ConeDEA(params), args.bias, air_loading=args.options.air_loading)
+    kwargs = pressure_arguments(args.options) if args.output == "pressure" else {
+        "disc": args.options.disc_radiation, "method": args.options.solver}
+    bd = bode_data(plant, args.output, freqs, **kwargs)
     if args.plot:
         md = plant.modes_below(float(np.max(freqs)))
         note = ", phase relative to h_r/c0" if bd.delay_removed else ""
@@ -149,7 +152,7 @@ def run_bode(args, params):
     res = {"output": args.output, "signal": bd.signal, "unit": bd.unit, "bias_V": args.bias,
            "frequency_hz": freqs, "magnitude": bd.magnitude, "phase_deg": bd.phase_deg,
            "phase_delay_removed_s": bd.delay_removed, "disc_radiation": bd.disc_radiation,
-           "air_loading": bool(args.air_loading), "elements": params.n}
+           "air_loading": args.options.air_loading, "elements": params.n}
     if args.output == "current":
         # the mean power drawn by a drive dV = Va sin(w t) is Va^2 Re(Y) / 2; |Z| = 1/|Y|
         res["power_W_per_V2"] = 0.5 * bd.response.real

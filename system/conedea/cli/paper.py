@@ -28,7 +28,7 @@ def _text(res) -> str:
     return "\n".join(lines)
 
 
-@command("paper", "every result of the paper's Sect. 4 for the speaker, with a report", _args, _text)
+@command("paper", "every result of the paper's Sect. 4 for the speaker, with a report", _args, _text, plots=False)
 def run(args, params):
     from conedea.report.paper import FIGURES, run_paper
 

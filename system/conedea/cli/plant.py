@@ -103,9 +103,6 @@ def _modes_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--count", type=positive_int, default=None,
                    help=f"report the lowest COUNT modes (default {DEFAULT_MODE_COUNT} without --fmax; "
                         "with --fmax: at most COUNT below it)")
-    p.add_argument("--air-loading", action="store_true",
-                   help="natural frequencies in air: K phi = w^2 (M + M_a(w)) phi with the radiation impedance "
-                        "of the front face (default: in vacuo, Eq. 19)")
     p.add_argument("--order", type=_order, default=0,
                    help="circumferential order m: 0 axisymmetric (default), 1 with the disc's rocking and "
                         "lateral modes, 2, 3, ... (three-dimensional modes; none radiates on axis)")
@@ -117,7 +114,8 @@ def _modes_text(res) -> str:
     return "\n".join(lines)
 
 
-@command("modes", "eigenfrequencies and mode shapes of the linearised plant at a bias (Eq. 19, Fig. 3)", _modes_args, _modes_text)
+@command("modes", "eigenfrequencies and mode shapes of the linearised plant at a bias (Eq. 19, Fig. 3); with "
+         "--air-loading in air, K phi = w^2 (M + M_a(w)) phi", _modes_args, _modes_text, options=("air_loading",))
 def run_modes(args, params):
     from conedea_plant import ConeDEA
     from conedea_plant.air_loading import air_load, modes_in_air
@@ -130,11 +128,11 @@ def run_modes(args, params):
     lin = linearize(model, args.bias)
     count = args.count if (args.count is not None or args.fmax is not None) else DEFAULT_MODE_COUNT
     if args.order:
-        if args.air_loading:
+        if args.options.air_loading:
             raise UsageError("--air-loading is for the axisymmetric modes (--order 0); the air load of "
                              "order m >= 1 is not modelled")
         return _modes_of_order(args, params, model, lin.equilibrium, count)
-    if args.air_loading:
+    if args.options.air_loading:
         md = modes_in_air(lin, air_load(model, lin.equilibrium.q), count=count, fmax=args.fmax)
     else:
         md = modes(lin, count=count, fmax=args.fmax)
@@ -144,7 +142,7 @@ def run_modes(args, params):
         plots.mode_shapes(args.plot, r0, z0, shapes, md.frequencies_hz, list(md.kinds),
                           params.r_i, title=f"Mode shapes at V0 = {args.bias:g} V, n = {params.n} (Fig. 3)")
     return {"frequencies_hz": md.frequencies_hz, "kinds": list(md.kinds),
-            "shapes": md.shapes.T, "coordinates": model.state_names(), "air_loading": bool(args.air_loading)}
+            "shapes": md.shapes.T, "coordinates": model.state_names(), "air_loading": args.options.air_loading}
 
 
 def _modes_of_order(args, params, model, eq, count):

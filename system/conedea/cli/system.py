@@ -89,7 +89,6 @@ def _play_args(p: argparse.ArgumentParser) -> None:
                         "into the WAV's metadata and the result); pascal: float samples in Pa, which players clip "
                         "beyond +-1 Pa (a warning says so)")
     p.add_argument("--normalise", action="store_true", help="the same as --format pcm16 --scale peak")
-    p.add_argument("--rtol", type=finite_float, default=1e-5, help="relative tolerance of the DEA integrator")
 
 
 def _play_text(res) -> str:
@@ -100,11 +99,11 @@ def _play_text(res) -> str:
 
 
 @command("play", "play a WAV file through the co-simulated speaker into a WAV of the predicted pressure",
-         _play_args, _play_text)
+         _play_args, _play_text, options={"disc_radiation": None, "integrator": None, "rtol": 1e-5, "h_max": None,
+                                          "fmus": "fused"})
 def run_play(args, params):
     from conedea_plant.elements import spl_of_rms
 
-    from conedea_plant.options import Options
     from conedea.report.progress import Progress
 
     from conedea.cosim.master import CoSimulation
@@ -126,7 +125,8 @@ def run_play(args, params):
     check_budget("play: samples", samples, MAX_STEPS)
     sample_format, scale = ("pcm16", "peak") if args.normalise else (args.sample_format, args.scale)
     # the fused speaker FMU: the same pressure as the separate DEA and radiator, twice as fast
-    system = speaker_system(params, drive.name, drive.values(), Options(rtol=args.rtol, fmus="fused"))
+    system = speaker_system(params, drive.name, drive.values(), args.options)
+    recorded = ("speaker" if args.options.fmus == "fused" else "radiator", "p")
     writer = PressureWavWriter(args.output, rate, sample_format, scale)
     energy = [0.0]
 
@@ -137,7 +137,7 @@ def run_play(args, params):
 
     try:
         with Progress("play", 1.0) as bar:
-            CoSimulation(system).run((samples - 1) / rate, 1.0 / rate, record=[("speaker", "p")],
+            CoSimulation(system).run((samples - 1) / rate, 1.0 / rate, record=[recorded],
                                      progress=bar.fraction, keep=False, sinks=[sink])
     except (ConedeaError, KeyboardInterrupt) as exc:
         _keep_partial(writer, exc)
@@ -171,7 +171,7 @@ def _build_args(p: argparse.ArgumentParser) -> None:
 
 
 @command("build-fmus", "build the driver, DEA and radiator FMUs for the speaker's number of elements",
-         _build_args, lambda res: "\n".join(res["fmus"]))
+         _build_args, lambda res: "\n".join(res["fmus"]), plots=False)
 def run_build(args, params):
     import subprocess
     import sys

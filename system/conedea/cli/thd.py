@@ -12,9 +12,6 @@ from conedea.cli.common import UsageError, command, finite_float, point_count, p
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bias", type=finite_float, default=1500.0, help="bias V0 [V] (default 1500)")
     p.add_argument("--amplitude", type=finite_float, default=600.0, help="amplitude Va [V] (default 600)")
-    p.add_argument("--harmonics", type=positive_int, default=16,
-                   help="harmonics of the periodic solver's Fourier series (default 16; the THD uses 10)")
-    p.add_argument("--disc", action="store_true", help="include the disc's radiation (off by default, as Eq. 11)")
 
 
 def _thd_args(p: argparse.ArgumentParser) -> None:
@@ -23,13 +20,8 @@ def _thd_args(p: argparse.ArgumentParser) -> None:
     _common(p)
     p.add_argument("--frequency", type=finite_float, default=400.0, help="drive frequency f [Hz] (default 400)")
     p.add_argument("--drive", choices=list(drives.names("tone")), default="sine", help="voltage waveform (default sine)")
-    p.add_argument("--method", choices=["periodic", "cosim"], default="periodic",
-                   help="periodic steady state by harmonic balance (default) or the FMU co-simulation")
     p.add_argument("--causes", action="store_true",
                    help="also split the THD into the quadratic-voltage and the mechanical part")
-    p.add_argument("--air-loading", action="store_true",
-                   help="the air's radiation impedance on every harmonic of the periodic solver (dense solve; "
-                        "default off, the paper; not available with --method cosim)")
 
 
 def _thd_text(res) -> str:
@@ -58,30 +50,24 @@ def _warn_if_unresolved(params, bias: float, frequency_hz: float) -> None:
     plant.warn_if_unresolved([frequency_hz])
 
 
-@command("thd", "total harmonic distortion of the pressure at one drive point (Eq. 20)", _thd_args, _thd_text)
+@command("thd", "total harmonic distortion of the pressure at one drive point (Eq. 20)", _thd_args, _thd_text,
+         options=("disc_radiation", "air_loading", "dynamics", "integrator", "rtol", "step", "harmonics",
+                  "steady_state"),
+         aliases={"steady_state": ("--method",)})
 def run_thd(args, params):
     from conedea.report import plots_thd
-    from conedea.analysis.distortion import thd_periodic, thd_voltage_part
+    from conedea.analysis.distortion import thd_periodic, thd_point, thd_voltage_part
 
     _warn_if_unresolved(params, args.bias, args.frequency)
-    if args.method == "cosim":
-        if args.air_loading:
-            raise UsageError("--air-loading is not available with --method cosim (the DEA FMU has no air load "
-                             "yet); use --method periodic")
-        from conedea.analysis.distortion_cosim import thd_cosim  # the FMU path: imported only when asked for
-
-        point = thd_cosim(params, args.bias, args.amplitude, args.frequency, args.drive, disc=args.disc,
-                          waveform=bool(args.plot))
-    else:
-        point = thd_periodic(params, args.bias, args.amplitude, args.frequency, args.drive,
-                             harmonics_count=args.harmonics, disc=args.disc, waveform=bool(args.plot),
-                             air_loading=args.air_loading)
+    opts = args.options
+    point = thd_point(params, args.bias, args.amplitude, args.frequency, args.drive, opts, waveform=bool(args.plot))
     res = point.as_dict()
     if args.causes:
+        disc = opts.disc_radiation
         mech = point if args.drive == "sqrt" else thd_periodic(params, args.bias, args.amplitude, args.frequency,
-                                                               "sqrt", args.harmonics, args.disc)
+                                                               "sqrt", opts.harmonics, disc)
         res["causes"] = {"voltage": thd_voltage_part(params, args.bias, args.amplitude, args.frequency,
-                                                     args.drive, args.disc),
+                                                     args.drive, disc),
                          "mechanics": mech.thd}
     if args.plot:
         plots_thd.thd_point(args.plot, [res], f"{args.drive} drive, V0 = {args.bias:g} V, Va = {args.amplitude:g} V, "
@@ -99,8 +85,6 @@ def _sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="results/thd-sweep", help="folder of the resumable per-point results")
     p.add_argument("--workers", type=positive_int, default=None, help="parallel processes (default: every core)")
     p.add_argument("--dask", metavar="tcp://HOST:PORT", default=None, help="run the points on a Dask cluster")
-    p.add_argument("--air-loading", action="store_true",
-                   help="the air's radiation impedance on every harmonic of the periodic solver (default off, the paper)")
 
 
 def _sweep_text(res) -> str:
@@ -113,7 +97,7 @@ def _sweep_text(res) -> str:
 
 
 @command("thd-sweep", "SPL and THD against frequency for several drives (Fig. 7), resumable and parallel",
-         _sweep_args, _sweep_text)
+         _sweep_args, _sweep_text, options=("disc_radiation", "air_loading", "harmonics"))
 def run_thd_sweep(args, params):
     import numpy as np
 
@@ -130,9 +114,9 @@ def run_thd_sweep(args, params):
     freqs = np.geomspace(args.fmin, args.fmax, args.points) if args.points > 1 else np.array([args.fmin])
     _warn_if_unresolved(params, args.bias, float(np.max(freqs)))
     with Progress("thd-sweep", len(freqs) * len(drive_names)) as bar:
-        points = run_sweep(params, args.bias, args.amplitude, freqs, drive_names, args.out, args.harmonics,
-                           args.disc, args.workers, args.dask, progress=lambda done, total: bar.update(done),
-                           air_loading=args.air_loading)
+        points = run_sweep(params, args.bias, args.amplitude, freqs, drive_names, args.out, args.options.harmonics,
+                           args.options.disc_radiation, args.workers, args.dask,
+                           progress=lambda done, total: bar.update(done), air_loading=args.options.air_loading)
     curves = {d: {"thd": [p["thd"] for p in points if p["drive"] == d],
                   "spl_db": [p["spl_db"] for p in points if p["drive"] == d]} for d in drive_names}
     res = {"frequency_hz": freqs, "curves": curves, "bias_V": args.bias, "amplitude_V": args.amplitude,

@@ -30,7 +30,7 @@ from typing import Any
 from conedea_plant import ConedeaError, Parameters
 from conedea_plant.drives import drive_class
 from conedea_plant.integrator import METHOD_CODES
-from conedea_plant.options import DEFAULT, Options
+from conedea_plant.options import DEFAULT, OptionError, Options
 from conedea_plant.parameters import SPEC_BY_NAME
 
 from conedea.cosim import fmu_build
@@ -84,6 +84,17 @@ def fmu_directory(elements: int) -> Path:
 
 #: the DEA integrator's settings when the options leave them to this path
 DEFAULTS = {"rtol": 1e-4, "h_max": 1e-3}
+#: the values of fidelity options the FMUs implement (the others are refused by name)
+SUPPORTED = {"dynamics": ("nonlinear",), "radiator": ("retarded", "none"),
+             "air_loading": (False,)}  # the DEA FMU has no air load (issue 15: frequency domain)
+
+
+def check_options(options: Options) -> None:
+    """Refuse, with one line, an option value the speaker's FMUs do not implement."""
+    for name, allowed in SUPPORTED.items():
+        options.require(name, allowed, "the co-simulation (its FMUs)")
+    if options.fmus == "fused" and options.radiator == "none":
+        raise OptionError("fmus = 'fused' always includes the radiator; use fmus = 'separate' for the DEA alone")
 
 
 def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, Any],
@@ -99,13 +110,9 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
     """
     model = drive_class(driver, "fmu").fmu_model
     options = options.with_defaults(**DEFAULTS)
-    where = "the co-simulation (its FMUs)"
-    options.require("dynamics", ("nonlinear",), where)
-    options.require("air_loading", (False,), where)  # the DEA FMU has no air load (issue 15: frequency domain)
-    radiator = options.require("radiator", ("retarded", "none"), where) == "retarded"
+    check_options(options)
+    radiator = options.radiator == "retarded"
     fused = options.fmus == "fused"
-    if fused and not radiator:
-        raise ConedeaError("fmus = 'fused' always includes the radiator; use fmus = 'separate' for the DEA alone")
     params = options.apply(params)
     if params.R_sq > 0.0 or params.R_s > 0.0:
         raise ConedeaError("R_sq, R_s > 0: the electrodes' RC line is in the linear analysis only (spl, bode); "
