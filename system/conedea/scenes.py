@@ -356,6 +356,7 @@ class _Run:
     summary: dict[str, Any]
     progress: Callable[[str, float], None] | None
     fmu_dir: Any
+    series: dict  # the time series of the figure, filled by the co-simulation
 
     @property
     def bias(self) -> float:
@@ -380,7 +381,8 @@ def _static(run: _Run) -> dict[str, Any]:
     eq0 = equilibrium(model, 0.0)
     eq = equilibrium(model, bias, start=eq0)
     r, z = eq.nodes
-    run.keep(plots.profiles(run.out / "static_profiles.png", {"0 V": eq0.nodes, f"{bias:g} V": (r, z)}, p.r_i, p.r_o))
+    run.keep(plots.save(plots.profiles({"0 V": eq0.nodes, f"{bias:g} V": (r, z)}, p.r_i, p.r_o),
+                        run.out / "static_profiles.png"))
     return {"voltage_V": bias, "z_disc_m": eq.z_disc, "capacitance_F": eq.capacitance,
             "r_m": r.tolist(), "z_m": z.tolist()}
 
@@ -394,14 +396,16 @@ def _modes(run: _Run) -> dict[str, Any]:
 
 def _spl(run: _Run) -> dict[str, Any]:
     from conedea.analysis.linear import LinearPlant, pressure_arguments
+    from conedea.report.plots import save
     from conedea.report.plots_linear import spl as plot_spl
 
     scene, p = run.scene, run.scene.params
     f = np.geomspace(scene.spl["fmin"], scene.spl["fmax"], int(scene.spl["points"]))
     curve = LinearPlant.at_bias(run.model, run.bias).spl_curve(f, float(scene.driver["amplitude"]),
                                                                  **pressure_arguments(scene.options))
-    run.keep(plot_spl(run.out / "spl.png", f, curve.spl_db, curve.spl_pumping_db,
-                      f"SPL at {p.h_r:g} m, V0 = {run.bias:g} V, Va = {scene.driver['amplitude']:g} V, n = {p.n}"))
+    run.keep(save(plot_spl(f, curve.spl_db, curve.spl_pumping_db,
+                           f"SPL at {p.h_r:g} m, V0 = {run.bias:g} V, Va = {scene.driver['amplitude']:g} V, n = {p.n}"),
+                  run.out / "spl.png"))
     return {"frequency_hz": f.tolist(), "spl_db": curve.spl_db.tolist(), "spl_pumping_db": curve.spl_pumping_db.tolist()}
 
 
@@ -420,13 +424,16 @@ RESULT_FUNCTIONS: dict[str, Callable[[_Run], dict[str, Any]]] = {
 
 
 def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], None] | None = None,
-              fmu_dir=None) -> dict[str, Any]:
-    """Compute every result of ``scene`` into ``out``; return a summary (also written as scene.json)."""
+              fmu_dir=None, series: dict | None = None) -> dict[str, Any]:
+    """Compute every result of ``scene`` into ``out``; return a summary (also written as scene.json).
+
+    ``series``, if given, receives the time series drawn in ``timeseries.png`` (name -> (t, values),
+    at most :data:`PLOT_ROWS` rows), for a caller's own figure."""
     out = ensure_folder(out)
     summary: dict[str, Any] = {"scene": scene.source, "elements": scene.params.n, "plan": scene.plan(),
                                "options": scene.options.given(), "results": {}, "files": [],
                                "accuracy": scene.accuracy}
-    run = _Run(scene, out, summary, progress, fmu_dir)
+    run = _Run(scene, out, summary, progress, fmu_dir, {} if series is None else series)
     results = summary["results"]
     # scene.json is written however the run ends: a failure in a later path (say the
     # co-simulation) or SIGINT keeps the results of the earlier ones, with the error beside them
@@ -457,6 +464,7 @@ def _run_cosim(run: _Run, wanted: list[str]) -> None:
     """The co-simulation of the time-series results; what it computed goes into the summary however it ends."""
     from conedea.report import plots
     from conedea.report.audio import PressureWavWriter
+    from conedea.report.plots import save
     from conedea.cosim.master import CoSimulation
     from conedea.cosim.speaker import speaker_system
 
@@ -507,8 +515,9 @@ def _run_cosim(run: _Run, wanted: list[str]) -> None:
             res = plot_rows.result()
             shown = ["driver.V", "radiator.p", "dea.z_disc", "dea.v_disc", "dea.i", "dea.C"]
             shown += [n for n in names if n.startswith("dea.z[")]
-            curves = {name: (res["time"], res[name]) for name in shown if name in names}
-            keep(plots.timeseries(run.out / "timeseries.png", curves, f"{kind} drive, n = {p.n}"))
+            shown += [n for n in names if n.startswith("dea.r[")]
+            run.series.update({name: (res["time"], res[name]) for name in shown if name in names})
+            keep(save(plots.timeseries(run.series, f"{kind} drive, n = {p.n}"), run.out / "timeseries.png"))
         if wav is not None and wav.frames:
             written = wav.close()
             keep(written.path)

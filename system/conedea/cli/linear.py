@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 
 
+from conedea.results import BodeResult, SplResult
 from conedea.cli.common import UsageError, command, finite_float, point_count
 
 #: the choices of --method and --output: the keys of conedea.analysis.linear's SOLVERS and BODE_OUTPUTS,
@@ -87,25 +88,18 @@ def run_spl(args, params):
     meta = {"disc_radiation": disc_on, "air_loading": args.options.air_loading,
             "receptor_distance_m": params.h_r, "elements": params.n, "radiator": args.options.radiator,
             "R_sq_ohm": params.R_sq, "R_s_ohm": params.R_s}
-    if args.plot:
-        disc = "with" if disc_on else "without"
-        line = (f", R_sq = {params.R_sq:g} ohm/sq, R_s = {params.R_s:g} ohm"
-                if params.R_sq > 0 or params.R_s > 0 else "")  # the electrodes' RC line
-        if len(curves) == 1:
-            c = curves[0]
-            md = plants[biases[0]].modes_below(float(np.max(freqs)))
-            plots_linear.spl(args.plot, freqs, c.spl_db, c.spl_pumping_db,
-                             f"SPL at {params.h_r:g} m, V0 = {c.bias_voltage:g} V, Va = {c.amplitude:g} V, "
-                             f"n = {params.n}, {disc} disc{line} (Fig. 4a)", md.frequencies_hz, md.kinds)
-        else:
-            plots_linear.spl_family(args.plot, freqs,
-                                    {f"V0 = {c.bias_voltage:g} V, Va = {c.amplitude:g} V": c.spl_db for c in curves},
-                                    f"SPL at {params.h_r:g} m, n = {params.n}, {disc} disc{line} (Fig. 4b)")
+    disc = "with" if disc_on else "without"
+    disc += (f" disc, R_sq = {params.R_sq:g} ohm/sq, R_s = {params.R_s:g} ohm"
+             if params.R_sq > 0 or params.R_s > 0 else " disc")  # the electrodes' RC line
     rows = [{"bias_V": c.bias_voltage, "amplitude_V": c.amplitude, "spl_db": c.spl_db,
              "spl_pumping_db": c.spl_pumping_db, "pumping_mode_hz": c.pumping_mode_hz} for c in curves]
     if len(rows) == 1:
-        return {"frequency_hz": freqs, **rows[0], **meta}
-    return {"frequency_hz": freqs, "curves": rows, **meta}
+        c = curves[0]
+        md = plants[biases[0]].modes_below(float(np.max(freqs))) if args.plot else None
+        return SplResult(freqs, rows, meta, (md.frequencies_hz, md.kinds) if md else ((), ()),
+                         f"SPL at {params.h_r:g} m, V0 = {c.bias_voltage:g} V, Va = {c.amplitude:g} V, "
+                         f"n = {params.n}, {disc} (Fig. 4a)")
+    return SplResult(freqs, rows, meta, title=f"SPL at {params.h_r:g} m, n = {params.n}, {disc} (Fig. 4b)")
 
 
 WHAT = {"disc": "disc displacement", "pressure": "on-axis pressure", "current": "electrical admittance (current)"}
@@ -143,22 +137,18 @@ def run_bode(args, params):
     kwargs = pressure_arguments(args.options) if args.output == "pressure" else {
         "disc": args.options.disc_radiation, "method": args.options.solver}
     bd = bode_data(plant, args.output, freqs, **kwargs)
-    if args.plot:
-        md = plant.modes_below(float(np.max(freqs)))
-        note = ", phase relative to h_r/c0" if bd.delay_removed else ""
-        plots_linear.bode(args.plot, freqs, bd.magnitude, bd.phase_deg, f"|{bd.signal}/dV| [{bd.unit}]",
-                          f"{WHAT[args.output]} / dV, V0 = {args.bias:g} V, n = {params.n}{note}",
-                          md.frequencies_hz, md.kinds)
-    res = {"output": args.output, "signal": bd.signal, "unit": bd.unit, "bias_V": args.bias,
-           "frequency_hz": freqs, "magnitude": bd.magnitude, "phase_deg": bd.phase_deg,
-           "phase_delay_removed_s": bd.delay_removed, "disc_radiation": bd.disc_radiation,
-           "air_loading": args.options.air_loading, "elements": params.n}
+    md = plant.modes_below(float(np.max(freqs))) if args.plot else None
+    note = ", phase relative to h_r/c0" if bd.delay_removed else ""
+    result = BodeResult(args.output, bd.signal, bd.unit, args.bias, freqs, bd.magnitude, bd.phase_deg,
+                        bd.delay_removed, bd.disc_radiation, args.options.air_loading, params.n,
+                        (md.frequencies_hz, md.kinds) if md else ((), ()),
+                        f"{WHAT[args.output]} / dV, V0 = {args.bias:g} V, n = {params.n}{note}")
     if args.output == "current":
         # the mean power drawn by a drive dV = Va sin(w t) is Va^2 Re(Y) / 2; |Z| = 1/|Y|
-        res["power_W_per_V2"] = 0.5 * bd.response.real
-        res["impedance_ohm"] = 1.0 / bd.magnitude
+        result["power_W_per_V2"] = 0.5 * bd.response.real
+        result["impedance_ohm"] = 1.0 / bd.magnitude
         line = plant.electrode_line
         if line is not None:  # the electrodes' RC line (R_sq, R_s > 0)
-            res["slowest_time_constant_s"] = float(line.time_constants()[0])
-            res["charging_time_99_s"] = line.charging_time(0.99)
-    return res
+            result["slowest_time_constant_s"] = float(line.time_constants()[0])
+            result["charging_time_99_s"] = line.charging_time(0.99)
+    return result

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 
+from conedea.results import ForceDisplacementResult, LimitsResult, ModesResult, StaticResult
 from conedea.cli.common import UsageError, command, finite_float, point_count, positive_int
 
 
@@ -31,13 +32,10 @@ def run_static(args, params):
     eq = equilibrium(model, args.voltage, args.force, start=eq0)
     r, z = eq.nodes
     lam1, lam2 = eq.stretches
-    if args.plot:
-        shown = {"0 V": eq0.nodes} if args.voltage != 0.0 else {}
-        shown[f"{args.voltage:g} V"] = (r, z)
-        plots.profiles(args.plot, shown, params.r_i, params.r_o,
-                       title=f"Equilibrium profiles, n = {params.n}, F = {args.force:g} N (Fig. 2a)")
-    return {"z_disc_m": eq.z_disc, "r_m": r, "z_m": z, "lambda1": lam1, "lambda2": lam2,
-            "capacitance_F": eq.capacitance}
+    shown = {"0 V": eq0.nodes} if args.voltage != 0.0 else {}
+    shown[f"{args.voltage:g} V"] = (r, z)
+    return StaticResult(eq.z_disc, r, z, lam1, lam2, eq.capacitance, shown, (params.r_i, params.r_o),
+                        f"Equilibrium profiles, n = {params.n}, F = {args.force:g} N (Fig. 2a)")
 
 
 def _fd_args(p: argparse.ArgumentParser) -> None:
@@ -75,12 +73,7 @@ def run_force_displacement(args, params):
         eq = equilibrium(model, V, start=eq0)
         curves.append({"voltage_V": V, "z_disc_m": z, "force_N": force_displacement(model, V, z, start=eq),
                        "z_equilibrium_m": eq.z_disc})
-    if args.plot:
-        plots.force_displacement(args.plot, {f"{c['voltage_V']:g} V": (c["z_disc_m"], c["force_N"]) for c in curves})
-    if len(curves) == 1:
-        c = curves[0]
-        return {"z_disc_m": c["z_disc_m"], "force_N": c["force_N"], "voltage_V": c["voltage_V"]}
-    return {"curves": curves}
+    return ForceDisplacementResult(curves)
 
 
 #: modes reported when neither --count nor --fmax is given
@@ -136,13 +129,11 @@ def run_modes(args, params):
         md = modes_in_air(lin, air_load(model, lin.equilibrium.q), count=count, fmax=args.fmax)
     else:
         md = modes(lin, count=count, fmax=args.fmax)
-    if args.plot:
-        r0, z0 = lin.equilibrium.nodes
-        shapes = [model.edge_displacements(md.shapes[:, i]) for i in range(md.frequencies_hz.size)]
-        plots.mode_shapes(args.plot, r0, z0, shapes, md.frequencies_hz, list(md.kinds),
-                          params.r_i, title=f"Mode shapes at V0 = {args.bias:g} V, n = {params.n} (Fig. 3)")
-    return {"frequencies_hz": md.frequencies_hz, "kinds": list(md.kinds),
-            "shapes": md.shapes.T, "coordinates": model.state_names(), "air_loading": args.options.air_loading}
+    shapes = [model.edge_displacements(md.shapes[:, i]) for i in range(md.frequencies_hz.size)] if args.plot else []
+    return ModesResult(md.frequencies_hz, list(md.kinds), md.shapes.T, model.state_names(), args.options.air_loading,
+                       lin.equilibrium.nodes, shapes, params.r_i,
+                       f"Mode shapes at V0 = {args.bias:g} V, n = {params.n}" + (", in air" if args.options.air_loading
+                                                                                 else "") + " (Fig. 3)")
 
 
 def _modes_of_order(args, params, model, eq, count):
@@ -159,15 +150,15 @@ def _modes_of_order(args, params, model, eq, count):
     if args.fmax is not None:
         keep = keep[md.frequencies_hz < args.fmax]
     T, names = edge_map(model, args.order)
+    shapes = []
     if args.plot:
-        r0, z0 = eq.nodes
         edges = (T @ md.shapes).reshape(params.n + 1, 3, -1)
         shapes = [(edges[:, 0, i], edges[:, 1, i]) for i in keep]
-        plots.mode_shapes(args.plot, r0, z0, shapes, md.frequencies_hz[keep], [md.kinds[i] for i in keep],
-                          params.r_i, title=f"Modes of order m = {args.order} at V0 = {args.bias:g} V, "
-                                            f"n = {params.n} (meridian Theta = 0)")
-    return {"frequencies_hz": md.frequencies_hz[keep], "kinds": [md.kinds[i] for i in keep],
-            "shapes": md.shapes[:, keep].T, "coordinates": names, "order": args.order}
+    result = ModesResult(md.frequencies_hz[keep], [md.kinds[i] for i in keep], md.shapes[:, keep].T, names, False,
+                         eq.nodes, shapes, params.r_i, f"Modes of order m = {args.order} at V0 = {args.bias:g} V, "
+                                                       f"n = {params.n} (meridian Theta = 0)")
+    result["order"] = args.order
+    return result
 
 
 def _limits_args(p: argparse.ArgumentParser) -> None:
@@ -189,15 +180,29 @@ def _limits_text(res) -> str:
 @command("limits", "the largest voltage with a stable static equilibrium, and why the branch ends there",
          _limits_args, _limits_text)
 def run_limits(args, params):
+    import numpy as np
+
     from conedea_plant import ConeDEA
-    from conedea_plant.statics import breakdown_voltage, limit_point
+    from conedea_plant.statics import breakdown_voltage, equilibrium, limit_point
 
     if not args.tolerance > 0:
         raise UsageError(f"--tolerance {args.tolerance} must be > 0")
     model = ConeDEA(params)
     lp = limit_point(model, args.force, tolerance=args.tolerance)
     v_b = breakdown_voltage(model, lp, args.force, tolerance=args.tolerance)
-    return {"limit_voltage_V": lp.voltage, "tolerance_V": lp.tolerance, "reason": lp.reason,
-            "z_disc_m": lp.last.z_disc, "max_field_V_per_m": float(max(model.element_fields(lp.last.q, lp.voltage))),
-            "force_N": args.force, "breakdown_field_V_per_m": params.E_b if params.E_b > 0 else None,
-            "breakdown_voltage_V": v_b, "first": "limit" if v_b is None else "breakdown"}
+    voltages = z_disc = None
+    if args.plot:  # the branch for the figure, by continuation from 0 V to the last stable voltage
+        voltages = np.append(np.linspace(0.0, lp.voltage, LIMIT_BRANCH_POINTS)[:-1], lp.voltage)
+        eq, z_disc = None, []
+        for V in voltages[:-1]:
+            eq = equilibrium(model, float(V), args.force, start=eq)
+            z_disc.append(eq.z_disc)
+        z_disc = np.append(z_disc, lp.last.z_disc)
+    return LimitsResult(lp.voltage, lp.tolerance, lp.reason, lp.last.z_disc,
+                        float(max(model.element_fields(lp.last.q, lp.voltage))), args.force,
+                        params.E_b if params.E_b > 0 else None, v_b, "limit" if v_b is None else "breakdown",
+                        voltages, z_disc, f"Stable static equilibria up to the limit, n = {params.n}, F = {args.force:g} N")
+
+
+#: voltages of the branch drawn by ``limits --plot``
+LIMIT_BRANCH_POINTS = 41

@@ -16,7 +16,11 @@ from conedea_plant.drives import MAPPING_NAMES, Wav
 
 from conedea.report.audio import SAMPLE_FORMATS, SCALES, AudioError, PressureWavWriter, input_wav_warnings
 from conedea.budget import MAX_STEPS, check_budget
-from conedea.cli.common import command, finite_float
+from conedea.cli.common import UsageError, command, finite_float
+from conedea.results import TimeSeriesResult
+
+#: rows of a co-simulation kept for a figure (evenly spaced)
+PLOT_ROWS = 20000
 from conedea.io import check_not_input
 
 
@@ -64,15 +68,20 @@ def _simulate_text(res) -> str:
 def run_simulate(args, params):
     from conedea.report.progress import Progress
 
-    from conedea.scenes import load_scene, run_scene
+    from conedea.scenes import COSIM, load_scene, run_scene
 
     scene = load_scene(args.scene)
     if args.overrides or args.params or args.elements:
         raise ConedeaError("a scene names its speaker in [speaker]; --params, --set and --elements do not apply")
+    if args.plot and COSIM not in scene.plan():
+        raise UsageError("--plot draws the scene's time series, and this scene names none "
+                         "(disc_motion, node_motion, current, pressure); its other figures go to --out")
+    series: dict = {}
     with Progress("simulate", 1.0) as bar:
-        summary = run_scene(scene, args.out, progress=lambda what, frac: bar.update(frac))
+        summary = run_scene(scene, args.out, progress=lambda what, frac: bar.update(frac), series=series)
     summary["out"] = str(Path(args.out))
-    return summary
+    return TimeSeriesResult(summary, series, f"scene {Path(args.scene).name}: {scene.driver['kind']} drive, "
+                                             f"n = {scene.params.n}")
 
 
 def _play_args(p: argparse.ArgumentParser) -> None:
@@ -127,28 +136,39 @@ def run_play(args, params):
     # the fused speaker FMU: the same pressure as the separate DEA and radiator, twice as fast
     system = speaker_system(params, drive.name, drive.values(), args.options)
     recorded = ("speaker" if args.options.fmus == "fused" else "radiator", "p")
+    record = [recorded, ("driver", "V")] if args.plot else [recorded]
     writer = PressureWavWriter(args.output, rate, sample_format, scale)
     energy = [0.0]
+    stride, shown, seen = max(1, -(-samples // PLOT_ROWS)), [], [0]  # the figure's rows: at most PLOT_ROWS
 
     def sink(rows):
         p = rows[:, 1][: max(samples - writer.frames, 0)]
         energy[0] += float(np.dot(p, p))
         writer.write(p)
+        if args.plot:
+            shown.append(np.array(rows[(-seen[0]) % stride::stride]))
+        seen[0] += rows.shape[0]
 
     try:
         with Progress("play", 1.0) as bar:
-            CoSimulation(system).run((samples - 1) / rate, 1.0 / rate, record=[recorded],
+            CoSimulation(system).run((samples - 1) / rate, 1.0 / rate, record=record,
                                      progress=bar.fraction, keep=False, sinks=[sink])
     except (ConedeaError, KeyboardInterrupt) as exc:
         _keep_partial(writer, exc)
         raise
     written = writer.close()
     rms = float(np.sqrt(energy[0] / max(written.samples, 1)))
-    return {"output": str(written.path), "samples": written.samples, "sample_rate_hz": written.sample_rate,
-            "duration_s": samples / rate, "peak_pa": written.peak_pa, "format": sample_format, "scale": scale,
-            "pascal_per_full_scale": written.pascal_per_full_scale,
-            "spl_db": float(spl_of_rms(max(rms, 1e-30))), "drive": args.drive, "bias_V": args.bias,
-            "amplitude_V": args.amplitude, "elements": params.n}
+    summary = {"output": str(written.path), "samples": written.samples, "sample_rate_hz": written.sample_rate,
+               "duration_s": samples / rate, "peak_pa": written.peak_pa, "format": sample_format, "scale": scale,
+               "pascal_per_full_scale": written.pascal_per_full_scale,
+               "spl_db": float(spl_of_rms(max(rms, 1e-30))), "drive": args.drive, "bias_V": args.bias,
+               "amplitude_V": args.amplitude, "elements": params.n}
+    series = None
+    if shown:
+        rows = np.concatenate(shown)
+        series = {".".join(recorded): (rows[:, 0], rows[:, 1]), "driver.V": (rows[:, 0], rows[:, 2])}
+    return TimeSeriesResult(summary, series, f"play {Path(args.input).name}: {args.drive} drive, V0 = {args.bias:g} V, "
+                                             f"Va = {args.amplitude:g} V, n = {params.n}")
 
 
 def _keep_partial(writer, exc: BaseException) -> None:

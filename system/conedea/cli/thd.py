@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 
+from conedea.results import ThdResult, ThdSweepResult
 from conedea.cli.common import UsageError, command, finite_float, point_count, positive_int
 
 
@@ -61,19 +62,17 @@ def run_thd(args, params):
     _warn_if_unresolved(params, args.bias, args.frequency)
     opts = args.options
     point = thd_point(params, args.bias, args.amplitude, args.frequency, args.drive, opts, waveform=bool(args.plot))
-    res = point.as_dict()
+    record = point.as_dict()
+    waveform = record.pop("waveform", None)
+    causes = None
     if args.causes:
         disc = opts.disc_radiation
         mech = point if args.drive == "sqrt" else thd_periodic(params, args.bias, args.amplitude, args.frequency,
                                                                "sqrt", opts.harmonics, disc)
-        res["causes"] = {"voltage": thd_voltage_part(params, args.bias, args.amplitude, args.frequency,
-                                                     args.drive, disc),
-                         "mechanics": mech.thd}
-    if args.plot:
-        plots_thd.thd_point(args.plot, [res], f"{args.drive} drive, V0 = {args.bias:g} V, Va = {args.amplitude:g} V, "
-                                              f"f = {args.frequency:g} Hz")
-    res.pop("waveform", None)
-    return res
+        causes = {"voltage": thd_voltage_part(params, args.bias, args.amplitude, args.frequency, args.drive, disc),
+                  "mechanics": mech.thd}
+    return ThdResult(record, causes, waveform, f"{args.drive} drive, V0 = {args.bias:g} V, Va = {args.amplitude:g} V, "
+                                               f"f = {args.frequency:g} Hz, n = {params.n} ({point.method})")
 
 
 def _sweep_args(p: argparse.ArgumentParser) -> None:
@@ -119,12 +118,14 @@ def run_thd_sweep(args, params):
                            progress=lambda done, total: bar.update(done), air_loading=args.options.air_loading)
     curves = {d: {"thd": [p["thd"] for p in points if p["drive"] == d],
                   "spl_db": [p["spl_db"] for p in points if p["drive"] == d]} for d in drive_names}
-    res = {"frequency_hz": freqs, "curves": curves, "bias_V": args.bias, "amplitude_V": args.amplitude,
-           "elements": params.n, "out": str(Path(args.out))}
-    if args.plot:
-        plots_thd.spl_thd(args.plot, freqs, curves, "f [Hz]",
+    modes_hz = None
+    if args.plot:  # the eigenfrequencies at the bias explain a THD above 100 % in the figure
+        from conedea_plant import ConeDEA
+        from conedea_plant.linear import linearize, modes
+
+        modes_hz = modes(linearize(ConeDEA(params), args.bias)).frequencies_hz
+    return ThdSweepResult(freqs, curves, args.bias, args.amplitude, params.n, str(Path(args.out)), modes_hz,
                           f"V0 = {args.bias:g} V, Va = {args.amplitude:g} V, n = {params.n} (Fig. 7)")
-    return res
 
 
 def _imd_args(p: argparse.ArgumentParser) -> None:
@@ -164,6 +165,9 @@ def run_imd(args, params):
                              harmonics_count=args.harmonics, disc=args.disc)
     res = point.as_dict()
     if args.plot:
-        plots_thd.imd_spectrum(args.plot, res, f"two tones, V0 = {args.bias:g} V, Va = {args.amplitude:g} V, "
-                               f"f1 = {args.f1:g} Hz, f2 = {args.f2:g} Hz, ratio {args.ratio:g}:1 ({args.method})")
+        from conedea.report.plots import save
+
+        save(plots_thd.imd_spectrum(res, f"two tones, V0 = {args.bias:g} V, Va = {args.amplitude:g} V, "
+                                         f"f1 = {args.f1:g} Hz, f2 = {args.f2:g} Hz, ratio {args.ratio:g}:1 ({args.method})"),
+             args.plot)
     return res

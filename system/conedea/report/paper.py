@@ -35,6 +35,7 @@ from conedea.report import plots_thd
 from conedea.report.progress import Heartbeat, Progress
 
 BIAS = conv.BIAS  # V0 of Sect. 4.2-4.3 [V]
+PANEL = {400.0: "a", 2000.0: "c"}  # the paper's panels of the waveforms at 400 Hz and 2 kHz (Figs. 5-6)
 
 
 @dataclass
@@ -81,6 +82,11 @@ def _write_csv(path: Path, header: list[str], columns: list) -> None:
             w.writerow([f"{x:.10g}" if isinstance(x, float) else x for x in row])
 
 
+def _save(draw: Callable[..., Any], path: Path, *args, **kwargs) -> Path:
+    """Draw a figure with ``draw(*args, **kwargs)`` and write it to ``path`` (atomically)."""
+    return plots.save(draw(*args, **kwargs), path)
+
+
 def _write_json(path: Path, data: Any) -> None:
     write_text(path, dumps(data, indent=1, default=str))
 
@@ -102,10 +108,10 @@ def fig2(ctx: Context) -> Figure:
         bar.update(1)
         f25 = force_displacement(model, 2500.0, z, start=eq25)
         bar.update(2)
-    plots.profiles(ctx.out / "fig2a_profiles.png", {"0 V": eq0.nodes, "2.5 kV": eq25.nodes}, p.r_i, p.r_o)
+    _save(plots.profiles, ctx.out / "fig2a_profiles.png", {"0 V": eq0.nodes, "2.5 kV": eq25.nodes}, p.r_i, p.r_o)
     _write_json(ctx.out / "fig2a_profiles.json", {
         "0V": {"r_m": eq0.nodes[0], "z_m": eq0.nodes[1]}, "2500V": {"r_m": eq25.nodes[0], "z_m": eq25.nodes[1]}})
-    plots.force_displacement(ctx.out / "fig2b_force_displacement.png", {"0 V": (z, f0), "2.5 kV": (z, f25)})
+    _save(plots.force_displacement, ctx.out / "fig2b_force_displacement.png", {"0 V": (z, f0), "2.5 kV": (z, f25)})
     _write_csv(ctx.out / "fig2b_force_displacement.csv", ["z_disc_m", "force_0V_N", "force_2500V_N"], [z, f0, f25])
     fig.files = ["fig2a_profiles.png", "fig2a_profiles.json", "fig2b_force_displacement.png",
                  "fig2b_force_displacement.csv"]
@@ -141,10 +147,10 @@ def fig3(ctx: Context) -> Figure:
     if MODES_OVERLAY(ctx.params.n):
         overlay = [(rc, zc, *conv.aligned_shape(model, md.shapes[:, i], fine_model, fine.shapes[:, i]), fine.frequencies_hz[i])
                    for i in below if i < fine.frequencies_hz.size]
-    plots.mode_shapes(ctx.out / "fig3_modes.png", r0, z0, [model.edge_displacements(md.shapes[:, i]) for i in below],
-                      md.frequencies_hz[below], [md.kinds[i] for i in below], ctx.params.r_i,
-                      title=f"Mode shapes below 3 kHz, V0 = {BIAS:g} V, n = {ctx.params.n} "
-                            f"(Fig. 3; thin: n = {conv.MODES_ELEMENTS})", converged=overlay)
+    _save(plots.mode_shapes, ctx.out / "fig3_modes.png", r0, z0, [model.edge_displacements(md.shapes[:, i]) for i in below],
+          md.frequencies_hz[below], [md.kinds[i] for i in below], ctx.params.r_i,
+          title=f"Mode shapes below 3 kHz, V0 = {BIAS:g} V, n = {ctx.params.n} "
+          f"(Fig. 3; thin: n = {conv.MODES_ELEMENTS})", converged=overlay)
     _write_json(ctx.out / "fig3_modes.json", {"frequencies_hz": md.frequencies_hz, "kinds": md.kinds,
                                                "shapes": md.shapes.T, "coordinates": model.state_names(),
                                                "converged_frequencies_hz": fine.frequencies_hz,
@@ -193,9 +199,9 @@ def fig4(ctx: Context) -> Figure:
     curve = plant.spl_curve(f, 200.0)
     md = plant.undamped_modes
     fine_spl = conv.converged_spl(ctx.params, BIAS, f, 200.0)
-    plots_linear.spl(ctx.out / "fig4a_spl.png", f, curve.spl_db, curve.spl_pumping_db,
-                     f"SPL at 1 m, V0 = {BIAS:g} V, Va = 200 V, n = {ctx.params.n} (Fig. 4a)",
-                     md.frequencies_hz, md.kinds, converged=(f"converged (n = {conv.SPL_ELEMENTS})", fine_spl))
+    _save(plots_linear.spl, ctx.out / "fig4a_spl.png", f, curve.spl_db, curve.spl_pumping_db,
+          f"SPL at 1 m, V0 = {BIAS:g} V, Va = 200 V, n = {ctx.params.n} (Fig. 4a)",
+          md.frequencies_hz, md.kinds, converged=(f"converged (n = {conv.SPL_ELEMENTS})", fine_spl))
     _write_csv(ctx.out / "fig4a_spl.csv", ["frequency_hz", "spl_db", "spl_pumping_db", "spl_converged_db"],
                [f, curve.spl_db, curve.spl_pumping_db, fine_spl])
     family = {}
@@ -203,8 +209,8 @@ def fig4(ctx: Context) -> Figure:
         family[f"V0 = {V0:g} V, Va = 200 V"] = LinearPlant.at_bias(model, V0).spl_curve(f, 200.0).spl_db
     for Va in (100.0, 400.0):
         family[f"V0 = {BIAS:g} V, Va = {Va:g} V"] = plant.spl_curve(f, Va).spl_db
-    plots_linear.spl_family(ctx.out / "fig4b_spl_bias_amplitude.png", f, family,
-                            f"SPL against bias and amplitude, n = {ctx.params.n} (Fig. 4b)")
+    _save(plots_linear.spl_family, ctx.out / "fig4b_spl_bias_amplitude.png", f, family,
+          f"SPL against bias and amplitude, n = {ctx.params.n} (Fig. 4b)")
     _write_csv(ctx.out / "fig4b_spl_bias_amplitude.csv", ["frequency_hz", *family], [f, *family.values()])
     fig.files = ["fig4a_spl.png", "fig4a_spl.csv", "fig4b_spl_bias_amplitude.png", "fig4b_spl_bias_amplitude.csv"]
     # peaks of the SPL curve and the modes they sit at
@@ -301,8 +307,8 @@ def fig5(ctx: Context) -> Figure:
     for f in (400.0, 2000.0):
         pts = [data["points"][("sine", f, a)] for a in amps]
         shown = [dict(pts[i], label=f"Va = {amps[i]:g} V") for i in (-1, len(pts) // 2, 0)]
-        plots_thd.thd_point(ctx.out / f"fig5_waveforms_{int(f)}hz.png", shown,
-                            f"sine drive, V0 = {BIAS:g} V, f = {f:g} Hz (Fig. 5a, 5c)")
+        _save(plots_thd.thd_point, ctx.out / f"fig5_waveforms_{int(f)}hz.png", shown,
+              f"sine drive at f = {f:g} Hz, V0 = {BIAS:g} V: pressure and harmonics (Fig. 5{PANEL[f]})")
         rows += [(f, a, pt["thd"], pt["spl_db"]) for a, pt in zip(amps, pts)]
     r = _ranges(ctx, data, "sine")
     curves = {f"{int(f)} Hz": {"thd": r[f][0].tolist(), "spl_db": r[f][1].tolist()} for f in (400.0, 2000.0)}
@@ -311,8 +317,8 @@ def fig5(ctx: Context) -> Figure:
         pts = [cv["points"][(BIAS, a, f, "sine")] for a in cv["amplitudes"]]
         curves[f"{int(f)} Hz converged"] = {"x": cv["amplitudes"], "color": i, "thd": [p["thd"] for p in pts],
                                             "spl_db": [p["spl_db"] for p in pts]}
-    plots_thd.spl_thd(ctx.out / "fig5_spl_thd_vs_amplitude.png", amps, curves, "Va [V]",
-                      f"sine drive, V0 = {BIAS:g} V, n = {ctx.params.n} (Fig. 5b, 5d)", logx=False)
+    _save(plots_thd.spl_thd, ctx.out / "fig5_spl_thd_vs_amplitude.png", amps, curves, "Va [V]",
+          f"sine drive, V0 = {BIAS:g} V, n = {ctx.params.n} (Fig. 5b, 5d)", logx=False)
     _write_csv(ctx.out / "fig5_spl_thd_vs_amplitude.csv", ["frequency_hz", "amplitude_V", "thd", "spl_db"],
                [list(c) for c in zip(*rows)])
     fig.files = ["fig5_waveforms_400hz.png", "fig5_waveforms_2000hz.png", "fig5_spl_thd_vs_amplitude.png",
@@ -356,8 +362,8 @@ def fig6(ctx: Context) -> Figure:
     amps = data["amplitudes"]
     for f in (400.0, 2000.0):
         pts = [data["points"][(d, f, amps[-1])] for d in ("sine", "sqrt")]
-        plots_thd.thd_point(ctx.out / f"fig6_waveforms_{int(f)}hz.png", pts,
-                            f"V0 = {BIAS:g} V, Va = {amps[-1]:g} V, f = {f:g} Hz (Fig. 6a, 6c)")
+        _save(plots_thd.thd_point, ctx.out / f"fig6_waveforms_{int(f)}hz.png", pts,
+              f"sine and square-rooted drive at f = {f:g} Hz, V0 = {BIAS:g} V, Va = {amps[-1]:g} V (Fig. 6{PANEL[f]})")
     rs, rq = _ranges(ctx, data, "sine"), _ranges(ctx, data, "sqrt")
     curves = {f"{d} {int(f)} Hz": {"thd": r[f][0].tolist(), "spl_db": r[f][1].tolist()}
               for d, r in (("sine", rs), ("sqrt", rq)) for f in (400.0, 2000.0)}
@@ -367,8 +373,8 @@ def fig6(ctx: Context) -> Figure:
         curves[f"{d} {int(f)} Hz converged"] = {"x": cv["amplitudes"], "color": i, "thd": [p["thd"] for p in pts],
                                                 "spl_db": [p["spl_db"] for p in pts]}
     csv_curves = {k: c for k, c in curves.items() if "x" not in c}
-    plots_thd.spl_thd(ctx.out / "fig6_thd_vs_amplitude.png", amps, curves, "Va [V]",
-                      f"sine and square-rooted drive, V0 = {BIAS:g} V (Fig. 6b, 6d)", logx=False)
+    _save(plots_thd.spl_thd, ctx.out / "fig6_thd_vs_amplitude.png", amps, curves, "Va [V]",
+          f"sine and square-rooted drive, V0 = {BIAS:g} V (Fig. 6b, 6d)", logx=False)
     _write_csv(ctx.out / "fig6_thd_vs_amplitude.csv", ["amplitude_V", *[f"thd {k}" for k in csv_curves]],
                [amps, *[c["thd"] for c in csv_curves.values()]])
     fig.files = ["fig6_waveforms_400hz.png", "fig6_waveforms_2000hz.png", "fig6_thd_vs_amplitude.png",
@@ -411,8 +417,9 @@ def fig7(ctx: Context) -> Figure:
         pts = [cv["points"][(BIAS, 600.0, f, d)] for f in cv["frequencies"]]
         shown[f"{d} converged"] = {"x": cv["frequencies"], "color": i, "thd": [p["thd"] for p in pts],
                                    "spl_db": [p["spl_db"] for p in pts]}
-    plots_thd.spl_thd(ctx.out / "fig7_spl_thd_vs_frequency.png", freqs, shown, "f [Hz]",
-                      f"V0 = {BIAS:g} V, Va = 600 V, n = {ctx.params.n} (Fig. 7)")
+    _save(plots_thd.spl_thd, ctx.out / "fig7_spl_thd_vs_frequency.png", freqs, shown, "f [Hz]",
+          f"V0 = {BIAS:g} V, Va = 600 V, n = {ctx.params.n} (Fig. 7)",
+          modes_hz=modes(linearize(ctx.model, BIAS)).frequencies_hz)
     _write_csv(ctx.out / "fig7_spl_thd_vs_frequency.csv",
                ["frequency_hz", "spl_sine_db", "thd_sine", "spl_sqrt_db", "thd_sqrt"],
                [freqs, curves["sine"]["spl_db"], curves["sine"]["thd"], curves["sqrt"]["spl_db"], curves["sqrt"]["thd"]])

@@ -1,6 +1,9 @@
-"""Figures as PNG files (matplotlib, no screen needed).
+"""Figures (matplotlib, no screen needed), and the one place they are written: :func:`save`.
 
-Each function takes computed data and a path; nothing here computes physics.
+Each drawing function takes computed data and optionally the axes to draw on (``ax``), and returns
+the figure; nothing here computes physics and nothing but :func:`save` writes a file. Conventions:
+units on every axis, dB where expected, log frequency, legends outside the axes (never over a
+curve).
 """
 
 from __future__ import annotations
@@ -35,9 +38,22 @@ def _draw_profile(ax, r_m, z_m, r_i, style="-", color="C0", label=None):
     ax.plot([0, r_i * 1e3], [z[-1], z[-1]], style, color=color, lw=3)
 
 
-def profiles(path, profiles_by_label: dict[str, tuple[np.ndarray, np.ndarray]], r_i: float, r_o: float,
-             title: str = "Equilibrium profiles (Fig. 2a)"):
-    fig, ax = plt.subplots(figsize=(6, 4))
+def axes(ax=None, figsize=(6, 4)):
+    """``(figure, ax)``: the given axes and their figure, or a new figure with one axes."""
+    if ax is None:
+        fig, ax = plt.subplots(figsize=figsize)
+        return fig, ax
+    return ax.figure, ax
+
+
+def legend_outside(ax, **kwargs):
+    """A legend right of the axes: it never covers a curve (``save`` keeps it in the picture)."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8, **kwargs)
+
+
+def profiles(profiles_by_label: dict[str, tuple[np.ndarray, np.ndarray]], r_i: float, r_o: float,
+             title: str = "Equilibrium profiles (Fig. 2a)", ax=None):
+    fig, ax = axes(ax)
     for i, (label, (r, z)) in enumerate(profiles_by_label.items()):
         _draw_profile(ax, r, z, r_i, color=f"C{i}", label=label)
     ax.axhline(0.0, color="0.6", lw=0.8)
@@ -46,35 +62,55 @@ def profiles(path, profiles_by_label: dict[str, tuple[np.ndarray, np.ndarray]], 
     ax.set_xlabel("r [mm]")
     ax.set_ylabel("z [mm] (listener above)")
     ax.set_title(title)
-    ax.legend()
+    legend_outside(ax)
     ax.grid(alpha=0.3)
-    return save(fig, path)
+    return fig
 
 
-def force_displacement(path, curves: dict[str, tuple[np.ndarray, np.ndarray]],
-                       title: str = "Force-displacement of the disc (Fig. 2b)"):
-    fig, ax = plt.subplots(figsize=(6, 4))
+def force_displacement(curves: dict[str, tuple[np.ndarray, np.ndarray]],
+                       title: str = "Force-displacement of the disc (Fig. 2b)", ax=None):
+    fig, ax = axes(ax)
     for label, (z, f) in curves.items():
         ax.plot(np.asarray(z) * 1e3, f, marker=".", label=label)
     ax.axhline(0.0, color="0.6", lw=0.8)
     ax.set_xlabel("disc position z_n [mm]")
     ax.set_ylabel("external force F [N]")
     ax.set_title(title)
-    ax.legend()
+    legend_outside(ax)
     ax.grid(alpha=0.3)
-    return save(fig, path)
+    return fig
 
 
-def mode_shapes(path, r0, z0, shapes_rz, frequencies_hz, kinds, r_i, title="Mode shapes (Fig. 3)", converged=None):
+def limit_branch(voltages, z_disc_m, limit_voltage, reason: str, title: str, ax=None, breakdown_voltage=None):
+    """The disc position along the stable branch of static equilibria up to its end (Sect. 4.1),
+    and the breakdown voltage if it comes first."""
+    fig, ax = axes(ax, figsize=(7, 4))
+    z = np.asarray(z_disc_m) * 1e3
+    ax.plot(voltages, z, marker=".", label="stable equilibria")
+    ax.axvline(limit_voltage, color="C3", ls="--", lw=1.0, label=f"limit {limit_voltage:.1f} V")
+    if breakdown_voltage is not None:
+        ax.axvline(breakdown_voltage, color="C1", ls=":", lw=1.2, label=f"breakdown {breakdown_voltage:.1f} V")
+    ax.plot([voltages[-1]], [z[-1]], "o", color="C3")
+    ax.annotate(reason if len(reason) < 70 else reason[:67] + "...", (limit_voltage, z[-1]),
+                textcoords="offset points", xytext=(-8, -14), ha="right", fontsize=7, color="C3")
+    ax.set_xlabel("voltage V [V]")
+    ax.set_ylabel("disc position z_n [mm]")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    legend_outside(ax)
+    return fig
+
+
+def mode_shapes(r0, z0, shapes_rz, frequencies_hz, kinds, r_i, title="Mode shapes (Fig. 3)", converged=None):
     """``shapes_rz``: list of (dr, dz) edge displacements [m] per mode, drawn over (r0, z0).
     ``converged``: per mode ``(r0, z0, dr, dz, f)`` of a finer model (its shape scaled like the mode's),
     drawn as a thin line."""
     count = len(frequencies_hz)
-    cols = min(3, count)
-    rows = int(np.ceil(count / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
+    cols = max(1, min(3, count))
+    rows = max(1, int(np.ceil(count / cols)))
+    fig, grid = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
     span = np.ptp(np.asarray(r0)) + 1e-12
-    for ax, (dr, dz), f, kind, i in zip(axes.flat, shapes_rz, frequencies_hz, kinds, range(count)):
+    for ax, (dr, dz), f, kind, i in zip(grid.flat, shapes_rz, frequencies_hz, kinds, range(count)):
         amp = max(np.max(np.abs(dr)), np.max(np.abs(dz)), 1e-300)
         scale = 0.15 * span / amp
         _draw_profile(ax, r0, z0, r_i, style="-.", color="k")
@@ -93,23 +129,51 @@ def mode_shapes(path, r0, z0, shapes_rz, frequencies_hz, kinds, r_i, title="Mode
         ax.set_xlabel("r [mm]")
         ax.set_ylabel("z [mm]")
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[count:]:
+    for ax in list(grid.flat)[count:]:
         ax.axis("off")
     fig.suptitle(title)
     fig.tight_layout()
-    return save(fig, path)
+    return fig
 
 
-def timeseries(path, curves: dict[str, tuple[np.ndarray, np.ndarray]], title: str, max_panels: int = 6):
-    """One panel per recorded signal (at most ``max_panels``; node signals are summarised)."""
-    names = list(curves)[:max_panels]
-    fig, axes = plt.subplots(len(names), 1, figsize=(8, 1.8 * len(names) + 0.6), sharex=True, squeeze=False)
-    for ax, name in zip(axes[:, 0], names):
-        t, y = curves[name]
-        ax.plot(np.asarray(t) * 1e3, y, lw=0.8)
-        ax.set_ylabel(name, fontsize=8)
+#: recorded signal -> (axis label, unit, factor from SI) of the time-series panels
+SIGNALS = {
+    "driver.V": ("V", "V", 1.0), "radiator.p": ("p", "Pa", 1.0), "speaker.p": ("p", "Pa", 1.0),
+    "dea.z_disc": ("z_disc", "mm", 1e3), "dea.v_disc": ("v_disc", "m/s", 1.0), "dea.i": ("i", "mA", 1e3),
+    "dea.C": ("C", "pF", 1e12), "dea.Q": ("Q", "µC", 1e6),
+}
+#: node signals drawn together, one panel each: prefix -> (label, unit, factor)
+NODE_SIGNALS = {"dea.z[": ("z_j", "mm", 1e3), "dea.r[": ("r_j", "mm", 1e3)}
+
+
+def _panels(curves: dict[str, tuple[np.ndarray, np.ndarray]]):
+    """``(label, unit, [(legend, t, y scaled)])`` per panel: one per signal, one per node quantity
+    holding every moving node (j = 1..n; node 0 is the fixed frame edge and is left out)."""
+    panels = [(label, unit, [(None, *curves[name][:1], np.asarray(curves[name][1]) * factor)])
+              for name, (label, unit, factor) in SIGNALS.items() if name in curves]
+    for prefix, (label, unit, factor) in NODE_SIGNALS.items():
+        nodes = sorted((int(n[len(prefix):-1]), n) for n in curves if n.startswith(prefix))
+        lines = [(f"j = {j}", curves[n][0], np.asarray(curves[n][1]) * factor) for j, n in nodes if j > 0]
+        if lines:
+            panels.append((label, unit, lines))
+    return panels
+
+
+def timeseries(curves: dict[str, tuple[np.ndarray, np.ndarray]], title: str):
+    """One panel per recorded signal with its unit; node positions one panel per quantity, every
+    moving node in it (the fixed edge j = 0 left out)."""
+    panels = _panels(curves)
+    if not panels:
+        raise ValueError("no known signal to draw")
+    fig, grid = plt.subplots(len(panels), 1, figsize=(8, 1.8 * len(panels) + 0.6), sharex=True, squeeze=False)
+    for ax, (label, unit, lines) in zip(grid[:, 0], panels):
+        for legend, t, y in lines:
+            ax.plot(np.asarray(t) * 1e3, y, lw=0.8, label=legend)
+        ax.set_ylabel(f"{label} [{unit}]", fontsize=8)
         ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("t [ms]")
+        if len(lines) > 1:
+            legend_outside(ax, ncol=1 + len(lines) // 12)
+    grid[-1, 0].set_xlabel("t [ms]")
     fig.suptitle(title)
     fig.tight_layout()
-    return save(fig, path)
+    return fig

@@ -22,7 +22,7 @@ def polar(path, result):
     ax.set_thetamax(90)
     ax.set_theta_zero_location("N")
     ax.set_theta_direction(-1)
-    ax.set_ylabel("SPL [dB re 20 uPa]", labelpad=28)
+    ax.set_ylabel("SPL [dB re 20 µPa]", labelpad=28)
     ax.legend(fontsize=8, loc="lower left", bbox_to_anchor=(1.1, -0.12))
     ax.set_title(f"SPL against the angle from the axis [deg]\nat {result.distance_m:g} m, V0 = "
                  f"{result.bias_voltage:g} V, Va = {result.amplitude:g} V", pad=22)

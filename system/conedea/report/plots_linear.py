@@ -1,14 +1,18 @@
-"""Figures of the linear analysis: SPL curves (Fig. 4a-b) and Bode plots, as PNG files.
+"""Figures of the linear analysis: SPL curves (Fig. 4a-b) and Bode plots.
 
-Each function takes computed data (from :mod:`conedea.analysis.linear`) and a path; nothing here
-computes physics. Frequencies are drawn in Hz on a log axis.
+Each function takes computed data (from :mod:`conedea.analysis.linear`) and returns the figure
+(:func:`conedea.report.plots.save` writes it); nothing here computes physics. Frequencies are drawn
+in Hz on a log axis, levels in dB.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from conedea.report.plots import plt, save
+from conedea.report.plots import axes, legend_outside, plt
+
+#: the SPL axis label (Eq. 15)
+SPL_LABEL = "SPL [dB re 20 µPa]"
 
 
 def _mode_markers(ax, modes_hz, kinds, fmax):
@@ -19,10 +23,10 @@ def _mode_markers(ax, modes_hz, kinds, fmax):
                         va="bottom", fontsize=8, color="0.3" if kind == "transverse" else "0.6")
 
 
-def spl(path, frequency_hz, spl_db, spl_pumping_db, title, modes_hz=(), kinds=(), converged=None):
+def spl(frequency_hz, spl_db, spl_pumping_db, title, modes_hz=(), kinds=(), converged=None, ax=None):
     """SPL against frequency with the pumping-mode part dashed and the modes marked (Fig. 4a);
     ``converged``: ``(label, spl_db)`` of a finer model on the same frequencies, drawn over it."""
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = axes(ax, figsize=(7, 4))
     f = np.asarray(frequency_hz)
     ax.semilogx(f, spl_db, color="C0", label="total")
     if converged is not None:
@@ -30,38 +34,43 @@ def spl(path, frequency_hz, spl_db, spl_pumping_db, title, modes_hz=(), kinds=()
     ax.semilogx(f, spl_pumping_db, "--", color="C3", label="pumping mode (mode 1)")
     _mode_markers(ax, modes_hz, kinds, f.max())
     ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("SPL [dB re 20 uPa]")
+    ax.set_ylabel(SPL_LABEL)
     ax.set_title(title, pad=14)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(loc="lower right")
-    return save(fig, path)
+    legend_outside(ax)
+    return fig
 
 
-def spl_family(path, frequency_hz, curves: dict[str, np.ndarray], title):
+def spl_family(frequency_hz, curves: dict[str, np.ndarray], title, ax=None):
     """Several SPL curves, e.g. against bias and amplitude (Fig. 4b)."""
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = axes(ax, figsize=(7, 4))
     for label, s in curves.items():
         ax.semilogx(frequency_hz, s, label=label)
     ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("SPL [dB re 20 uPa]")
+    ax.set_ylabel(SPL_LABEL)
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    return save(fig, path)
+    legend_outside(ax)
+    return fig
 
 
-def bode(path, frequency_hz, magnitude, phase_deg, magnitude_label, title, modes_hz=(), kinds=()):
-    """Magnitude (log) and phase [deg] against frequency [Hz]."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+def bode(frequency_hz, magnitude, phase_deg, signal: str, unit: str, title, modes_hz=(), kinds=(), ax=None):
+    """Magnitude in dB re 1 ``unit`` and phase [deg] against frequency [Hz] (log)."""
+    if ax is None:
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    else:
+        ax1, ax2 = ax
+        fig = ax1.figure
     f = np.asarray(frequency_hz)
-    ax1.loglog(f, magnitude)
+    with np.errstate(divide="ignore"):
+        ax1.semilogx(f, 20.0 * np.log10(np.abs(magnitude)))
     ax2.semilogx(f, phase_deg)
-    for ax in (ax1, ax2):
-        ax.grid(alpha=0.3, which="both")
+    for a in (ax1, ax2):
+        a.grid(alpha=0.3, which="both")
     _mode_markers(ax1, modes_hz, kinds, f.max())
-    ax1.set_ylabel(magnitude_label)
+    ax1.set_ylabel(f"|{signal}/dV| [dB re 1 {unit}]")
     ax2.set_ylabel("phase [deg]")
     ax2.set_xlabel("frequency [Hz]")
     ax1.set_title(title, pad=14)
     fig.tight_layout()
-    return save(fig, path)
+    return fig
