@@ -171,21 +171,7 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
             if key not in keys:
                 problems.append(f"unknown key '{key}' in [{section}]{_suggest(key, keys)}")
     speaker = data.get("speaker", {})
-    params = default_parameters()
-    try:
-        if "params" in speaker:
-            if not isinstance(speaker["params"], str):
-                raise SceneError([f"[speaker] params = {speaker['params']!r} must be the path of a parameter file"])
-            params = load_parameters(base / speaker["params"])
-        if not isinstance(speaker.get("set", {}), dict):
-            raise SceneError([f"[speaker] set = {speaker['set']!r} must be a table, e.g. set = {{ M_e = 0.006 }}"])
-        overrides = [f"{k}={v}" for k, v in speaker.get("set", {}).items()]
-        if "elements" in speaker:
-            overrides.append(f"n={speaker['elements']}")
-        if overrides:
-            params = apply_overrides(params, overrides)
-    except ConedeaError as exc:
-        problems += getattr(exc, "problems", [str(exc)])
+    params = _speaker_parameters(speaker, base, problems)
     driver, kind = _driver(data.get("driver", {}), base, problems)
     want = data.get("results", {}).get("want", [])
     if not isinstance(want, list) or not all(isinstance(w, str) for w in want):
@@ -196,32 +182,13 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
     for w in want:
         if w not in RESULT_PATHS:
             problems.append(f"unknown result '{w}'{_suggest(w, RESULT_PATHS)}")
-    sim = {"duration": 0.05, "sample_rate": 48000.0}
-    sim.update({k: v for k, v in data.get("simulation", {}).items() if ("simulation", k) not in OPTION_KEYS})
-    for key in ("duration", "sample_rate"):
-        if not (_number(sim[key]) and sim[key] > 0):
-            problems.append(f"[simulation] {key} = {sim[key]!r} must be > 0")
     options = _scene_options(data, problems)
     if "elements" in options.given():
         if "elements" in speaker:
             problems.append("elements given twice: [speaker] elements and [options] elements")
         elif not problems:
             params = options.apply(params)
-    if "step" in options.given():
-        if "sample_rate" in data.get("simulation", {}):
-            problems.append("the communication step given twice: [simulation] sample_rate and [options] step")
-        sim["sample_rate"] = 1.0 / options.step
-    if _number(sim["duration"]) and _number(sim["sample_rate"]) and any(RESULT_PATHS[w][0] == COSIM for w in want
-                                                                        if w in RESULT_PATHS):
-        steps = sim["duration"] * sim["sample_rate"]
-        columns = 1 + 2 * ("disc_motion" in want) + 4 * (params.n + 1) * ("node_motion" in want) \
-            + 3 * ("current" in want) + ("pressure" in want)
-        if steps > MAX_STEPS:
-            problems.append(f"[simulation] duration x sample_rate = {steps:.4g} communication steps exceeds the "
-                            f"budget of {MAX_STEPS:.4g} (shorten the duration or lower the rate)")
-        elif steps * columns > MAX_VALUES:
-            problems.append(f"[simulation] {steps:.4g} steps x {columns} recorded columns = {steps * columns:.4g} "
-                            f"values exceeds the budget of {MAX_VALUES:.4g} (about 5 GB of CSV)")
+    sim = _simulation(data, want, params.n, options, problems)
     spl = {"fmin": 20.0, "fmax": 3000.0, "points": 200}
     spl.update(data.get("spl", {}))
     if not (_number(spl["fmin"]) and _number(spl["fmax"]) and 0 < spl["fmin"] < spl["fmax"]):
@@ -289,6 +256,52 @@ def _driver(table: Any, base: Path, problems: list[str]) -> tuple[dict[str, Any]
 def scene_drive(driver: dict[str, Any], model=None) -> drives.Drive:
     """The drive of a scene's (checked) [driver] table."""
     return drives.DRIVES[driver["kind"]].from_keys({k: v for k, v in driver.items() if k != "kind"}, model)
+
+
+def _speaker_parameters(speaker: dict[str, Any], base: Path, problems: list[str]) -> Parameters:
+    """The parameter set of a scene's [speaker] table (problems appended, Table 1 if it fails)."""
+    params = default_parameters()
+    try:
+        if "params" in speaker:
+            if not isinstance(speaker["params"], str):
+                raise SceneError([f"[speaker] params = {speaker['params']!r} must be the path of a parameter file"])
+            params = load_parameters(base / speaker["params"])
+        if not isinstance(speaker.get("set", {}), dict):
+            raise SceneError([f"[speaker] set = {speaker['set']!r} must be a table, e.g. set = {{ M_e = 0.006 }}"])
+        overrides = [f"{k}={v}" for k, v in speaker.get("set", {}).items()]
+        if "elements" in speaker:
+            overrides.append(f"n={speaker['elements']}")
+        if overrides:
+            params = apply_overrides(params, overrides)
+    except ConedeaError as exc:
+        problems += getattr(exc, "problems", [str(exc)])
+    return params
+
+
+def _simulation(data: dict[str, Any], want, n: int, options: Options, problems: list[str]) -> dict[str, Any]:
+    """The [simulation] settings (duration, sample rate; the rate from the option ``step`` if given),
+    checked against the budgets of a co-simulation (problems appended)."""
+    sim = {"duration": 0.05, "sample_rate": 48000.0}
+    sim.update({k: v for k, v in data.get("simulation", {}).items() if ("simulation", k) not in OPTION_KEYS})
+    for key in ("duration", "sample_rate"):
+        if not (_number(sim[key]) and sim[key] > 0):
+            problems.append(f"[simulation] {key} = {sim[key]!r} must be > 0")
+    if "step" in options.given():
+        if "sample_rate" in data.get("simulation", {}):
+            problems.append("the communication step given twice: [simulation] sample_rate and [options] step")
+        sim["sample_rate"] = 1.0 / options.step
+    if _number(sim["duration"]) and _number(sim["sample_rate"]) and any(RESULT_PATHS[w][0] == COSIM for w in want
+                                                                        if w in RESULT_PATHS):
+        steps = sim["duration"] * sim["sample_rate"]
+        columns = 1 + 2 * ("disc_motion" in want) + 4 * (n + 1) * ("node_motion" in want) \
+            + 3 * ("current" in want) + ("pressure" in want)
+        if steps > MAX_STEPS:
+            problems.append(f"[simulation] duration x sample_rate = {steps:.4g} communication steps exceeds the "
+                            f"budget of {MAX_STEPS:.4g} (shorten the duration or lower the rate)")
+        elif steps * columns > MAX_VALUES:
+            problems.append(f"[simulation] {steps:.4g} steps x {columns} recorded columns = {steps * columns:.4g} "
+                            f"values exceeds the budget of {MAX_VALUES:.4g} (about 5 GB of CSV)")
+    return sim
 
 
 def _scene_options(data: dict[str, Any], problems: list[str]) -> Options:

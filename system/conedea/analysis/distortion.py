@@ -157,7 +157,7 @@ def thd_linear(params: Parameters, bias: float, amplitude: float, frequency: flo
         p = np.sin(2 * np.pi * frequency * np.outer(t, k) + h.phases) @ h.amplitudes
         wave = {"time_s": t.tolist(), "pressure_pa": p.tolist()}
     return ThdPoint(drive, bias, amplitude, frequency, h.thd, h.amplitudes.tolist(),
-                    float(20 * np.log10(h.amplitudes[0] / math.sqrt(2) / P_REF)), "linear",
+                    float(spl_of_amplitude(h.amplitudes[0])), "linear",
                     {"elements": params.n, "dynamics": "linear", "disc_radiation": disc}, wave)
 
 
