@@ -18,7 +18,7 @@ from conedea.report import plots_linear
 def air_loading(ctx):
     """The ``air`` entry of the report (a figure of :mod:`conedea.report.paper`)."""
     from conedea.analysis.linear import LinearPlant
-    from conedea.report.paper import BIAS, Figure, Statement, _write_csv, _write_json
+    from conedea.report.paper import BIAS, Figure, Statement, _save, _write_csv, _write_json
 
     fig = Figure("air", "Beyond the paper: air loading (the radiation impedance on the membrane and disc)")
     model = ctx.model
@@ -27,8 +27,8 @@ def air_loading(ctx):
     air = LinearPlant.at_bias(model, BIAS, air_loading=True)
     md0, md1 = vacuo.undamped_modes, air.undamped_modes
     s0, s1 = vacuo.spl_curve(f, 200.0).spl_db, air.spl_curve(f, 200.0).spl_db
-    plots_linear.spl_family(ctx.out / "air_spl.png", f, {"in vacuo (the paper)": s0, "with air loading": s1},
-                            f"SPL at {ctx.params.h_r:g} m, V0 = {BIAS:g} V, Va = 200 V, n = {ctx.params.n}")
+    _save(plots_linear.spl_family, ctx.out / "air_spl.png", f, {"in vacuo (the paper)": s0, "with air loading": s1},
+          f"SPL at {ctx.params.h_r:g} m, V0 = {BIAS:g} V, Va = 200 V, n = {ctx.params.n}")
     _write_csv(ctx.out / "air_spl.csv", ["frequency_hz", "spl_vacuo_db", "spl_air_db"], [f, s0, s1])
     count = min(md0.frequencies_hz.size, md1.frequencies_hz.size, 8)
     _write_json(ctx.out / "air_modes.json", {"frequencies_vacuo_hz": md0.frequencies_hz[:count],
