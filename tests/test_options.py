@@ -150,3 +150,21 @@ def test_a_scene_chooses_the_integrator_and_the_fmus_get_it(tmp_path):
     dea = next(c for c in system.components if c.name == "dea")
     assert [c.name for c in system.components] == ["driver", "dea"]
     assert dea.start_values["method"] == METHOD_CODES["trbdf2"] and dea.start_values["h_max"] == 1e-4
+
+
+def test_a_scene_with_air_loading_gets_the_modes_in_air():
+    """The [options] table reaches the linear analysis: the pumping mode in air equals what the air
+    loading module computes directly, and lies below the one in vacuo (added mass)."""
+    from conedea.scenes import _modes, _Run, scene_from_mapping
+    from conedea_plant import ConeDEA
+    from conedea_plant.air_loading import air_load, modes_in_air
+    from conedea_plant.linear import linearize, modes
+
+    base = {"driver": {"kind": "sine", "bias": 1500.0, "amplitude": 200.0, "frequency": 400.0},
+            "results": {"want": ["modes"]}}
+    scene = scene_from_mapping({**base, "options": {"air_loading": True}})
+    got = _modes(_Run(scene, None, {}, None, None, {}))["frequencies_hz"]
+    model = ConeDEA(scene.params)
+    lin = linearize(model, 1500.0)
+    assert got == modes_in_air(lin, air_load(model, lin.equilibrium.q)).frequencies_hz.tolist()
+    assert got[1] < modes(lin).frequencies_hz[1]

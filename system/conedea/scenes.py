@@ -403,7 +403,14 @@ def _static(run: _Run) -> dict[str, Any]:
 def _modes(run: _Run) -> dict[str, Any]:
     from conedea_plant.linear import linearize, modes
 
-    md = modes(linearize(run.model, run.bias))
+    model = run.model
+    lin = linearize(model, run.bias)
+    if run.scene.options.air_loading:
+        from conedea_plant.air_loading import air_load, modes_in_air
+
+        md = modes_in_air(lin, air_load(model, lin.equilibrium.q))
+    else:
+        md = modes(lin)
     return {"bias_V": run.bias, "frequencies_hz": md.frequencies_hz.tolist(), "kinds": list(md.kinds)}
 
 
@@ -414,8 +421,8 @@ def _spl(run: _Run) -> dict[str, Any]:
 
     scene, p = run.scene, run.scene.params
     f = np.geomspace(scene.spl["fmin"], scene.spl["fmax"], int(scene.spl["points"]))
-    curve = LinearPlant.at_bias(run.model, run.bias).spl_curve(f, float(scene.driver["amplitude"]),
-                                                                 **pressure_arguments(scene.options))
+    plant = LinearPlant.at_bias(run.model, run.bias, air_loading=scene.options.air_loading)
+    curve = plant.spl_curve(f, float(scene.driver["amplitude"]), **pressure_arguments(scene.options))
     run.keep(save(plot_spl(f, curve.spl_db, curve.spl_pumping_db,
                            f"SPL at {p.h_r:g} m, V0 = {run.bias:g} V, Va = {scene.driver['amplitude']:g} V, n = {p.n}"),
                   run.out / "spl.png"))
