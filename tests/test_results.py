@@ -143,9 +143,3 @@ def test_simulate_and_play_plot_their_time_series(capsys, tmp_path, fmus, monkey
                      '[results]\nwant = ["modes"]\n')
     code, _, err = _run(capsys, "simulate", scene, "--out", tmp_path / "out2", "--plot", png)
     assert code == 2 and "this scene names none" in err and not (tmp_path / "out2").exists()
-
-
-def test_non_finite_json_values_are_null_and_said(capsys):
-    code, out, err = _run(capsys, "spl", "--bias", "0", "--freqs", "100,200", "--json")
-    assert code == 0 and json.loads(out)["spl_db"] == [None, None]
-    assert "non-finite value(s)" in err and "written as null" in err

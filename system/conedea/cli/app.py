@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import math
 import sys
 import warnings
 from pathlib import Path
@@ -192,27 +191,6 @@ def _foreign_error(exc: Exception) -> str | None:
     return None
 
 
-def _non_finite(value) -> int:
-    """How many non-finite floats ``value`` holds (they go into JSON as null)."""
-    if isinstance(value, dict):
-        return sum(_non_finite(v) for v in value.values())
-    if isinstance(value, (list, tuple)):
-        return sum(_non_finite(v) for v in value)
-    if hasattr(value, "dtype") and getattr(value.dtype, "kind", "") in "fc":
-        import numpy as np
-
-        return int(np.count_nonzero(~np.isfinite(value)))
-    return int(isinstance(value, float) and not math.isfinite(value))
-
-
-def _say_non_finite(record) -> None:
-    """Strict JSON has no NaN or infinity: say on stderr how many values became null."""
-    count = _non_finite(record)
-    if count:
-        print(f"conedea: warning: {count} non-finite value(s) (e.g. -inf dB of a zero pressure) written as "
-              "null in the JSON", file=sys.stderr)
-
-
 def main(argv: list[str] | None = None) -> int:
     try:
         parser = build_parser(argv)
@@ -253,7 +231,6 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         if args.json:
-            _say_non_finite(result)
             sys.stdout.write(dumps(result) + "\n")  # strict JSON: NaN and +-inf as null
         else:
             print(cmd.text(result))

@@ -145,7 +145,8 @@ def speaker_options(parser: argparse.ArgumentParser, accuracy: bool = True, plot
                                 "from the observed convergence meets it, Richardson-extrapolated where that is "
                                 "more accurate; reports error_estimate (static, modes, spl, thd)")
     out = parser.add_argument_group("output")
-    out.add_argument("--json", action="store_true", help="print the result as JSON on stdout (nothing else)")
+    out.add_argument("--json", action="store_true",
+                     help="print the result as JSON on stdout (nothing else; strict JSON: NaN and infinity as null)")
     if plots:
         out.add_argument("--plot", metavar="FILE.png", help="draw the result into a PNG file")
 
