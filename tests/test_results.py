@@ -25,7 +25,8 @@ def test_limits_plot_is_the_branch_up_to_the_limit(capsys, tmp_path):
     code, out, _ = _run(capsys, "limits", "--plot", png, "--json")
     res = json.loads(out)
     assert code == 0 and png.read_bytes()[:8] == PNG
-    assert set(res) == {"limit_voltage_V", "tolerance_V", "reason", "z_disc_m", "max_field_V_per_m", "force_N"}
+    assert {"limit_voltage_V", "tolerance_V", "reason", "z_disc_m", "max_field_V_per_m", "force_N"} <= set(res)
+    assert not any(k.startswith("branch") for k in res)  # the figure's data stay out of the record
     # the figure's branch: the equilibrium of the statics solver at its voltages, ending at the limit
     from conedea.cli.common import _COMMANDS
     import argparse
