@@ -91,8 +91,10 @@ def limit_branch(voltages, z_disc_m, limit_voltage, reason: str, title: str, ax=
     if breakdown_voltage is not None:
         ax.axvline(breakdown_voltage, color="C1", ls=":", lw=1.2, label=f"breakdown {breakdown_voltage:.1f} V")
     ax.plot([voltages[-1]], [z[-1]], "o", color="C3")
-    ax.annotate(reason if len(reason) < 70 else reason[:67] + "...", (limit_voltage, z[-1]),
-                textcoords="offset points", xytext=(-8, -14), ha="right", fontsize=7, color="C3")
+    import textwrap
+
+    ax.annotate("\n".join(textwrap.wrap(reason, 48)), (limit_voltage, z[-1]), textcoords="offset points",
+                xytext=(-14, -10), ha="right", va="top", fontsize=7, color="C3")
     ax.set_xlabel("voltage V [V]")
     ax.set_ylabel("disc position z_n [mm]")
     ax.set_title(title)
