@@ -336,7 +336,13 @@ def _path_problems(options: Options, want) -> list[str]:
         from conedea.analysis.distortion import thd_path
 
         checks.append(lambda: thd_path(options))
-    if any(RESULT_PATHS[w][0] == COSIM for w in want) or ("thd" in want and options.steady_state == "cosim"):
+    timed = [w for w in want if RESULT_PATHS.get(w, ("",))[0] == COSIM] + (
+        ["thd"] if "thd" in want and options.steady_state == "cosim" else [])
+    if timed and options.air_loading:
+        problems.append(f"air_loading = true: the co-simulation behind {', '.join(timed)} has no air load (the "
+                        "linear and periodic paths have); remove them or set air_loading = false")
+        options = options.replace(air_loading=None)
+    if timed:
         from conedea.cosim.speaker import check_options
 
         timeseries = options.replace(radiator=options.radiator if "pressure" in want else "none")
