@@ -107,8 +107,8 @@ def _modes_text(res) -> str:
     return "\n".join(lines)
 
 
-@command("modes", "eigenfrequencies and mode shapes of the linearised plant at a bias (Eq. 19, Fig. 3); with "
-         "--air-loading in air, K phi = w^2 (M + M_a(w)) phi", _modes_args, _modes_text, options=("air_loading",))
+@command("modes", "eigenfrequencies and mode shapes of the linearised plant at a bias (Eq. 19, Fig. 3)", _modes_args,
+         _modes_text, options=("air_loading",))
 def run_modes(args, params):
     from conedea_plant import ConeDEA
     from conedea_plant.air_loading import air_load, modes_in_air
