@@ -549,3 +549,74 @@ def test_a_scene_beyond_the_step_budget_is_refused_before_anything_runs(capsys, 
     assert_one_line_error(*run(capsys, "simulate", scene, "--out", tmp_path / "out"),
                           "duration x sample_rate = 4.8e+13 communication steps exceeds the budget of 1e+08")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_statement_that_does_not_hold_is_in_the_console_summary():
+    """A comparison of NumPy numbers gives a NumPy False, which is not ``False``: such statements
+    were missing from the summary (seen with --params, where statements fail)."""
+    from conedea.cli.paper import _text
+    from conedea.report.paper import Statement
+
+    s = Statement("a claim", "ours", np.float64(1.0) > 2.0)
+    assert s.holds is False
+    res = {"figures": [{"key": "fig5", "seconds": 1.0, "error": None,
+                        "statements": [s.__dict__, {"claim": "another", "ours": "x", "holds": np.False_}]}],
+           "out": "results", "seconds": 1.0}
+    text = _text(res)
+    assert "does not hold: a claim" in text and "does not hold: another" in text and "0/2 statements hold" in text
+
+
+def _interrupt_when_running(capsys, *argv):
+    """``conedea argv`` in this process, with SIGINT sent once its co-simulation has streamed its
+    first block (only while SIGINT is deferred, so that it cannot reach pytest)."""
+    import os
+    import signal
+    import threading
+    import time
+
+    from conedea import interrupt
+
+    def shoot():
+        end = time.monotonic() + 120
+        while time.monotonic() < end:
+            if interrupt._active is not None and interrupt._active.blocks > 0:
+                os.kill(os.getpid(), signal.SIGINT)
+                return
+            time.sleep(0.01)
+
+    shooter = threading.Thread(target=shoot, daemon=True)
+    shooter.start()
+    try:
+        return run(capsys, *argv)
+    finally:
+        shooter.join()
+
+
+@pytest.mark.slow
+def test_sigint_ends_play_and_simulate_with_130_keeping_what_was_computed(capsys, tmp_path, fmu_env):
+    """Ctrl-C during the co-simulation is no FMU failure: exit 130, 'conedea: interrupted', the WAV
+    of the samples computed so far, the CSV and scene.json marked interrupted; no temporary file."""
+    rate = 8000
+    src = tmp_path / "in.wav"
+    wavfile.write(src, rate, (0.3 * np.sin(2 * np.pi * 440 * np.arange(60 * rate) / rate) * 32767).astype(np.int16))
+    out = tmp_path / "out.wav"
+    code, _, err = _interrupt_when_running(capsys, "play", src, out)
+    assert code == 130 and err.strip().splitlines()[-1] == "conedea: interrupted", err
+    assert "fatal" not in err and "KeyboardInterrupt" not in err
+    got_rate, p = wavfile.read(out)
+    assert got_rate == rate and 0 < p.size < 60 * rate and np.max(np.abs(p)) == 1.0
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["in.wav", "out.wav"]
+
+    scene = tmp_path / "scene.toml"
+    scene.write_text(DRIVER + '[results]\nwant = ["disc_motion", "pressure"]\n[simulation]\nduration = 60.0\n'
+                     "sample_rate = 8000.0\n")
+    folder = tmp_path / "scene"
+    code, _, err = _interrupt_when_running(capsys, "simulate", scene, "--out", folder)
+    assert code == 130 and err.strip().splitlines()[-1] == "conedea: interrupted", err
+    summary = json.loads((folder / "scene.json").read_text())
+    assert summary["interrupted"] is True and "error" not in summary
+    assert set(summary["files"]) == {"timeseries.csv", "timeseries.png", "pressure.wav"}
+    rows = np.loadtxt(folder / "timeseries.csv", delimiter=",", skiprows=1)
+    assert rows.shape[0] == summary["results"]["timeseries"]["rows"] > 1
+    assert wavfile.read(folder / "pressure.wav")[1].size == rows.shape[0]
+    assert sorted(q.name for q in folder.iterdir()) == sorted(summary["files"] + ["scene.json"])

@@ -30,12 +30,14 @@ class Deferred:
 
     def __init__(self) -> None:
         self.requested = False
+        self.blocks = 0  # blocks of steps done under this deferral (the master counts them)
 
     def _handler(self, signum, frame) -> None:
         self.requested = True
 
     def check(self, result: Any = None, time: float | None = None) -> None:
-        """Raise :class:`Interrupted` (with ``result``) if SIGINT arrived."""
+        """Raise :class:`Interrupted` (with ``result``) if SIGINT arrived; count a block done."""
+        self.blocks += 1
         if self.requested:
             raise Interrupted("interrupted" if time is None else f"interrupted at t = {time:.6g} s", result, time)
 

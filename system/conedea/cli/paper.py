@@ -22,7 +22,7 @@ def _text(res) -> str:
         state = f"FAILED: {f['error']}" if f["error"] else f"{held}/{len(checked)} statements hold"
         lines.append(f"{f['key']:6s} {f['seconds']:6.1f} s  {state}")
         for s in f["statements"]:
-            if s["holds"] is False:
+            if s["holds"] is not None and not s["holds"]:  # a NumPy False is not `False`
                 lines.append(f"         does not hold: {s['claim']} (we get {s['ours']})")
     lines.append(f"report: {res['out']}/report.md and report.html ({res['seconds']:.1f} s)")
     return "\n".join(lines)

@@ -44,6 +44,10 @@ class Statement:
     ours: str  # what we get
     holds: bool | None  # None: shown, not judged
 
+    def __post_init__(self) -> None:  # a NumPy bool from a comparison becomes a Python one
+        if self.holds is not None:
+            self.holds = bool(self.holds)
+
 
 @dataclass
 class Figure:

@@ -1,0 +1,55 @@
+"""Peak memory of ``conedea play`` and ``conedea simulate`` against the duration (issue 13: flat).
+
+Each run is a fresh process; its own peak resident set (``ru_maxrss``) is printed for inputs of
+increasing length. Usage:
+``python tests/benchmarks/bench_memory.py [SECONDS ...]`` (default 5 20 80 at 8 kHz).
+"""
+
+from __future__ import annotations
+
+import resource
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from scipy.io import wavfile
+
+RATE = 8000
+
+
+#: runs conedea in this process and prints its own peak resident set [kB] last on stderr
+PROBE = ("import resource, runpy, sys\n"
+         "sys.argv = ['conedea'] + sys.argv[1:]\n"
+         "try:\n    runpy.run_module('conedea', run_name='__main__')\nexcept SystemExit as e:\n    code = e.code\n"
+         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n")
+
+
+def peak_mb(argv: list[str], cwd: Path) -> float:
+    run = subprocess.run([sys.executable, "-c", PROBE, *argv], cwd=cwd, capture_output=True, text=True)
+    last = run.stderr.strip().splitlines()[-1]
+    if not last.isdigit():
+        raise SystemExit(run.stderr)
+    return int(last) / 1024.0  # kB -> MB (Linux)
+
+
+def main(durations: list[float]) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        print("peak resident memory [MB] of each run (its own process)")
+        for seconds in durations:
+            n = int(seconds * RATE)
+            wavfile.write(folder / "in.wav", RATE, (0.3 * np.sin(2 * np.pi * 440 * np.arange(n) / RATE) * 32767)
+                          .astype(np.int16))
+            play = peak_mb(["play", "in.wav", "out.wav"], folder)
+            (folder / "scene.toml").write_text(
+                '[driver]\nkind = "sine"\nbias = 1500.0\namplitude = 600.0\nfrequency = 400.0\n'
+                f'[results]\nwant = ["disc_motion", "pressure"]\n[simulation]\nduration = {seconds}\n'
+                f"sample_rate = {RATE}.0\n")
+            sim = peak_mb(["simulate", "scene.toml", "--out", "out"], folder)
+            print(f"{seconds:8.1f} s of sound ({n} steps): play {play:7.1f} MB, simulate {sim:7.1f} MB")
+
+
+if __name__ == "__main__":
+    main([float(x) for x in sys.argv[1:]] or [5.0, 20.0, 80.0])
