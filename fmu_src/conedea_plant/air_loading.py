@@ -72,6 +72,7 @@ from scipy.special import ellipk, ellipkm1, j1, struve
 
 from .errors import ConedeaError
 from .model import ConeDEA
+from .elements import element_area
 from .radiator import normal_projection
 
 
@@ -182,7 +183,7 @@ class Segments:
 
     @property
     def area(self) -> np.ndarray:
-        return np.pi * (self.ra + self.rb) * self.length
+        return element_area(self.ra, self.rb, self.length)  # Eq. 6
 
     def points(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(M, len(s)) meridian points at the parameters ``s`` in [0, 1]."""

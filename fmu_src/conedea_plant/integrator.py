@@ -118,11 +118,9 @@ METHOD_NAMES = tuple(METHODS)
 DeaState = namedtuple("DeaState", ["q", "v", "a", "stats", "W", "dfdq", "jac_info", "mass_ab", "mass_W",
                                    "A", "b", "bhat", "H", "Sig", "Omega", "cap", "y", "sc", "saved",
                                    "stress", "piv", "mass_piv", "dof", "n"])
-#: the work arrays of one interval
-Work = namedtuple("Work", ["kq", "ka", "Zq", "Zv", "Yq", "Yv", "Ai", "res", "tmp", "eq", "ev", "newton_ab"])
 
 
-@njit(cache=True)
+@njit(inline="always")
 def state_views(fb, ib):
     """:class:`DeaState`: views of the float array ``fb`` and the integer array ``ib`` of
     :func:`conedea_plant.layout.state_arrays` (offsets read from its header; no copy)."""
@@ -140,70 +138,79 @@ def state_views(fb, ib):
 
 
 @njit(inline="always")
-def _force(st, q, v, V, F, out):
-    """:func:`conedea_plant.dynamics.force` with the constants of the state ``st``."""
+def plant_constants(st):
+    """The arguments of :func:`conedea_plant.dynamics.force` after ``(q, v, V, F)``, from the state."""
     sc = st.sc
-    force(q, v, V, F, st.n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig, st.Omega, st.cap, sc[lay.LAMBDA_P],
-          sc[lay.C10], sc[lay.C20], sc[lay.C30], sc[lay.K_E], sc[lay.L_E], sc[lay.ETA], sc[lay.B_ZN],
-          st.dof, out)
+    return (st.n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig, st.Omega, st.cap, sc[lay.LAMBDA_P], sc[lay.C10],
+            sc[lay.C20], sc[lay.C30], sc[lay.K_E], sc[lay.L_E], sc[lay.ETA], sc[lay.B_ZN], st.dof)
 
 
-@njit(cache=True)
-def acceleration_into(st, V, F):
-    """``a = M^-1 f(q, v, V, F)`` of the state ``st``, in place."""
-    _force(st, st.q, st.v, V, F, st.a)
-    band_lu_solve(st.mass_W, st.mass_piv, st.a)
+@njit(inline="always")
+def _force(c, q, v, V, F, out):
+    force(q, v, V, F, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12], c[13],
+          c[14], c[15], out)
+
+
+@njit(inline="always")
+def acceleration_into(c, q, v, V, F, mass_W, mass_piv, a):
+    """``a = M^-1 f(q, v, V, F)`` (``c``: :func:`plant_constants`)."""
+    _force(c, q, v, V, F, a)
+    band_lu_solve(mass_W, mass_piv, a)
 
 
 # ----------------------------------------------------------------------------- the named steps
-@njit(cache=True)
-def newton_matrix(st, V, hg, newton_ab):
-    """Form ``M - h g df/dv - (h g)^2 df/dq`` at the step's start and factor it into ``st.W``,
-    ``st.piv`` (keeping ``df/dq`` for the error filter); returns False if a pivot is zero."""
-    sc = st.sc
-    q, n, N = st.q, st.n, st.q.shape[0]
-    _, _, hess = assemble_energy(q, 1.0, -0.5 * V * V, True, n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig,
-                                 st.Omega, st.cap, sc[lay.LAMBDA_P], sc[lay.C10], sc[lay.C20], sc[lay.C30],
-                                 sc[lay.K_E], sc[lay.L_E], st.dof)
-    _, b_ab, dq_ab = assemble_viscous(q, st.v, sc[lay.ETA], n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig,
-                                      st.Omega, sc[lay.LAMBDA_P], st.dof)
-    st.stats[3] += 1
+# (plain arrays as arguments: a tuple of arrays passed to a compiled function costs a reference
+# count per array and call, several times the arithmetic at n = 5)
+@njit(inline="always")
+def newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton_ab):
+    """Form ``M - h g df/dv - (h g)^2 df/dq`` at the step's start and factor it into ``W``, ``piv``
+    (keeping ``df/dq`` for the error filter); returns False if a pivot is zero."""
+    n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn, dof = c
+    N = q.shape[0]
+    _, _, hess = assemble_energy(q, 1.0, -0.5 * V * V, True, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10,
+                                 C20, C30, k_e, l_e, dof)
+    _, b_ab, dq_ab = assemble_viscous(q, v, eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
+    stats[3] += 1
     for r in range(7):
         for j in range(N):
-            st.dfdq[r, j] = -(hess[r, j] + dq_ab[r, j])
-            newton_ab[r, j] = st.mass_ab[r, j] + hg * b_ab[r, j] - hg * hg * st.dfdq[r, j]
-    newton_ab[3, N - 1] += hg * sc[lay.B_ZN]
-    ok = band_lu(newton_ab, st.W, st.piv)
-    st.jac_info[0] = 1.0 if ok else 0.0
-    st.jac_info[1] = hg
+            dfdq[r, j] = -(hess[r, j] + dq_ab[r, j])
+            newton_ab[r, j] = mass_ab[r, j] + hg * b_ab[r, j] - hg * hg * dfdq[r, j]
+    newton_ab[3, N - 1] += hg * B_zn
+    ok = band_lu(newton_ab, W, piv)
+    jac_info[0] = 1.0 if ok else 0.0
+    jac_info[1] = hg
     return ok
 
 
-@njit(cache=True)
-def _newton(st, w, V, F, hg, eta_newton, atol_q, atol_v):
-    """The simplified Newton iteration of one stage (the stage acceleration ``w.Ai``); returns
+#: rows of the work array of one step: the stage's Z, Y (positions, rates), acceleration, residual
+_ZQ, _ZV, _YQ, _YV, _AI, _RES, _TMP, _EQ, _EV = range(9)
+
+
+@njit(inline="always")
+def _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_v, rtol):
+    """The simplified Newton iteration of one stage (its acceleration ``work[_AI]``); returns
     ``(converged, eta_newton)`` (the contraction estimate carried to the next stage)."""
-    N = st.q.shape[0]
-    rtol = st.sc[lay.RTOL]
+    Zq, Zv, Yq, Yv, Ai, res, tmp = work[_ZQ], work[_ZV], work[_YQ], work[_YV], work[_AI], work[_RES], work[_TMP]
+    N = Yq.shape[0]
     prev = 0.0
     for it in range(NEWTON_MAX):
-        st.stats[2] += 1
+        stats[2] += 1
         for j in range(N):
-            w.Yv[j] = w.Zv[j] + hg * w.Ai[j]
-            w.Yq[j] = w.Zq[j] + hg * w.Zv[j] + hg * hg * w.Ai[j]
-        _force(st, w.Yq, w.Yv, V, F, w.tmp)
-        band_matvec_into(st.mass_ab, w.Ai, w.res)
+            Yv[j] = Zv[j] + hg * Ai[j]
+            Yq[j] = Zq[j] + hg * Zv[j] + hg * hg * Ai[j]
+        _force(c, Yq, Yv, V, F, tmp)
+        band_matvec_into(mass_ab, Ai, res)
         for j in range(N):
-            w.res[j] = w.tmp[j] - w.res[j]  # -R(A)
-        band_lu_solve(st.W, st.piv, w.res)
+            res[j] = tmp[j] - res[j]  # -R(A)
+        band_lu_solve(W, piv, res)
         norm = 0.0
         finite = True
         for j in range(N):
-            w.Ai[j] += w.res[j]
-            dq = hg * hg * w.res[j] / (atol_q + rtol * abs(w.Zq[j]))
-            dv = hg * w.res[j] / (atol_v + rtol * abs(w.Zv[j]))
+            Ai[j] += res[j]
+            dq = hg * hg * res[j] / (atol_q + rtol * abs(Zq[j]))
+            dv = hg * res[j] / (atol_v + rtol * abs(Zv[j]))
             norm += dq * dq + dv * dv
-            if not np.isfinite(w.res[j]):
+            if not np.isfinite(res[j]):
                 finite = False
         if not finite:
             return False, eta_newton
@@ -219,64 +226,67 @@ def _newton(st, w, V, F, hg, eta_newton, atol_q, atol_v):
     return False, eta_newton
 
 
-@njit(cache=True)
-def stage_solve(st, w, V, F, h, hg, eta_newton, atol_q, atol_v):
-    """Every implicit stage of one step of size ``h`` (explicit first stage); the last stage, the
-    new state, is left in ``w.Yq``, ``w.Yv``, ``w.Ai``. Returns ``(status, element that folded,
-    eta_newton)``."""
-    N, s, A = st.q.shape[0], st.A.shape[0], st.A
+@njit(inline="always")
+def stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, work, eta_newton, atol_q,
+                atol_v, rtol):
+    """Every implicit stage of one step of size ``h`` (explicit first stage; slopes in ``kq``,
+    ``ka``); the last stage, the new state, is left in ``work[_YQ]``, ``work[_YV]``, ``work[_AI]``.
+    Returns ``(status, element that folded, eta_newton)``."""
+    Zq, Zv, Yq, Yv, Ai = work[_ZQ], work[_ZV], work[_YQ], work[_YV], work[_AI]
+    N, s = q.shape[0], A.shape[0]
     for j in range(N):
-        w.kq[0, j] = st.v[j]
-        w.ka[0, j] = st.a[j]
-        w.Ai[j] = st.a[j]
+        kq[0, j] = v[j]
+        ka[0, j] = a[j]
+        Ai[j] = a[j]
     for i in range(1, s):
         for j in range(N):
             sq = 0.0
             sv = 0.0
             for m in range(i):
-                sq += A[i, m] * w.kq[m, j]
-                sv += A[i, m] * w.ka[m, j]
-            w.Zq[j] = st.q[j] + h * sq
-            w.Zv[j] = st.v[j] + h * sv
-        converged, eta_newton = _newton(st, w, V, F, hg, eta_newton, atol_q, atol_v)
+                sq += A[i, m] * kq[m, j]
+                sv += A[i, m] * ka[m, j]
+            Zq[j] = q[j] + h * sq
+            Zv[j] = v[j] + h * sv
+        converged, eta_newton = _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_v,
+                                        rtol)
         if not converged:
             return NEWTON_FAILED, 0, eta_newton
         for j in range(N):
-            w.Yv[j] = w.Zv[j] + hg * w.Ai[j]
-            w.Yq[j] = w.Zq[j] + hg * w.Zv[j] + hg * hg * w.Ai[j]
-            w.kq[i, j] = w.Yv[j]
-            w.ka[i, j] = w.Ai[j]
-        fold = geometry_code(w.Yq, st.n, st.sc[lay.R_O], st.sc[lay.R_I])  # the last: the new state
+            Yv[j] = Zv[j] + hg * Ai[j]
+            Yq[j] = Zq[j] + hg * Zv[j] + hg * hg * Ai[j]
+            kq[i, j] = Yv[j]
+            ka[i, j] = Ai[j]
+        fold = geometry_code(Yq, c[0], c[1], c[2])  # after the last stage: the new state
         if fold != 0:
             return (FOLDED if fold > 0 else NOT_FINITE), fold, eta_newton
     return OK, 0, eta_newton
 
 
-@njit(cache=True)
-def error_norm(st, w, h, hg, atol_q, atol_v):
+@njit(inline="always")
+def error_norm(q, v, h, hg, b, bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q, atol_v, rtol):
     """The weighted RMS norm of the local error estimate ``h sum (b_i - bhat_i) k_i`` filtered by
     ``(I - h g J)^-1`` (Hosea & Shampine): ``ev' = LU^-1 (M ev + h g df/dq eq)``, ``eq' = eq + h g ev'``."""
-    N, s = st.q.shape[0], st.A.shape[0]
-    rtol = st.sc[lay.RTOL]
+    eq, ev, tmp, res, Yq, Yv = work[_EQ], work[_EV], work[_TMP], work[_RES], work[_YQ], work[_YV]
+    N, s = q.shape[0], b.shape[0]
     for j in range(N):
         sq = 0.0
         sv = 0.0
         for m in range(s):
-            sq += (st.b[m] - st.bhat[m]) * w.kq[m, j]
-            sv += (st.b[m] - st.bhat[m]) * w.ka[m, j]
-        w.eq[j] = h * sq
-        w.ev[j] = h * sv
-    band_matvec_into(st.mass_ab, w.ev, w.tmp)
-    band_matvec_into(st.dfdq, w.eq, w.res)
+            sq += (b[m] - bhat[m]) * kq[m, j]
+            sv += (b[m] - bhat[m]) * ka[m, j]
+        eq[j] = h * sq
+        ev[j] = h * sv
+    band_matvec_into(mass_ab, ev, tmp)
+    band_matvec_into(dfdq, eq, res)
     for j in range(N):
-        w.tmp[j] += hg * w.res[j]
-    band_lu_solve(st.W, st.piv, w.tmp)
+        tmp[j] += hg * res[j]
+    band_lu_solve(W, piv, tmp)
     err = 0.0
     for j in range(N):
-        e_v = w.tmp[j]
-        e_q = w.eq[j] + hg * e_v
-        wq = atol_q + rtol * max(abs(st.q[j]), abs(w.Yq[j]))
-        wv = atol_v + rtol * max(abs(st.v[j]), abs(w.Yv[j]))
+        e_v = tmp[j]
+        e_q = eq[j] + hg * e_v
+        wq = atol_q + rtol * max(abs(q[j]), abs(Yq[j]))
+        wv = atol_v + rtol * max(abs(v[j]), abs(Yv[j]))
         err += (e_q / wq) ** 2 + (e_v / wv) ** 2
     return np.sqrt(err / (2 * N))
 
@@ -295,31 +305,27 @@ def retry_step(status, err, h, err_exp):
     return h * min(fac, 0.9)
 
 
-@njit(inline="always")
-def _work(N, s):
-    return Work(np.empty((s, N)), np.empty((s, N)), np.empty(N), np.empty(N), np.empty(N), np.empty(N),
-                np.empty(N), np.empty(N), np.empty(N), np.empty(N), np.empty(N), np.empty((7, N)))
-
-
 @njit(cache=True)
 def advance(st, t_span, V, F):
-    """Integrate the state ``st`` over ``t_span`` [s] at constant ``V``, ``F`` (in place), starting
-    with the internal step ``st.sc[H_NEXT]``. Returns ``(status, h_next, info)``: ``info`` is the
-    element that folded (status FOLDED) or 0. The Newton factor (``W``, ``piv``, ``dfdq``,
+    """Integrate the state ``st`` (:class:`DeaState`) over ``t_span`` [s] at constant ``V``, ``F`` (in
+    place), starting with the internal step ``H_NEXT``. Returns ``(status, h_next, info)``: ``info``
+    is the element that folded (status FOLDED) or 0. The Newton factor (``W``, ``piv``, ``dfdq``,
     ``jac_info``) is reused while the step is the same and Newton contracts fast (``theta <
     REUSE_THETA``), refreshed otherwise or when Newton fails with it. ``stats`` accumulates accepted
     and rejected steps, Newton iterations and Jacobians and keeps the last contraction estimate."""
-    N, s = st.q.shape[0], st.A.shape[0]
-    sc, stats = st.sc, st.stats
-    g, err_exp, h_max = st.A[1, 1], sc[lay.ERR_EXP], sc[lay.H_MAX]
-    atol_q = sc[lay.RTOL] * ATOL_LENGTH_FRACTION * (sc[lay.R_O] - sc[lay.R_I])
+    q, v, a, stats, jac_info, W, piv, dfdq = st.q, st.v, st.a, st.stats, st.jac_info, st.W, st.piv, st.dfdq
+    mass_ab, mass_W, mass_piv, A, sc = st.mass_ab, st.mass_W, st.mass_piv, st.A, st.sc
+    c = plant_constants(st)
+    N, s = q.shape[0], A.shape[0]
+    g, err_exp, h_max, rtol = A[1, 1], sc[lay.ERR_EXP], sc[lay.H_MAX], sc[lay.RTOL]
+    atol_q = rtol * ATOL_LENGTH_FRACTION * (sc[lay.R_O] - sc[lay.R_I])
     atol_v = atol_q * 2.0 * np.pi * VELOCITY_FREQUENCY
     h_min = 1e-14 * max(t_span, 1e-9)
-    w = _work(N, s)
+    kq, ka, work, newton_ab = np.empty((s, N)), np.empty((s, N)), np.empty((9, N)), np.empty((7, N))
     # theta / (1 - theta) of the last Newton iteration, kept across stages and intervals
     eta_newton = stats[4] if stats[4] > 0.0 else 1e3
     t, steps, last_fold, last_status = 0.0, 0, 0, OK
-    acceleration_into(st, V, F)  # V, F may have changed since the last interval
+    acceleration_into(c, q, v, V, F, mass_W, mass_piv, a)  # V, F may have changed since the last interval
     h = min(sc[lay.H_NEXT], h_max, t_span)
     while t < t_span:
         steps += 1
@@ -329,29 +335,26 @@ def advance(st, t_span, V, F):
         if h >= 0.99 * rest:
             h = rest
         hg = h * g
-        reused = (st.jac_info[0] == 1.0 and st.jac_info[1] == hg
-                  and eta_newton <= REUSE_THETA / (1.0 - REUSE_THETA))
-        ok = reused or newton_matrix(st, V, hg, w.newton_ab)
+        reused = jac_info[0] == 1.0 and jac_info[1] == hg and eta_newton <= REUSE_THETA / (1.0 - REUSE_THETA)
+        ok = reused or newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton_ab)
         status, fold, err = NEWTON_FAILED, 0, 2.0
         if ok:
-            status, fold, eta_newton = stage_solve(st, w, V, F, h, hg, eta_newton, atol_q, atol_v)
+            status, fold, eta_newton = stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka,
+                                                   work, eta_newton, atol_q, atol_v, rtol)
         if status == OK:
-            err = error_norm(st, w, h, hg, atol_q, atol_v)
+            err = error_norm(q, v, h, hg, st.b, st.bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q, atol_v, rtol)
             if not np.isfinite(err):
                 status = NOT_FINITE
         if fold != 0:
             last_fold = fold
         if status == OK and err <= 1.0:
             t = t_span if h == rest else t + h
-            for j in range(N):
-                st.q[j] = w.Yq[j]
-                st.v[j] = w.Yv[j]
-                st.a[j] = w.Ai[j]
+            q[:], v[:], a[:] = work[_YQ], work[_YV], work[_AI]
             stats[0] += 1
             h = next_step(err, h, err_exp, h_max)
             last_status = OK
         elif status == NEWTON_FAILED and reused:
-            st.jac_info[0] = 0.0  # an old factor: refresh it and try the same step again
+            jac_info[0] = 0.0  # an old factor: refresh it and try the same step again
             eta_newton = 1e3
         else:
             stats[1] += 1
@@ -361,7 +364,7 @@ def advance(st, t_span, V, F):
             if h < h_min:
                 return (NEWTON_FAILED if last_status == OK else last_status), h, last_fold
     stats[4] = eta_newton
-    acceleration_into(st, V, F)  # the last stage solves M A = f up to the Newton tolerance
+    acceleration_into(c, q, v, V, F, mass_W, mass_piv, a)  # the last stage solves M A = f to the tolerance
     return OK, h, 0
 
 
@@ -373,25 +376,24 @@ def step(fb, ib, dt, V, F):
     ``t``, ``h``) is as before the call (the Newton factor may have changed: a stale one is only
     slower). Returns ``(status, info)``."""
     st = state_views(fb, ib)
-    N = st.q.shape[0]
-    sv = st.saved
+    q, v, a, stats, sv, stress, sc = st.q, st.v, st.a, st.stats, st.saved, st.stress, st.sc
+    N = q.shape[0]
     for j in range(N):
-        sv[j], sv[N + j], sv[2 * N + j] = st.q[j], st.v[j], st.a[j]
+        sv[j], sv[N + j], sv[2 * N + j] = q[j], v[j], a[j]
     for j in range(5):
-        sv[3 * N + j] = st.stats[j]
+        sv[3 * N + j] = stats[j]
     status, h, info = advance(st, dt, V, F)
-    sc = st.sc
     if status == OK and sc[lay.CHECK_TENSION] != 0.0:
-        r, z = nodes_from_q(st.q, st.n, sc[lay.R_O], sc[lay.R_I])
-        st.stress[0], st.stress[1], st.stress[2] = elements_least_stress(
+        r, z = nodes_from_q(q, st.n, sc[lay.R_O], sc[lay.R_I])
+        stress[0], stress[1], stress[2] = elements_least_stress(
             r, z, V, st.H, st.Sig, sc[lay.LAMBDA_P], sc[lay.C10], sc[lay.C20], sc[lay.C30], sc[lay.EPS_T0])
-        if not st.stress[0] > 0.0:
-            status, info = LOST_TENSION, int(st.stress[1])
+        if not stress[0] > 0.0:
+            status, info = LOST_TENSION, int(stress[1])
     if status != OK:
         for j in range(N):
-            st.q[j], st.v[j], st.a[j] = sv[j], sv[N + j], sv[2 * N + j]
+            q[j], v[j], a[j] = sv[j], sv[N + j], sv[2 * N + j]
         for j in range(5):
-            st.stats[j] = sv[3 * N + j]
+            stats[j] = sv[3 * N + j]
         return status, info
     sc[lay.T] += dt
     sc[lay.H_NEXT] = h

@@ -88,8 +88,8 @@ from conedea_plant import ConeDEA, ConedeaError, ConedeaWarning
 from conedea_plant.air_loading import AirLoad, air_load, modes_in_air
 from conedea_plant.electrodes import ElectrodeLine, has_resistance
 from conedea_plant.linear import LinearModel, Modes, linearize, modes
-from conedea_plant.radiator import (distances, normal_projection, pressure_kernel, radiator_geometry,
-                                    spl)
+from conedea_plant.elements import source_list
+from conedea_plant.radiator import normal_projection, pressure_kernel, radiator_geometry, spl
 
 #: The band of the paper's Fig. 4 [Hz], over which rational models are checked.
 AUDIO_BAND_HZ = (20.0, 3000.0)
@@ -560,16 +560,13 @@ class LinearPlant:
         over the acceleration/velocity signals ``y = [a_n[1..n], u_disc]`` (geometry of the core)."""
         p, model = self.model.params, self.model
         geo = radiator_geometry(model, self.q0)
-        d, d_img = distances(geo, p.h_r)
-        terms = []
-        for k in range(model.n):
-            for dist in (d[k], d_img[k]):
-                terms.append((k, p.rho0 * geo.area[k] / (4 * np.pi * dist), dist / p.c0))
-        if disc:  # rigid piston: (rho0 c0 / 2) [u(t - h/c0) - u(t - sqrt(h^2 + r_i^2)/c0)], u = -v_disc
-            for h in (p.h_r + geo.z_disc, p.h_r - geo.z_disc):
-                terms.append((model.n, 0.5 * p.rho0 * p.c0, h / p.c0))
-                terms.append((model.n, -0.5 * p.rho0 * p.c0, np.hypot(h, p.r_i) / p.c0))
-        return terms
+        # the radiator's source list (elements.source_list) for unit signals: a_k = 1, u_disc = -v_disc = 1
+        ns = 2 * model.n + (4 if disc else 0)
+        dist, gain = np.empty(ns), np.empty(ns)
+        source_list(np.ones(model.n), geo.area, geo.r_mid, geo.z_mid, geo.z_disc, -1.0, p.h_r, p.rho0, p.c0,
+                    bool(disc), p.r_i, dist, gain)
+        rows = [k for k in range(model.n) for _ in range(2)] + [model.n] * (ns - 2 * model.n)
+        return [(k, float(g), float(d) / p.c0) for k, g, d in zip(rows, gain, dist)]
 
     def rational_pressure(self, disc: bool = False, pade_order: int = 3,
                           check_band_hz: tuple[float, float] = AUDIO_BAND_HZ,
