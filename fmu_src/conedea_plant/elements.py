@@ -327,6 +327,18 @@ def element_fields(r, z, H, Sig, lam_p, ar=None, az=None) -> dict[str, np.ndarra
 
 
 @njit(cache=True)
+def stretches(r, z, H, Sig, lam_p):
+    """``(lambda_1, lambda_2)`` (n,) of every element of the edges ``r``, ``z`` (n + 1,) (Eq. 1;
+    compiled: called at every communication step by the breakdown check)."""
+    n = H.shape[0]
+    l1 = np.empty(n)
+    l2 = np.empty(n)
+    for e in range(n):
+        l1[e], l2[e], _, _, _ = element_stretches(r[e], z[e], r[e + 1], z[e + 1], H[e], Sig[e], lam_p)
+    return l1, l2
+
+
+@njit(cache=True)
 def _stresses(r, z, V, H, Sig, lam_p, C10, C20, C30, eps_over_t0_sq):
     n = H.shape[0]
     s1 = np.empty(n)

@@ -443,16 +443,16 @@ class IntegratorState:
 
     def __init__(self, fb: np.ndarray, ib: np.ndarray):
         self.fb, self.ib = fb, ib
-        self._slices = lay.state_slices(ib)
+        self._views = {name: fb[sl] for name, sl in lay.state_slices(ib).items()}  # once: read per step
 
     def segment(self, name: str) -> np.ndarray:
-        return self.fb[self._slices[name]]
+        return self._views[name]
 
-    q = property(lambda self: self.segment("q"))
-    v = property(lambda self: self.segment("v"))
-    a = property(lambda self: self.segment("a"))
-    stats = property(lambda self: self.segment("stats"))
-    jac_info = property(lambda self: self.segment("jac_info"))
+    q = property(lambda self: self._views["q"])
+    v = property(lambda self: self._views["v"])
+    a = property(lambda self: self._views["a"])
+    stats = property(lambda self: self._views["stats"])
+    jac_info = property(lambda self: self._views["jac_info"])
     def _scalar(index: int, doc: str):
         def get(self):
             return float(self.segment("scalars")[index])
@@ -515,11 +515,12 @@ class DeaIntegrator:
         st.sc[:] = sc
         self._views = st
         self._stress = st.stress
+        self._state = IntegratorState(self.fb, self.ib)
 
     @property
     def state(self) -> IntegratorState:
         """The current state (views of the packed arrays)."""
-        return IntegratorState(self.fb, self.ib)
+        return self._state
 
     @state.setter
     def state(self, state: IntegratorState) -> None:

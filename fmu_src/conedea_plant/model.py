@@ -162,8 +162,7 @@ class ConeDEA:
     def stretches(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Meridian and circumferential stretches ``lambda_1k``, ``lambda_2k`` (Eq. 1)."""
         r, z = self.nodes(q)
-        f = elements.element_fields(r, z, self.H, self.Sig, self.params.lambda_p)
-        return f["lambda_1"], f["lambda_2"]
+        return elements.stretches(r, z, self.H, self.Sig, self.params.lambda_p)
 
     def stretch_jacobian(self, q: np.ndarray) -> np.ndarray:
         """``J = d lambda / dq`` (2n x N) with ``lambda = [lambda_11..lambda_1n, lambda_21..lambda_2n]``
