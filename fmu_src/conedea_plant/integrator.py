@@ -161,7 +161,7 @@ def acceleration_into(c, q, v, V, F, mass_W, mass_piv, a):
 # ----------------------------------------------------------------------------- the named steps
 # (plain arrays as arguments: a tuple of arrays passed to a compiled function costs a reference
 # count per array and call, several times the arithmetic at n = 5)
-@njit(inline="always")
+@njit(cache=True)
 def newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton_ab):
     """Form ``M - h g df/dv - (h g)^2 df/dq`` at the step's start and factor it into ``W``, ``piv``
     (keeping ``df/dq`` for the error filter); returns False if a pivot is zero."""
@@ -186,7 +186,7 @@ def newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton
 _ZQ, _ZV, _YQ, _YV, _AI, _RES, _TMP, _EQ, _EV = range(9)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_v, rtol):
     """The simplified Newton iteration of one stage (its acceleration ``work[_AI]``); returns
     ``(converged, eta_newton)`` (the contraction estimate carried to the next stage)."""
@@ -226,7 +226,7 @@ def _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_
     return False, eta_newton
 
 
-@njit(inline="always")
+@njit(cache=True)
 def stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, work, eta_newton, atol_q,
                 atol_v, rtol):
     """Every implicit stage of one step of size ``h`` (explicit first stage; slopes in ``kq``,
@@ -262,7 +262,7 @@ def stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, work
     return OK, 0, eta_newton
 
 
-@njit(inline="always")
+@njit(cache=True)
 def error_norm(q, v, h, hg, b, bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q, atol_v, rtol):
     """The weighted RMS norm of the local error estimate ``h sum (b_i - bhat_i) k_i`` filtered by
     ``(I - h g J)^-1`` (Hosea & Shampine): ``ev' = LU^-1 (M ev + h g df/dq eq)``, ``eq' = eq + h g ev'``."""
