@@ -84,18 +84,18 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal
 
-from conedea_plant import ConeDEA, ConedeaError, ConedeaWarning
+from conedea_plant import ConeDEA, ConedeaWarning
 from conedea_plant.air_loading import AirLoad, air_load, modes_in_air
 from conedea_plant.electrodes import ElectrodeLine, has_resistance
 from conedea_plant.linear import LinearModel, Modes, linearize, modes
 from conedea_plant.elements import source_list
 from conedea_plant.radiator import normal_projection, pressure_kernel, radiator_geometry, spl
 
+from conedea.analysis.transfer import (MAX_SS2TF_STATES, AnalysisInputError, ModalForm,  # noqa: F401  (re-exported)
+                                       modal_form, transfer_function)
+
 #: The band of the paper's Fig. 4 [Hz], over which rational models are checked.
 AUDIO_BAND_HZ = (20.0, 3000.0)
-#: ``control.ss2tf`` forms the characteristic polynomial; beyond this many states its
-#: coefficients lose every significant digit for this plant (poles from ~10^2 to ~10^6 rad/s).
-MAX_SS2TF_STATES = 20
 #: The first-order eigenvector basis is trusted for the modal solver up to this condition number
 #: (errors grow as cond * machine epsilon, so 1e10 still leaves ~1e-6).
 MAX_MODAL_CONDITION = 1e10
@@ -103,10 +103,6 @@ MAX_MODAL_CONDITION = 1e10
 #: (measured crossover of the first curve at a bias, eigendecomposition included: modal is faster up
 #: to n = 15-20, banded from n = 25; see tests/benchmarks/bench_linear.py).
 AUTO_MODAL_MAX_COORDINATES = 40
-
-
-class AnalysisInputError(ConedeaError, ValueError):
-    """A bad argument of the linear analysis (frequency grid, amplitude, signal name)."""
 
 
 class UnresolvedFrequencyWarning(ConedeaWarning):
@@ -227,31 +223,6 @@ class ModalPressure:
     total: np.ndarray  # (F,) p_hat / dV [Pa/V]
     parts: np.ndarray  # (F, modes) part of each mode [Pa/V]
     modes: Modes
-
-
-@dataclass(frozen=True)
-class ModalForm:
-    """A state space in real modal coordinates (block diagonal A) and its pole list.
-
-    ``blocks[b]`` is the state slice of pole ``poles[b]``: one state for a real pole, two
-    (``[[sigma, omega], [-omega, sigma]]``) for a complex pair ``sigma +- j omega`` (``omega > 0`` kept).
-    """
-
-    system: control.StateSpace
-    poles: np.ndarray
-    blocks: tuple[slice, ...]
-
-    def transfer_functions(self, output: str, input: str) -> list[control.TransferFunction]:
-        """One first- or second-order transfer function per pole; they add up to the whole
-        (the feedthrough ``D`` is in the first one)."""
-        sys = self.system
-        i, j = _index(sys.output_labels, output, "output"), _index(sys.input_labels, input, "input")
-        tfs = []
-        for b, blk in enumerate(self.blocks):
-            sub = control.ss(sys.A[blk, blk], sys.B[blk, j:j + 1], sys.C[i:i + 1, blk],
-                             sys.D[i:i + 1, j:j + 1] if b == 0 else 0.0)
-            tfs.append(control.ss2tf(sub, inputs=[input], outputs=[output]))
-        return tfs
 
 
 @dataclass(frozen=True)
@@ -634,75 +605,6 @@ class LinearPlant:
             x = 1j * omega * (T - T0)
             out += gain * np.polyval(num, x) / np.polyval(den, x) * sig[:, k]
         return out
-
-
-# ---------------------------------------------------------------------------- transfer functions
-def _index(labels: list[str], name: str, what: str) -> int:
-    try:
-        return labels.index(name)
-    except ValueError:
-        raise AnalysisInputError(f"no {what} named '{name}' (choose from {', '.join(labels)})") from None
-
-
-def transfer_function(sys: control.StateSpace, output: str, input: str) -> control.TransferFunction:
-    """The SISO transfer function ``output/input`` of ``sys`` by ``control.ss2tf``.
-
-    Refused for more than :data:`MAX_SS2TF_STATES` states: a high-order characteristic polynomial of
-    this stiff plant has meaningless coefficients; use :func:`modal_form` instead.
-    """
-    if sys.nstates > MAX_SS2TF_STATES:
-        raise AnalysisInputError(
-            f"a polynomial transfer function of {sys.nstates} states is ill-conditioned (bound "
-            f"{MAX_SS2TF_STATES} states, n <= {(MAX_SS2TF_STATES + 2) // 4} elements); use modal_form()")
-    i, j = _index(sys.output_labels, output, "output"), _index(sys.input_labels, input, "input")
-    sub = control.ss(sys.A, sys.B[:, j:j + 1], sys.C[i:i + 1], sys.D[i:i + 1, j:j + 1])
-    return control.ss2tf(sub, inputs=[input], outputs=[output], name=f"{output}/{input}")
-
-
-def modal_form(sys: control.StateSpace) -> ModalForm:
-    """``sys`` in real modal coordinates (``x = T xi``, block-diagonal ``A``), for any size.
-
-    From the eigendecomposition of ``A``: a real pole keeps its (real) eigenvector; a complex pair
-    ``sigma +- j omega`` with eigenvector ``a +- j b`` gets the real basis ``[a, b]`` and the block
-    ``[[sigma, omega], [-omega, sigma]]``. States are named ``xi[1], xi[2], ...``.
-    """
-    lam, V = np.linalg.eig(sys.A)
-    order = np.argsort(np.abs(lam))
-    lam, V = lam[order], V[:, order]
-    cols, poles, blocks, used = [], [], [], np.zeros(lam.size, bool)
-    tol = 1e-9 * max(1.0, float(np.max(np.abs(lam))))
-    for i, li in enumerate(lam):
-        if used[i]:
-            continue
-        used[i] = True
-        if abs(li.imag) <= tol:
-            cols.append(V[:, i].real / np.linalg.norm(V[:, i].real))
-            blocks.append(slice(len(cols) - 1, len(cols)))
-            poles.append(li.real)
-            continue
-        # its conjugate partner
-        cand = np.flatnonzero(~used)
-        j = cand[np.argmin(np.abs(lam[cand] - np.conj(li)))]
-        used[j] = True
-        v = V[:, i] if li.imag > 0 else V[:, j]
-        cols += [v.real, v.imag]
-        blocks.append(slice(len(cols) - 2, len(cols)))
-        poles.append(li if li.imag > 0 else np.conj(li))
-    T = np.column_stack(cols)
-    Ti = np.linalg.inv(T)
-    Am = Ti @ sys.A @ T
-    for blk, pole in zip(blocks, poles):  # clean the exact structure
-        if blk.stop - blk.start == 1:
-            Am[blk, blk] = pole.real
-        else:
-            Am[blk, blk] = [[pole.real, pole.imag], [-pole.imag, pole.real]]
-    mask = np.zeros_like(Am, bool)
-    for blk in blocks:
-        mask[blk, blk] = True
-    Am[~mask] = 0.0
-    msys = control.ss(Am, Ti @ sys.B, sys.C @ T, sys.D, states=[f"xi[{i + 1}]" for i in range(T.shape[1])],
-                      inputs=sys.input_labels, outputs=sys.output_labels, name=f"{sys.name}_modal")
-    return ModalForm(msys, np.array(poles, dtype=complex), tuple(blocks))
 
 
 # ---------------------------------------------------------------------------- Bode data
