@@ -142,28 +142,48 @@ class BreakdownMonitor:
     def __init__(self, slave: ConedeaSlave):
         self.slave = slave
         self.specs = declare_plant_parameters(slave, ("E_b",))
+        # the fields are computed when E_peak is read or E_b is set, not at every step (at n = 5 they
+        # cost more than the rest of the slave's step): an end not yet evaluated is kept as (model, q, V)
+        self._start: float | tuple = 0.0  # the last step's start: its field, or the end to evaluate
+        self._last: tuple | None = None  # the last step's end, if not evaluated yet
         self.E_peak, self._end, self._warned = 0.0, 0.0, False
-        slave.real_output("E_peak", lambda: self.E_peak,
+        slave.real_output("E_peak", self.peak,
                           "largest element field V lambda1 lambda2 / t0 at the ends of the last step [V/m]")
 
+    @staticmethod
+    def _field(end: tuple) -> float:
+        model, q, V = end
+        return float(max(model.element_fields(q, V)))
+
+    def peak(self) -> float:
+        """``E_peak`` [V/m]: the larger field of the last step's two ends (evaluated on first use)."""
+        if self._last is not None:
+            start = self._start if isinstance(self._start, float) else self._field(self._start)
+            self._end = self._field(self._last)
+            self.E_peak, self._start, self._last = max(start, self._end), start, None
+        return self.E_peak
+
     def start(self, model, q, V: float) -> None:
-        self.E_peak = self._end = float(max(model.element_fields(q, V)))
+        self._start, self._last = 0.0, None
+        self.E_peak = self._end = self._field((model, q, V))
+        self._start = self._end
 
     def update(self, model, q, V: float, current_time: float) -> None:
-        start, self._end = self._end, float(max(model.element_fields(q, V)))
-        self.E_peak = max(start, self._end)
+        self._start = self._end if self._last is None else self._last
+        self._last = (model, q.copy(), float(V))
         E_b = model.params.E_b
-        if E_b > 0.0 and self.E_peak >= E_b and not self._warned:
+        if E_b > 0.0 and not self._warned and self.peak() >= E_b:
             self._warned = True
             self.slave.log(f"{self.slave.instance_name}: the field {self.E_peak / 1e6:.4g} kV/mm reaches the "
                            f"dielectric strength E_b = {E_b / 1e6:.4g} kV/mm in the step from t = "
                            f"{current_time:.9g} s (breakdown; warned once)", Fmi2Status.warning)
 
     def snapshot(self) -> tuple:
-        return self.E_peak, self._end, self._warned
+        return self.peak(), self._end, self._warned
 
     def restore(self, state: tuple) -> None:
         self.E_peak, self._end, self._warned = state
+        self._start, self._last = self._end, None
 
 
 def declare_pressure_output(slave: ConedeaSlave) -> None:
