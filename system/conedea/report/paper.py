@@ -10,7 +10,6 @@ result (the sound examples).
 
 from __future__ import annotations
 
-import base64
 import csv
 import math
 import time
@@ -33,6 +32,7 @@ from conedea.report import plots_linear
 from conedea.report import converged as conv
 from conedea.report import plots_thd
 from conedea.report.progress import Heartbeat, Progress
+from conedea.report.render import html as _html, markdown as _markdown
 
 BIAS = conv.BIAS  # V0 of Sect. 4.2-4.3 [V]
 PANEL = {400.0: "a", 2000.0: "c"}  # the paper's panels of the waveforms at 400 Hz and 2 kHz (Figs. 5-6)
@@ -508,83 +508,6 @@ def sound(ctx: Context) -> Figure:
 from conedea.report.paper_air import air_loading  # noqa: E402 (beyond the paper: issue 15)
 
 FIGURES: list[Callable[[Context], Figure]] = [fig2, fig3, fig4, fig5, fig6, fig7, sound, air_loading]
-
-
-# --------------------------------------------------------------------------------- report
-def _markdown(figures: list[Figure], ctx: Context, total: float) -> str:
-    lines = ["# conedea: the paper's results for this speaker", "",
-             f"Speaker: n = {ctx.params.n} elements; parameters in `parameters.json`. "
-             f"{'Quick run (coarser sweeps). ' if ctx.quick else ''}Total time {total:.1f} s.", ""]
-    checked = [s for f in figures for s in f.statements if s.holds is not None]
-    held = sum(1 for s in checked if s.holds)
-    lines += [f"**{held} of {len(checked)} statements of the paper hold** for this speaker.", ""]
-    for f in figures:
-        lines += [f"## {f.title}", ""]
-        if f.error:
-            lines += [f"**This figure failed:** `{f.error}`", ""]
-            continue
-        for name in f.files:
-            if name.endswith(".png"):
-                lines += [f"![{name}]({name})", ""]
-        data = [n for n in f.files if not n.endswith(".png")]
-        if data:
-            lines += ["Files: " + ", ".join(f"[{n}]({n})" for n in data), ""]
-        if f.statements:
-            lines += ["| the paper says | we get | holds |", "|---|---|---|"]
-            for s in f.statements:
-                mark = "n/a" if s.holds is None else ("yes" if s.holds else "**no**")
-                lines.append(f"| {s.claim} | {s.ours} | {mark} |")
-        for note in f.notes:
-            lines += ["", note]
-        shown = {k: f"{v:.4g}" if isinstance(v, float) else v for k, v in f.settings.items()}
-        lines += ["", "Settings: " + ", ".join(f"{k}: {v}" for k, v in shown.items()) + f"; {f.seconds:.1f} s", ""]
-    return "\n".join(lines) + "\n"
-
-
-def _html(markdown: str, out: Path) -> str:
-    """A self-contained HTML version of the report (images embedded), without a Markdown library."""
-    import html as _h
-
-    body = []
-    table = False
-    for line in markdown.splitlines():
-        if line.startswith("|"):
-            cells = [c.strip() for c in line.strip("|").split("|")]
-            if set("".join(cells)) <= set("-"):
-                continue
-            tag = "th" if not table else "td"
-            if not table:
-                body.append("<table>")
-                table = True
-            body.append("<tr>" + "".join(f"<{tag}>{_inline(_h.escape(c))}</{tag}>" for c in cells) + "</tr>")
-            continue
-        if table:
-            body.append("</table>")
-            table = False
-        if line.startswith("!["):
-            name = line[line.index("(") + 1 : -1]
-            data = base64.b64encode((out / name).read_bytes()).decode()
-            body.append(f'<p><img alt="{name}" src="data:image/png;base64,{data}" style="max-width:100%"></p>')
-        elif line.startswith("## "):
-            body.append(f"<h2>{_h.escape(line[3:])}</h2>")
-        elif line.startswith("# "):
-            body.append(f"<h1>{_h.escape(line[2:])}</h1>")
-        elif line.strip():
-            body.append(f"<p>{_inline(_h.escape(line))}</p>")
-    if table:
-        body.append("</table>")
-    style = ("body{font-family:sans-serif;max-width:60em;margin:auto;padding:1em}"
-             "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:.3em .6em;vertical-align:top}")
-    return f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>conedea report</title><style>{style}</style></head><body>\n" \
-           + "\n".join(body) + "\n</body></html>\n"
-
-
-def _inline(text: str) -> str:
-    import re
-
-    text = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", text)
-    text = re.sub(r"`(.+?)`", r"<code>\1</code>", text)
-    return re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', text)
 
 
 def run_paper(params: Parameters, out: str | Path = "results", quick: bool = False, workers: int | None = None,
