@@ -106,3 +106,13 @@ def test_linearised_forcing_is_v0_times_dc_dq(model5):
     dV = 1.0
     force = lambda V: 0.5 * V**2 * model5.capacitance_gradient(q0)
     np.testing.assert_allclose(lin.d_voltage, (force(1500.0 + dV) - force(1500.0 - dV)) / (2 * dV), rtol=1e-9)
+
+
+def test_a_numerically_singular_mass_matrix_is_refused_in_one_line(capsys):
+    # rho_e = 1e-300 kg/m^3 makes the membrane's mass entries subnormal: LAPACK returns no modes at
+    # all (it answered an empty list with exit 0 before); the refusal names the masses
+    from conedea.cli import main
+
+    assert main(["modes", "--set", "rho_e=1e-300"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "numerically singular" in err[0] and "rho_e" in err[0]

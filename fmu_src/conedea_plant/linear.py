@@ -153,6 +153,11 @@ def modes(lin: LinearModel, count: int | None = None, fmax: float | None = None,
         w2, phi = _dense_modes(lin, wanted, fmax)
     else:
         w2, phi = _sparse_modes(lin, wanted, fmax)
+    if not (np.all(np.isfinite(w2)) and np.all(np.isfinite(phi))) or (fmax is None and w2.size < wanted):
+        p = model.params
+        raise ModesError(f"the eigensolver returned {w2.size} finite modes of the {wanted} asked for: the mass "
+                         f"matrix is numerically singular (membrane mass {p.membrane_mass:.3g} kg beside the "
+                         f"disc's {p.M_e:.3g} kg; check rho_e and t0)")
     return _classified(lin, w2, phi)
 
 
