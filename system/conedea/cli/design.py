@@ -88,6 +88,17 @@ def _write_parameters(params, path: str, header: str) -> None:
     write_text(path, parameters_toml(params, header), "the parameter file")
 
 
+def _finish(result, args, params, header: str) -> dict:
+    """The result as a dict; its parameter set written to ``--out`` and its figure to ``--plot`` if asked."""
+    out = result.to_dict()
+    if args.out:
+        _write_parameters(params, args.out, header)
+        out["written"] = args.out
+    if args.plot:
+        _save(result, args.plot)
+    return out
+
+
 # ------------------------------------------------------------------------------------ sensitivity
 def _sens_args(p):
     _quantity(p)
@@ -156,14 +167,8 @@ def run_fit(args, params):
     meas = read_measurement(args.file)
     res = fit(params, meas, _names(args.vary, "--vary"), args.kind, args.bias, args.amplitude, _bounds(args.bounds),
               args.starts, args.use_phase, args.seed)
-    out = res.to_dict()
-    if args.out:
-        _write_parameters(res.fitted, args.out, f"fitted by conedea fit to {args.file}: {', '.join(res.names)}\n"
-                                                 f"rms residual {res.rms_residual_db:.3f} dB")
-        out["written"] = args.out
-    if args.plot:
-        _save(res, args.plot)
-    return out
+    return _finish(res, args, res.fitted, f"fitted by conedea fit to {args.file}: {', '.join(res.names)}\n"
+                                          f"rms residual {res.rms_residual_db:.3f} dB")
 
 
 # ----------------------------------------------------------------------------------------- design
@@ -198,14 +203,8 @@ def run_design(args, params):
 
     res = design(params, args.objective, _names(args.vary, "--vary"), args.fmin, args.fmax, args.bias, args.amplitude,
                  args.points, _bounds(args.bounds), args.iterations)
-    out = res.to_dict()
-    if args.out:
-        _write_parameters(res.after, args.out, f"optimised by conedea design for {args.objective} over "
-                                               f"{args.fmin:g}-{args.fmax:g} Hz: {', '.join(res.names)}")
-        out["written"] = args.out
-    if args.plot:
-        _save(res, args.plot)
-    return out
+    return _finish(res, args, res.after, f"optimised by conedea design for {args.objective} over "
+                                         f"{args.fmin:g}-{args.fmax:g} Hz: {', '.join(res.names)}")
 
 
 # ------------------------------------------------------------------------------------------ study

@@ -244,12 +244,17 @@ def _core_version() -> str:
     raise SystemExit("no __version__ in conedea_plant/__init__.py")
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Build the FMUs only (no SSP): what :func:`conedea.cosim.speaker.fmu_directory` runs in a subprocess."""
-    parser = argparse.ArgumentParser(description="Build the conedea FMUs (without the SSP)")
+def parse_arguments(argv: list[str] | None, description: str) -> argparse.Namespace:
+    """``--elements N --out DIR``, the arguments of this module's and :mod:`conedea.cosim.package`'s main."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--elements", type=int, default=5, help="number of membrane elements (default 5)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default build/fmu)")
-    args = parser.parse_args(argv)
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Build the FMUs only (no SSP): what :func:`conedea.cosim.speaker.fmu_directory` runs in a subprocess."""
+    args = parse_arguments(argv, "Build the conedea FMUs (without the SSP)")
     for path in build(args.elements, args.out):
         print(path)
     return 0

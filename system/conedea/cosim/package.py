@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import zipfile
@@ -14,7 +13,7 @@ from pathlib import Path
 
 from conedea_plant import default_parameters
 
-from conedea.cosim.fmu_build import DEFAULT_OUT, build
+from conedea.cosim.fmu_build import build, parse_arguments
 from conedea.cosim.speaker import speaker_system
 from conedea.cosim.ssp import pack_ssp
 
@@ -30,10 +29,7 @@ def pack_speaker_ssp(folder: Path | str) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Build every conedea FMU and pack ConeDEASpeaker.ssp")
-    parser.add_argument("--elements", type=int, default=5, help="number of membrane elements (default 5)")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default build/fmu)")
-    args = parser.parse_args(argv)
+    args = parse_arguments(argv, "Build every conedea FMU and pack ConeDEASpeaker.ssp")
     for path in build(args.elements, args.out):
         print(path)
     print(pack_speaker_ssp(args.out))
