@@ -4,7 +4,9 @@ Inputs ``V`` [V] and ``F_ext`` [N] (held over a communication step); parameters:
 parameter set (Table 1 start values) and the integrator settings. The initial state is the static
 equilibrium at the inputs present at the end of initialisation. Outputs: the disc and node motion, the
 per-element radiator inputs, the capacitance, the charge and the mean current over the last step.
-Breakdown margin: the parameter ``E_b`` and the output ``E_peak`` (:class:`BreakdownMonitor`).
+Breakdown margin: the parameter ``E_b`` and the output ``E_peak`` (:class:`BreakdownMonitor`). Air
+loading: the Boolean parameter ``air_loading`` (off by default), the air's added mass about the initial
+equilibrium (``conedea_plant.air_time``).
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from __future__ import annotations
 import math
 
 from conedea_fmu_common import ConedeaSlave, Fmi2Causality, submodule
-from conedea_fmu_plant import (BreakdownMonitor, declare_integrator_parameters, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, plant_setup)
+from conedea_fmu_plant import (BreakdownMonitor, declare_air_loading, declare_integrator_parameters, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, plant_setup)
 
 
 class ConeDEADynamics(ConedeaSlave):
@@ -31,6 +33,7 @@ class ConeDEADynamics(ConedeaSlave):
         declare_plant_outputs(self, n)
         self._breakdown = BreakdownMonitor(self)
         self._specs += self._breakdown.specs
+        declare_air_loading(self)  # last: the value references before it stay as they were
         self._integ = None
         self._integrator = submodule(self.core, "integrator")
         self._integration_error = self._integrator.IntegrationError

@@ -81,6 +81,17 @@ def declare_disc_radiation(slave: ConedeaSlave) -> None:
         getter=lambda: slave.disc_radiation, setter=lambda v: setattr(slave, "disc_radiation", bool(v))))
 
 
+def declare_air_loading(slave: ConedeaSlave) -> None:
+    """The Boolean parameter ``air_loading`` of a plant slave (off by default): the air's added mass
+    about the initial equilibrium in the mass matrix (``conedea_plant.air_time``)."""
+    slave.air_loading = False
+    slave.register_variable(Boolean(
+        "air_loading", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+        description="add the air's added mass on the membrane and disc (the low-frequency limit of the "
+                    "radiation impedance, taken at the initial equilibrium; off by default, as in the paper)",
+        getter=lambda: slave.air_loading, setter=lambda v: setattr(slave, "air_loading", bool(v))))
+
+
 def declare_receptor_angle(slave: ConedeaSlave) -> None:
     """The parameter ``theta`` [deg] of a radiator: the receptor's angle from the axis (0, on the axis,
     by default; issue 15 directivity)."""
@@ -212,7 +223,8 @@ def plant_setup(slave: ConedeaSlave, specs, n: int):
     model = core.ConeDEA(params)
     eq = statics.equilibrium(model, float(slave.V), float(slave.F_ext))
     integ = integrator.DeaIntegrator(model, eq.q, rtol=float(slave.rtol), h_max=float(slave.h_max),
-                                     method=by_code[int(slave.method)], t0=slave._t)
+                                     method=by_code[int(slave.method)], t0=slave._t,
+                                     air_loading=bool(getattr(slave, "air_loading", False)))
     integ.state.a[:] = integ.acceleration(eq.q, np.zeros(model.N), slave.V, slave.F_ext)
     return model, integ
 

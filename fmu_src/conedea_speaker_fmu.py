@@ -3,7 +3,7 @@ on-axis pressure with retarded times (Eqs. 11-14), stepped by one compiled call
 (:class:`conedea_plant.fused.FusedSpeaker`).
 
 Inputs ``V`` [V], ``F_ext`` [N]; parameters: those of the DEA dynamics FMU and of the radiator FMU
-(the same declarations); outputs: the DEA's (disc and node motion, per-element radiator quantities,
+(the same declarations, ``air_loading`` included); outputs: the DEA's (disc and node motion, per-element radiator quantities,
 ``C``, ``Q``, ``i``, ``E_peak``) and the radiator's ``p``. Per communication step it does what the separate
 chain does with the radiator stepped before the DEA: the pressure at ``t_k + h`` comes from the
 samples of the motion at ``t_k`` and before, then the DEA advances to ``t_k + h``.
@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 from conedea_fmu_common import ConedeaSlave, Fmi2Causality, submodule
-from conedea_fmu_plant import (BreakdownMonitor, RADIATOR_PARAMETERS, declare_disc_radiation, declare_integrator_parameters, declare_receptor_angle, receptor_angle_problems, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, declare_pressure_output, plant_setup, radiator_failure, radiator_problems)
+from conedea_fmu_plant import (BreakdownMonitor, declare_air_loading, RADIATOR_PARAMETERS, declare_disc_radiation, declare_integrator_parameters, declare_receptor_angle, receptor_angle_problems, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, declare_pressure_output, plant_setup, radiator_failure, radiator_problems)
 
 
 class ConeDEASpeaker(ConedeaSlave):
@@ -36,6 +36,7 @@ class ConeDEASpeaker(ConedeaSlave):
         declare_pressure_output(self)
         self._breakdown = BreakdownMonitor(self)
         self._specs += self._breakdown.specs
+        declare_air_loading(self)  # last: the value references before it stay as they were
         self._speaker = None
         self._t = 0.0
 

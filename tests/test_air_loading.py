@@ -167,8 +167,9 @@ def test_added_mass_state_space_approaches_the_full_impedance_at_low_frequency()
     assert errors[0] < 1e-3 and errors[0] < errors[1] < errors[2]
 
 
-def test_scene_air_loading_reaches_the_linear_path_and_the_cosimulation_refuses_it(tmp_path):
-    from conedea.scenes import SceneError, run_scene, scene_from_mapping
+def test_scene_air_loading_reaches_the_linear_path_and_the_cosimulation(tmp_path):
+    from conedea.cosim.speaker import speaker_system
+    from conedea.scenes import run_scene, scene_from_mapping
 
     base = {"driver": {"kind": "sine", "bias": 1500.0, "amplitude": 200.0, "frequency": 400.0},
             "simulation": {"air_loading": True}}
@@ -178,8 +179,11 @@ def test_scene_air_loading_reaches_the_linear_path_and_the_cosimulation_refuses_
     model = ConeDEA(default_parameters())
     lin = linearize(model, 1500.0)
     assert wet == pytest.approx(modes_in_air(lin, air_load(model, lin.equilibrium.q)).frequencies_hz.tolist(), rel=1e-12)
-    with pytest.raises(SceneError, match="air_loading = true: the co-simulation"):
-        scene_from_mapping({**base, "results": {"want": ["pressure"]}})
+    # a timed result is accepted, and its co-simulation gives the DEA FMU the parameter (conedea_plant.air_time)
+    timed = scene_from_mapping({**base, "results": {"want": ["pressure"]}})
+    system = speaker_system(timed.params, "sine", {"V0": 1500.0, "Va": 200.0, "f": 400.0}, timed.options,
+                            fmu_dir=tmp_path)
+    assert next(c for c in system.components if c.name == "dea").start_values["air_loading"] is True
 
 
 def test_thd_sweep_air_loading_reaches_every_point(tmp_path):

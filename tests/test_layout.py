@@ -83,8 +83,16 @@ def test_packed_state_segments_follow_the_table(model5):
     sl = layout.state_slices(it.ib)
     assert [k for k in sl] == [seg.name for seg in layout.STATE]
     for seg in layout.STATE:
+        assert sl[seg.name].stop - sl[seg.name].start == (0 if seg.dense else seg.size(n, s)), seg.name
+    assert it.fb.size == sl["stress"].stop  # without air loading the dense segments are empty
+    wet = DeaIntegrator(model5, eq.q, method="trbdf2", air_loading=True)
+    sl = layout.state_slices(wet.ib)
+    for seg in layout.STATE:
         assert sl[seg.name].stop - sl[seg.name].start == seg.size(n, s), seg.name
-    assert it.fb.size == sl["stress"].stop
+    assert wet.fb.size == sl["W_dense"].stop
+    wet_views = state_views(wet.fb, wet.ib)
+    assert wet_views.Md.shape == (N, N) and np.shares_memory(wet_views.Md, wet.fb)
+    np.testing.assert_allclose(wet_views.Md, model5.mass.toarray() + wet.added_mass, rtol=1e-15)
     views = state_views(it.fb, it.ib)
     np.testing.assert_array_equal(views.q, eq.q)
     np.testing.assert_array_equal(views.mass_ab, model5.mass.ab)

@@ -58,6 +58,7 @@ import numpy as np
 from numba import njit
 
 from . import layout as lay
+from .air_time import dense_lu_solve, dense_newton_matrix, factor_solve, load_dense_mass, mass_matvec
 from .banded import band_lu, band_lu_solve
 from .dynamics import (charge_outputs, element_outputs, force, geometry_code,  # noqa: F401
                        least_stress, plant_outputs)  # (least_stress, geometry_code: re-exported)
@@ -117,7 +118,8 @@ METHOD_NAMES = tuple(METHODS)
 #: views of the packed state (:data:`conedea_plant.layout.STATE`), what every step below takes
 DeaState = namedtuple("DeaState", ["q", "v", "a", "stats", "W", "dfdq", "jac_info", "mass_ab", "mass_W",
                                    "A", "b", "bhat", "H", "Sig", "Omega", "cap", "y", "sc", "saved",
-                                   "stress", "piv", "mass_piv", "dof", "n"])
+                                   "stress", "piv", "mass_piv", "dof", "n", "Md", "Md_lu", "Wd", "pivd",
+                                   "mass_pivd"])
 
 
 @njit(inline="always")
@@ -129,12 +131,16 @@ def state_views(fb, ib):
     o = ib[lay.FLOAT_OFFSETS:lay.INT_OFFSETS]
     p = ib[lay.INT_OFFSETS:lay.HEADER]
     f = lambda k: fb[o[k]:o[k + 1]]  # noqa: E731
+    d = N if o[lay.SMASS_DENSE + 1] > o[lay.SMASS_DENSE] else 0  # the dense mass (air loading) or none
     return DeaState(f(lay.SQ), f(lay.SV), f(lay.SA), f(lay.SSTATS), f(lay.SW).reshape((N, 10)),
                     f(lay.SDFDQ).reshape((7, N)), f(lay.SJAC), f(lay.SMASS_AB).reshape((7, N)),
                     f(lay.SMASS_W).reshape((N, 10)), f(lay.SA_TAB).reshape((s, s)), f(lay.SB), f(lay.SBHAT),
                     f(lay.SH), f(lay.SSIG), f(lay.SOMEGA), f(lay.SCAP), f(lay.SY), f(lay.SSCALARS),
                     f(lay.SSAVED), f(lay.SSTRESS), ib[p[lay.IPIV]:p[lay.IPIV + 1]],
-                    ib[p[lay.IMASS_PIV]:p[lay.IMASS_PIV + 1]], ib[p[lay.IDOF]:p[lay.IDOF + 1]].reshape((n, 4)), n)
+                    ib[p[lay.IMASS_PIV]:p[lay.IMASS_PIV + 1]], ib[p[lay.IDOF]:p[lay.IDOF + 1]].reshape((n, 4)), n,
+                    f(lay.SMASS_DENSE).reshape((d, d)), f(lay.SMASS_DENSE_LU).reshape((d, d)),
+                    f(lay.SW_DENSE).reshape((d, d)), ib[p[lay.IPIV_DENSE]:p[lay.IPIV_DENSE + 1]],
+                    ib[p[lay.IMASS_PIV_DENSE]:p[lay.IMASS_PIV_DENSE + 1]])
 
 
 @njit(inline="always")
@@ -152,19 +158,21 @@ def _force(c, q, v, V, F, out):
 
 
 @njit(inline="always")
-def acceleration_into(c, q, v, V, F, mass_W, mass_piv, a):
-    """``a = M^-1 f(q, v, V, F)`` (``c``: :func:`plant_constants`)."""
+def acceleration_into(c, q, v, V, F, mass_W, mass_piv, Md_lu, mass_pivd, a):
+    """``a = M^-1 f(q, v, V, F)`` (``c``: :func:`plant_constants`; ``(M + M_a)^-1 f`` with the dense
+    mass of air loading, :mod:`conedea_plant.air_time`)."""
     _force(c, q, v, V, F, a)
-    band_lu_solve(mass_W, mass_piv, a)
+    factor_solve(mass_W, mass_piv, Md_lu, mass_pivd, a)
 
 
 # ----------------------------------------------------------------------------- the named steps
 # (plain arrays as arguments: a tuple of arrays passed to a compiled function costs a reference
 # count per array and call, several times the arithmetic at n = 5)
 @njit(cache=True)
-def newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton_ab):
+def newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton_ab, Md, Wd, pivd):
     """Form ``M - h g df/dv - (h g)^2 df/dq`` at the step's start and factor it into ``W``, ``piv``
-    (keeping ``df/dq`` for the error filter); returns False if a pivot is zero."""
+    (keeping ``df/dq`` for the error filter); returns False if a pivot is zero. With the dense mass
+    ``Md`` (air loading) the dense matrix with ``M + M_a`` goes into ``Wd``, ``pivd``."""
     n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn, dof = c
     N = q.shape[0]
     _, _, hess = assemble_energy(q, 1.0, -0.5 * V * V, True, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10,
@@ -176,7 +184,7 @@ def newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton
             dfdq[r, j] = -(hess[r, j] + dq_ab[r, j])
             newton_ab[r, j] = mass_ab[r, j] + hg * b_ab[r, j] - hg * hg * dfdq[r, j]
     newton_ab[3, N - 1] += hg * B_zn
-    ok = band_lu(newton_ab, W, piv)
+    ok = band_lu(newton_ab, W, piv) if Md.shape[0] == 0 else dense_newton_matrix(Md, mass_ab, newton_ab, Wd, pivd)
     jac_info[0] = 1.0 if ok else 0.0
     jac_info[1] = hg
     return ok
@@ -187,7 +195,7 @@ _ZQ, _ZV, _YQ, _YV, _AI, _RES, _TMP, _EQ, _EV = range(9)
 
 
 @njit(cache=True)
-def _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_v, rtol):
+def _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_v, rtol, Md, Wd, pivd):
     """The simplified Newton iteration of one stage (its acceleration ``work[_AI]``); returns
     ``(converged, eta_newton)`` (the contraction estimate carried to the next stage)."""
     Zq, Zv, Yq, Yv, Ai, res, tmp = work[_ZQ], work[_ZV], work[_YQ], work[_YV], work[_AI], work[_RES], work[_TMP]
@@ -199,10 +207,10 @@ def _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_
             Yv[j] = Zv[j] + hg * Ai[j]
             Yq[j] = Zq[j] + hg * Zv[j] + hg * hg * Ai[j]
         _force(c, Yq, Yv, V, F, tmp)
-        band_matvec_into(mass_ab, Ai, res)
+        mass_matvec(mass_ab, Md, Ai, res)
         for j in range(N):
             res[j] = tmp[j] - res[j]  # -R(A)
-        band_lu_solve(W, piv, res)
+        factor_solve(W, piv, Wd, pivd, res)
         norm = 0.0
         finite = True
         for j in range(N):
@@ -228,7 +236,7 @@ def _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_
 
 @njit(cache=True)
 def stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, work, eta_newton, atol_q,
-                atol_v, rtol):
+                atol_v, rtol, Md, Wd, pivd):
     """Every implicit stage of one step of size ``h`` (explicit first stage; slopes in ``kq``,
     ``ka``); the last stage, the new state, is left in ``work[_YQ]``, ``work[_YV]``, ``work[_AI]``.
     Returns ``(status, element that folded, eta_newton)``."""
@@ -248,7 +256,7 @@ def stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, work
             Zq[j] = q[j] + h * sq
             Zv[j] = v[j] + h * sv
         converged, eta_newton = _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_v,
-                                        rtol)
+                                        rtol, Md, Wd, pivd)
         if not converged:
             return NEWTON_FAILED, 0, eta_newton
         for j in range(N):
@@ -263,7 +271,7 @@ def stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, work
 
 
 @njit(cache=True)
-def error_norm(q, v, h, hg, b, bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q, atol_v, rtol):
+def error_norm(q, v, h, hg, b, bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q, atol_v, rtol, Md, Wd, pivd):
     """The weighted RMS norm of the local error estimate ``h sum (b_i - bhat_i) k_i`` filtered by
     ``(I - h g J)^-1`` (Hosea & Shampine): ``ev' = LU^-1 (M ev + h g df/dq eq)``, ``eq' = eq + h g ev'``."""
     eq, ev, tmp, res, Yq, Yv = work[_EQ], work[_EV], work[_TMP], work[_RES], work[_YQ], work[_YV]
@@ -276,11 +284,11 @@ def error_norm(q, v, h, hg, b, bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q
             sv += (b[m] - bhat[m]) * ka[m, j]
         eq[j] = h * sq
         ev[j] = h * sv
-    band_matvec_into(mass_ab, ev, tmp)
+    mass_matvec(mass_ab, Md, ev, tmp)
     band_matvec_into(dfdq, eq, res)
     for j in range(N):
         tmp[j] += hg * res[j]
-    band_lu_solve(W, piv, tmp)
+    factor_solve(W, piv, Wd, pivd, tmp)
     err = 0.0
     for j in range(N):
         e_v = tmp[j]
@@ -325,7 +333,8 @@ def advance(st, t_span, V, F):
     # theta / (1 - theta) of the last Newton iteration, kept across stages and intervals
     eta_newton = stats[4] if stats[4] > 0.0 else 1e3
     t, steps, last_fold, last_status = 0.0, 0, 0, OK
-    acceleration_into(c, q, v, V, F, mass_W, mass_piv, a)  # V, F may have changed since the last interval
+    Md, Wd, pivd = st.Md, st.Wd, st.pivd
+    acceleration_into(c, q, v, V, F, mass_W, mass_piv, st.Md_lu, st.mass_pivd, a)  # V, F may have changed
     h = min(sc[lay.H_NEXT], h_max, t_span)
     while t < t_span:
         steps += 1
@@ -336,13 +345,15 @@ def advance(st, t_span, V, F):
             h = rest
         hg = h * g
         reused = jac_info[0] == 1.0 and jac_info[1] == hg and eta_newton <= REUSE_THETA / (1.0 - REUSE_THETA)
-        ok = reused or newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton_ab)
+        ok = reused or newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton_ab, Md, Wd,
+                                     pivd)
         status, fold, err = NEWTON_FAILED, 0, 2.0
         if ok:
             status, fold, eta_newton = stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka,
-                                                   work, eta_newton, atol_q, atol_v, rtol)
+                                                   work, eta_newton, atol_q, atol_v, rtol, Md, Wd, pivd)
         if status == OK:
-            err = error_norm(q, v, h, hg, st.b, st.bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q, atol_v, rtol)
+            err = error_norm(q, v, h, hg, st.b, st.bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q, atol_v, rtol,
+                             Md, Wd, pivd)
             if not np.isfinite(err):
                 status = NOT_FINITE
         if fold != 0:
@@ -364,7 +375,7 @@ def advance(st, t_span, V, F):
             if h < h_min:
                 return (NEWTON_FAILED if last_status == OK else last_status), h, last_fold
     stats[4] = eta_newton
-    acceleration_into(c, q, v, V, F, mass_W, mass_piv, a)  # the last stage solves M A = f to the tolerance
+    acceleration_into(c, q, v, V, F, mass_W, mass_piv, st.Md_lu, st.mass_pivd, a)  # M A = f to the tolerance
     return OK, h, 0
 
 
@@ -475,12 +486,13 @@ class DeaIntegrator:
 
     ``rtol`` is the relative tolerance, ``h_max`` [s] the largest internal step, ``method`` a key of
     :data:`METHODS`. The state lives in the packed arrays ``fb``, ``ib`` (:data:`conedea_plant.layout.STATE`);
-    ``state`` views them.
+    ``state`` views them. ``air_loading``: the air's added mass ``M_a`` about ``air_point`` (default
+    ``q0``) in the mass, ``(M + M_a) qddot = f``, with dense solves (:mod:`conedea_plant.air_time`).
     """
 
     def __init__(self, model: ConeDEA, q0: np.ndarray, v0: np.ndarray | None = None,
                  rtol: float = 1e-6, h_max: float = 1e-3, method: str = "esdirk3", t0: float = 0.0,
-                 check_tension: bool = True):
+                 check_tension: bool = True, air_loading: bool = False, air_point: np.ndarray | None = None):
         if method not in METHODS:
             raise ParameterError(f"unknown integrator method '{method}' (valid: {', '.join(METHODS)})")
         if not (np.isfinite(rtol) and RTOL_RANGE[0] <= rtol <= RTOL_RANGE[1]):
@@ -494,7 +506,8 @@ class DeaIntegrator:
         self.rtol, self.h_max, self.method = float(rtol), float(h_max), method
         A, b, bhat, p, phat = METHODS[method]
         n = model.n
-        self.fb, self.ib = lay.state_arrays(n, A.shape[0])
+        self.air_loading = bool(air_loading)
+        self.fb, self.ib = lay.state_arrays(n, A.shape[0], dense=self.air_loading)
         pp = model.params
         self._consts = (n, pp.r_o, pp.r_i, model.H, model.Sig, model.Omega, model.cap,
                         pp.lambda_p, pp.C10, pp.C20, pp.C30, pp.k_e, pp.l_e, pp.eta, pp.B_zn, model.dof)
@@ -509,6 +522,8 @@ class DeaIntegrator:
         st.v[:] = 0.0 if v0 is None else np.asarray(v0, dtype=float)
         st.mass_ab[:] = model.mass.ab
         band_lu(st.mass_ab, st.mass_W, st.mass_piv)
+        #: the air's added mass (N x N) [kg], or None
+        self.added_mass = load_dense_mass(st, model, q0 if air_point is None else air_point) if air_loading else None
         st.A[:], st.b[:], st.bhat[:] = A, b, bhat
         st.H[:], st.Sig[:], st.Omega[:], st.cap[:] = model.H, model.Sig, model.Omega, model.cap
         st.dof[:] = model.dof
@@ -531,7 +546,11 @@ class DeaIntegrator:
         """``M^-1 f(q, v, V, F)`` [m/s^2]."""
         a = np.empty(self.model.N)
         force(np.asarray(q, dtype=float), np.asarray(v, dtype=float), float(V), float(F), *self._consts, a)
-        band_lu_solve(self._views.mass_W, self._views.mass_piv, a)
+        st = self._views
+        if self.air_loading:
+            dense_lu_solve(st.Md_lu, st.mass_pivd, a)
+        else:
+            band_lu_solve(st.mass_W, st.mass_piv, a)
         return a
 
     def step(self, dt: float, V: float, F: float = 0.0) -> None:

@@ -162,6 +162,12 @@ class Segment:
     size: object  # (n, s) -> int
     unit: str
     description: str
+    #: present only in a state with a dense mass (air loading, :mod:`conedea_plant.air_time`): its
+    #: size is ``size(n, s)`` then, else 0
+    dense: bool = False
+
+    def length(self, n: int, s: int, dense: bool = False) -> int:
+        return self.size(n, s) if dense or not self.dense else 0
 
 
 def _n_coords(n: int, s: int) -> int:
@@ -202,34 +208,43 @@ STATE = (
     Segment("scalars", lambda n, s: len(SCALARS), "-", "SCALARS"),
     Segment("saved", lambda n, s: 3 * (2 * n - 1) + 5, "-", "q, v, a, stats before the interval (roll-back)"),
     Segment("stress", lambda n, s: 3, "-", "the least stress at the end of the interval: Pa, element, direction"),
+    Segment("mass_dense", lambda n, s: (2 * n - 1) ** 2, "kg", "M + M_a, the mass with the air's added mass "
+            "(row-major; conedea_plant.air_time)", dense=True),
+    Segment("mass_dense_lu", lambda n, s: (2 * n - 1) ** 2, "kg", "its LU (dense, partial pivoting)", dense=True),
+    Segment("W_dense", lambda n, s: (2 * n - 1) ** 2, "1", "the factored dense Newton matrix", dense=True),
 )
 #: the integer array: the header (n, s and the offsets of both arrays), then these segments
 INT_STATE = (
     Segment("piv", _n_coords, "1", "pivots of W"),
     Segment("mass_piv", _n_coords, "1", "pivots of mass_W"),
     Segment("dof", lambda n, s: 4 * n, "1", "element-local coordinates -> q (-1: fixed)"),
+    Segment("piv_dense", _n_coords, "1", "pivots of W_dense", dense=True),
+    Segment("mass_piv_dense", _n_coords, "1", "pivots of mass_dense_lu", dense=True),
 )
 (SQ, SV, SA, SSTATS, SW, SDFDQ, SJAC, SMASS_AB, SMASS_W, SA_TAB, SB, SBHAT, SH, SSIG, SOMEGA, SCAP, SY,
- SSCALARS, SSAVED, SSTRESS) = range(len(STATE))
-IPIV, IMASS_PIV, IDOF = range(len(INT_STATE))
+ SSCALARS, SSAVED, SSTRESS, SMASS_DENSE, SMASS_DENSE_LU, SW_DENSE) = range(len(STATE))
+IPIV, IMASS_PIV, IDOF, IPIV_DENSE, IMASS_PIV_DENSE = range(len(INT_STATE))
 #: the header: n, s, then len(STATE) + 1 float offsets, then len(INT_STATE) + 1 integer offsets
 FLOAT_OFFSETS = 2
 INT_OFFSETS = FLOAT_OFFSETS + len(STATE) + 1
 HEADER = INT_OFFSETS + len(INT_STATE) + 1
-if [seg.name for seg in STATE][-1] != "stress" or [seg.name for seg in INT_STATE] != ["piv", "mass_piv", "dof"]:
+if ([seg.name for seg in STATE][SSTRESS:] != ["stress", "mass_dense", "mass_dense_lu", "W_dense"]
+        or [seg.name for seg in INT_STATE] != ["piv", "mass_piv", "dof", "piv_dense", "mass_piv_dense"]):
     raise ImportError("layout.STATE and its segment constants disagree")
 
 
-def state_header(n: int, s: int) -> np.ndarray:
-    """The integer array's header for ``n`` elements and ``s`` stages (offsets of every segment)."""
-    fo = np.concatenate([[0], np.cumsum([seg.size(n, s) for seg in STATE])])
-    io = HEADER + np.concatenate([[0], np.cumsum([seg.size(n, s) for seg in INT_STATE])])
+def state_header(n: int, s: int, dense: bool = False) -> np.ndarray:
+    """The integer array's header for ``n`` elements and ``s`` stages (offsets of every segment; the
+    ``dense`` segments are empty unless ``dense``)."""
+    fo = np.concatenate([[0], np.cumsum([seg.length(n, s, dense) for seg in STATE])])
+    io = HEADER + np.concatenate([[0], np.cumsum([seg.length(n, s, dense) for seg in INT_STATE])])
     return np.concatenate([[n, s], fo, io]).astype(np.int64)
 
 
-def state_arrays(n: int, s: int) -> tuple[np.ndarray, np.ndarray]:
-    """A zero float array and an integer array with its header, of the sizes of :data:`STATE`."""
-    header = state_header(n, s)
+def state_arrays(n: int, s: int, dense: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """A zero float array and an integer array with its header, of the sizes of :data:`STATE`
+    (with ``dense``: the segments of a dense mass, air loading, too)."""
+    header = state_header(n, s, dense)
     ib = np.zeros(int(header[-1]), dtype=np.int64)
     ib[:HEADER] = header
     return np.zeros(int(header[INT_OFFSETS - 1])), ib

@@ -28,7 +28,8 @@ A scene is a TOML file::
     dynamics = "nonlinear"     # "linear": THD of the linearised mechanics under the exact load
     disc_radiation = false
     disc_radiation = false
-    air_loading = false        # the air's radiation impedance (static, modes, spl, periodic thd only)
+    air_loading = false        # the air's radiation impedance (Z(w) in modes, spl, periodic thd; its
+                               # added mass in the co-simulation's time series and cosim thd)
     scheme = "gauss-seidel"    # or "jacobi"
 
     [spl]                      # small-signal SPL curve
@@ -338,10 +339,6 @@ def _path_problems(options: Options, want) -> list[str]:
         checks.append(lambda: thd_path(options))
     timed = [w for w in want if RESULT_PATHS.get(w, ("",))[0] == COSIM] + (
         ["thd"] if "thd" in want and options.steady_state == "cosim" else [])
-    if timed and options.air_loading:
-        problems.append(f"air_loading = true: the co-simulation behind {', '.join(timed)} has no air load (the "
-                        "linear and periodic paths have); remove them or set air_loading = false")
-        options = options.replace(air_loading=None)
     if timed:
         from conedea.cosim.speaker import check_options
 

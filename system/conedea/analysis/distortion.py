@@ -176,7 +176,8 @@ def _cosim(params, bias, amplitude, frequency, drive, options, waveform, fmu_dir
     options = options.with_defaults(rtol=1e-7)
     rate = 1.0 / options.step if options.step is not None else 48000.0
     return thd_cosim(params, bias, amplitude, frequency, drive, disc=options.disc_radiation, rtol=options.rtol,
-                     sample_rate=rate, waveform=waveform, fmu_dir=fmu_dir, method=options.integrator)
+                     sample_rate=rate, waveform=waveform, fmu_dir=fmu_dir, method=options.integrator,
+                     air_loading=options.air_loading)
 
 
 #: (steady_state, dynamics) fidelity options -> how a THD point is computed
@@ -195,9 +196,9 @@ def thd_path(options: Options) -> Callable[..., ThdPoint]:
         raise OptionError(f"dynamics = {options.dynamics!r} is not available with steady_state = "
                           f"{options.steady_state!r} (there: " + ", ".join(
                               repr(d) for s, d in THD_PATHS if s == options.steady_state) + ")")
-    if options.air_loading and key != ("periodic", "nonlinear"):
-        raise OptionError("air_loading = True is available for the periodic solver with nonlinear dynamics only "
-                          "(the DEA FMU and the linear-dynamics THD have no air load)")
+    if options.air_loading and key == ("periodic", "linear"):
+        raise OptionError("air_loading = True is available with nonlinear dynamics only (the periodic solver: "
+                          "Z(w) on every harmonic; the co-simulation: its added mass); the linear-dynamics THD has none")
     return THD_PATHS[key]
 
 

@@ -63,7 +63,7 @@ def run_to_steady_state(system, params: Parameters, frequency: float, m: int, co
 def thd_cosim(params: Parameters, bias: float, amplitude: float, frequency: float, drive: str = "sine",
               disc: bool = False, tol: float = 1e-4, max_periods: int = 2000, rtol: float = 1e-7,
               sample_rate: float = 48000.0, waveform: bool = False, fmu_dir=None,
-              method: str = "esdirk3") -> ThdPoint:
+              method: str = "esdirk3", air_loading: bool = False) -> ThdPoint:
     check_drive_settings(bias, amplitude, frequency, drive)
     if drives.DRIVES[drive].fmu_model is None:
         raise ConedeaError(f"the co-simulation needs a driver FMU; the {drive} drive has none "
@@ -74,13 +74,15 @@ def thd_cosim(params: Parameters, bias: float, amplitude: float, frequency: floa
                            f"{HARMONICS} harmonics need at least {2 * HARMONICS + 1} (>= {(2 * HARMONICS + 1) * frequency:g} Hz)")
     h = 1.0 / (frequency * m)
     system = speaker_system(params, drive, {"V0": bias, "Va": amplitude, "f": frequency},
-                            Options(disc_radiation=disc, rtol=rtol, integrator=method), fmu_dir=fmu_dir)
+                            Options(disc_radiation=disc, rtol=rtol, integrator=method, air_loading=air_loading),
+                            fmu_dir=fmu_dir)
     hm, rows, periods = run_to_steady_state(system, params, frequency, m, HARMONICS,
                                             lambda hm: (hm.thd, hm.amplitudes[0]), tol, max_periods)
     return ThdPoint(drive, bias, amplitude, frequency, hm.thd, hm.amplitudes.tolist(),
                     float(spl_of_amplitude(hm.amplitudes[0])), "cosim",
                     {"elements": params.n, "communication_step_s": h, "periods": periods, "rtol": rtol,
                      "integrator": method,
-                     "steady_state_tol": tol, "disc_radiation": disc},
+                     "steady_state_tol": tol, "disc_radiation": disc,
+                     **({"air_loading": True} if air_loading else {})},
                     {"time_s": (rows["time"] - rows["time"][0]).tolist(), "pressure_pa": rows["radiator.p"].tolist()}
                     if waveform else None)

@@ -85,8 +85,7 @@ def fmu_directory(elements: int) -> Path:
 #: the DEA integrator's settings when the options leave them to this path
 DEFAULTS = {"rtol": 1e-4, "h_max": 1e-3}
 #: the values of fidelity options the FMUs implement (the others are refused by name)
-SUPPORTED = {"dynamics": ("nonlinear",), "radiator": ("retarded", "none"),
-             "air_loading": (False,)}  # the DEA FMU has no air load (issue 15: frequency domain)
+SUPPORTED = {"dynamics": ("nonlinear",), "radiator": ("retarded", "none")}
 
 
 def check_options(options: Options) -> None:
@@ -102,7 +101,8 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
     """The system driver -> DEA (-> radiator) for the speaker ``params``, as the fidelity ``options``
     choose (:mod:`conedea_plant.options`): ``radiator`` ``"retarded"`` (the radiator FMU) or
     ``"none"`` (the DEA alone), ``disc_radiation``, ``integrator``, ``rtol`` and ``h_max`` of the
-    DEA (defaults :data:`DEFAULTS`), ``elements`` (applied to ``params``).
+    DEA (defaults :data:`DEFAULTS`), ``air_loading`` (the DEA's added mass, its FMU parameter),
+    ``elements`` (applied to ``params``).
 
     ``fmus = "fused"``: driver -> speaker instead, the fused FMU (DEA and radiator in one block,
     component ``"speaker"``; its ``p`` and DEA outputs equal the separate chain's); it always
@@ -122,7 +122,7 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
     values = {k: float(v) for k, v in params.as_dict().items() if k != "n" and SPEC_BY_NAME[k].fmu}
     values["E_b"] = float(params.E_b)  # the one fidelity parameter the plant FMUs model
     dea_start = {**values, "method": INTEGRATOR_METHODS[options.integrator], "rtol": options.rtol,
-                 "h_max": options.h_max}
+                 "h_max": options.h_max, "air_loading": bool(options.air_loading)}
     if fused:
         # one block: the driver first, so that V(t_{k+1}) drives [t_k, t_{k+1}] as in the separate chain
         components = (ComponentSpec("driver", folder / f"{model}.fmu", dict(driver_settings)),
