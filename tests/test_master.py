@@ -5,8 +5,8 @@ import pytest
 from fmpy.util import read_csv
 from pythonfmu import FmuBuilder
 
-from conedea.cosim.master import (ComponentSpec, Connection, CoSimulation, CoSimulationError, SystemDescriptionError,
-                            SystemSpec, check_system)
+from conedea.cosim.master import (ComponentSpec, Connection, CoSimulation, SystemDescriptionError, SystemSpec,
+                                  check_system)
 
 from fmus.test_blocks_src import INTEGRATOR, SOURCE
 
@@ -85,22 +85,25 @@ def test_a_broken_system_description_lists_every_problem(blocks, tmp_path):
     assert len(err.value.problems) >= 11
 
 
-def test_an_fmu_error_half_way_keeps_the_results_until_then(blocks, tmp_path):
+def test_a_pythonfmu_slave_that_returns_false_ends_the_run_and_keeps_the_results(blocks, tmp_path):
+    """pythonfmu 0.7 answers fmi2Terminated = true after every discarded step (``do_step`` returning
+    False): by FMI 2.0 the slave asks to end the run, so it ends cleanly at the last completed step
+    with every row kept (a discard without that request fails: tests/test_master_types.py)."""
     out = tmp_path / "run.csv"
     # x grows like the integral of 6 sin(10 pi t) >= 0 over the first half period: x_max is crossed
     system = chain(blocks, x_max=0.1)
-    with pytest.raises(CoSimulationError) as err:
-        CoSimulation(system).run(1.0, 1e-3, record=[("int", "x")], output=out, chunk=16)
-    exc = err.value
-    assert exc.component == "int" and exc.status == 2 and "fmi2DoStep" in str(exc)
-    assert 0.0 < exc.time < 0.1
-    assert any("exceeds x_max" in line for line in exc.log)
+    sim = CoSimulation(system)
+    res = sim.run(1.0, 1e-3, record=[("int", "x")], output=out, chunk=16)
+    assert sim.terminated_by == "int" and "asked to terminate" in sim.end_reason
+    assert 0.0 < res["time"][-1] < 0.1
     on_disk = read_csv(str(out))
     assert on_disk.dtype.names[0] == "time"
-    assert on_disk.size == exc.result.size and on_disk.size > 10
-    np.testing.assert_allclose(on_disk["time"][-1], exc.time, atol=1e-12)
-    np.testing.assert_allclose(on_disk["int.x"], exc.result["int.x"], rtol=1e-15)
+    assert on_disk.size == res.size and on_disk.size > 10
+    np.testing.assert_array_equal(on_disk["int.x"], res["int.x"])
     assert np.all(on_disk["int.x"] <= 0.1)
+    # the step refused is the one that crosses x_max: x_{k+1} = x_k + k h y_{k+1} > 0.1
+    h, k = 1e-3, res.size
+    assert res["int.x"][-1] + 3.0 * h * 2.0 * np.sin(2 * np.pi * 5.0 * k * h) > 0.1
 
 
 def test_bad_run_settings(blocks):

@@ -28,7 +28,7 @@ from pythonfmu.enums import Fmi2Status
 
 
 class {name}(Fmi2Slave):
-    description = "x' = k u with u held over the step; fails (discard) once x exceeds x_max"
+    description = "x' = k u with u held over the step; refuses the step (do_step False) once x exceeds x_max"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -3,7 +3,9 @@
 It knows FMI, not loudspeakers. A :class:`SystemSpec` lists components (an FMU each, with start
 values), and connections from outputs to inputs; :func:`check_system` reads every model description
 and reports every problem at once (unknown components or variables, an output set as a start value,
-a connection that does not go from an output to an input, an input fed twice, mismatched types).
+a connection that does not go from an output to an input, an input fed twice, mismatched types:
+:mod:`conedea.cosim.signals` says which types connect). Every FMI 2.0 type is connected and recorded:
+Real, Integer, Boolean, String and enumerations.
 
 Stepping (:meth:`CoSimulation.run`):
 - the time grid is integer-indexed, ``t_k = t0 + k h`` (no accumulated round-off);
@@ -17,18 +19,26 @@ Stepping (:meth:`CoSimulation.run`):
 - recorded variables go into a NumPy structured array with ``time`` first (the layout of fmpy's own
   results, readable by ``fmpy.util.write_csv`` and ``plot_result``) and are streamed to a CSV file
   while the run goes on, so that a failure half-way keeps every row computed until then;
-- an FMU that returns error, discard or fatal stops the run with :class:`CoSimulationError`
-  naming the component, the time, the FMI function and status, and the component's log.
+- a slave that asks to end the run (``fmi2DoStep`` returns ``fmi2Discard`` and
+  ``fmi2GetBooleanStatus(fmi2Terminated)`` is true) ends it cleanly at the last step every component
+  completed: the rows so far are kept (in memory and in the CSV file), the session's ``end_reason``
+  and ``terminated_by`` say why (also logged on the ``conedea.cosim`` logger), and
+  :meth:`CoSimulation.run` returns normally;
+- an FMU that returns error, fatal, or discard without asking to terminate stops the run with
+  :class:`CoSimulationError` naming the component, the time, the FMI function and status, and the
+  component's log.
 
-The hot loop calls the FMUs' C functions with preallocated ctypes buffers (one ``fmi2SetReal``, one
-``fmi2DoStep`` and one ``fmi2GetReal`` per component and step, each bound once to its arguments) and
-copies the links between those buffers without Python-level allocation.
+The hot loop calls the FMUs' C functions with preallocated ctypes buffers (per component and step one
+``fmi2SetXxx`` for each type it has connected inputs of, one ``fmi2DoStep``, one ``fmi2GetXxx`` for
+each type it has outputs read or recorded of; each bound once to its arguments) and copies the links
+between those buffers without Python-level allocation.
 """
 
 from __future__ import annotations
 
 import ctypes
 import functools
+import logging
 import shutil
 import tempfile
 import time as _time
@@ -37,21 +47,18 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy import calloc, free
 
 from conedea_plant import ConedeaError
 
 from conedea import interrupt
-from conedea.io import AtomicFile, output_error
+from conedea.cosim.signals import (STATUS, Component, CsvStream, connection_problem, copy_plan, start_value_problem,
+                                   structured)
 
-STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
-#: links from one source to one target up to this many are copied one by one (see Session._step_plan)
+#: links from one source to one target up to this many are copied one by one (see signals.copy_plan)
 SCALAR_COPY_LIMIT = 8
-_PY_TYPES = {"Real": (float, int), "Integer": (int,), "Enumeration": (int,), "Boolean": (bool,), "String": (str,)}
+log = logging.getLogger("conedea.cosim")
 
 
 class SystemDescriptionError(ConedeaError, ValueError):
@@ -133,8 +140,8 @@ def check_system(system: SystemSpec, record: Iterable[tuple[str, str]] = (),
                 problems.append(f"component '{comp.name}' has no variable '{name}' (start value)")
             elif var.causality not in ("parameter", "input"):
                 problems.append(f"'{comp.name}.{name}' is an {var.causality}: only parameters and inputs take start values")
-            elif not isinstance(value, _PY_TYPES[var.type]) or (var.type != "Boolean" and isinstance(value, bool)):
-                problems.append(f"'{comp.name}.{name}' is {var.type}; the start value {value!r} is not")
+            elif start_value_problem(f"{comp.name}.{name}", var, value):
+                problems.append(start_value_problem(f"{comp.name}.{name}", var, value))
 
     def lookup(ref: tuple[str, str], role: str) -> Any:
         comp, name = ref
@@ -155,118 +162,33 @@ def check_system(system: SystemSpec, record: Iterable[tuple[str, str]] = (),
             problems.append(f"connection {label}: the source is an {src.causality}, not an output")
         if dst is not None and dst.causality != "input":
             problems.append(f"connection {label}: the target is an {dst.causality}, not an input")
-        if src is not None and dst is not None and src.type != dst.type:
-            problems.append(f"connection {label}: types differ ({src.type} -> {dst.type})")
+        mismatch = (connection_problem(".".join(conn.source), src, ".".join(conn.target), dst)
+                    if src is not None and dst is not None else None)
+        if mismatch:
+            problems.append(mismatch)
         if conn.target in fed:
             problems.append(f"input {conn.target[0]}.{conn.target[1]} is fed twice "
                             f"(from {fed[conn.target][0]}.{fed[conn.target][1]} and {conn.source[0]}.{conn.source[1]})")
         fed[conn.target] = conn.source
-        if src is not None and dst is not None and src.type != "Real":
-            problems.append(f"connection {label}: only Real signals are connected by this master")
     for ref in record:
-        var = lookup(ref, "recorded variable")
-        if var is not None and var.type != "Real":
-            problems.append(f"recorded variable '{ref[0]}.{ref[1]}' is {var.type}; only Real variables are recorded")
+        lookup(ref, "recorded variable")
     if problems:
         raise SystemDescriptionError(problems)
     return descriptions
 
 
-class _Component:
-    """One instantiated FMU with its log and the buffers of its hot-loop calls."""
-
-    def __init__(self, spec: ComponentSpec, md, workdir: Path, logging_on: bool):
-        self.spec, self.md = spec, md
-        self.name = spec.name
-        self.vars = {v.name: v for v in md.modelVariables}
-        self.log: list[str] = []
-        self.unzipdir = extract(str(spec.fmu), unzipdir=str(workdir / spec.name))
-
-        def logger(env, instance, status, category, message):
-            label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
-            self.log.append(f"[{label}] {message.decode('utf-8', 'replace')}")
-
-        self._logger = fmi2CallbackLoggerTYPE(logger)  # kept alive as long as the instance
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = self._logger
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=spec.name)
-        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
-        self.instantiated = True
-        self.initialized = False
-        self.seconds = 0.0  # wall time in this component's set/doStep/get calls
-
-    def set_start_values(self) -> None:
-        for name, value in self.spec.start_values.items():
-            var = self.vars[name]
-            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Enumeration": self.fmu.setInteger,
-                      "Boolean": self.fmu.setBoolean, "String": self.fmu.setString}[var.type]
-            setter([var.valueReference], [value])
-
-    def bind(self, inputs: list[str], outputs: list[str]) -> None:
-        """Preallocate the value references and buffers of the hot loop."""
-        c_vr = ctypes.c_uint
-        self.in_names, self.out_names = inputs, outputs
-        self.in_vr = (c_vr * len(inputs))(*[self.vars[n].valueReference for n in inputs])
-        self.out_vr = (c_vr * len(outputs))(*[self.vars[n].valueReference for n in outputs])
-        self.in_buf = (ctypes.c_double * max(1, len(inputs)))()
-        self.out_buf = (ctypes.c_double * max(1, len(outputs)))()
-        self.inputs = np.ctypeslib.as_array(self.in_buf)[: len(inputs)]
-        self.outputs = np.ctypeslib.as_array(self.out_buf)[: len(outputs)]
-        dll = self.fmu.dll
-        self._set, self._get, self._step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
-        self._c = self.fmu.component
-
-    def push_inputs(self) -> int:
-        return self._set(self._c, self.in_vr, len(self.in_names), self.in_buf) if self.in_names else 0
-
-    def pull_outputs(self) -> int:
-        return self._get(self._c, self.out_vr, len(self.out_names), self.out_buf) if self.out_names else 0
-
-    def step(self, t: float, h: float) -> int:
-        return self._step(self._c, ctypes.c_double(t), ctypes.c_double(h), 1)
-
-    def close(self) -> None:
-        try:
-            if self.initialized:
-                self.fmu.terminate()
-        except FMICallException:
-            pass
-        finally:
-            if self.instantiated:
-                self.fmu.freeInstance()
-                self.instantiated = False
-
-
-class _CsvStream:
-    """Rows appended to a CSV file (fmpy's CSV layout: a header of names, ``time`` first), written
-    beside it and moved into place when the run ends, however it ends: a file that is there is
-    never damaged, and the rows computed before a failure or an interrupt are kept."""
-
-    def __init__(self, path: Path, names: list[str]):
-        self.path = Path(path)
-        self.sink = AtomicFile(self.path, "w", "the time series")
-        self.file = self.sink.file
-        self.file.write(",".join(f'"{n}"' for n in names) + "\n")
-
-    def write(self, rows: np.ndarray) -> None:
-        try:
-            np.savetxt(self.file, rows, delimiter=",", fmt="%.17g")
-        except OSError as exc:
-            raise output_error(self.path, exc, "the time series") from None
-
-    def close(self) -> None:
-        self.sink.commit()
-
-
 class CoSimulation:
-    """A checked :class:`SystemSpec`, run with a fixed communication step."""
+    """A checked :class:`SystemSpec`, run with a fixed communication step.
+
+    After :meth:`run`: ``end_reason`` says why the last run ended (the stop time, or the component
+    that asked to terminate), ``terminated_by`` names that component (None at the stop time).
+    """
 
     def __init__(self, system: SystemSpec):
         self.system = system
         self.descriptions = check_system(system)
+        self.end_reason: str | None = None
+        self.terminated_by: str | None = None
 
     def session(self, step_size: float, start_time: float = 0.0, stop_time: float | None = None,
                 record: Iterable[tuple[str, str]] = (), scheme: str = "gauss-seidel",
@@ -275,7 +197,8 @@ class CoSimulation:
         """An instantiated and initialised system to be advanced step by step (a context manager).
 
         ``keep=False``: recorded rows are not kept in memory (only passed to ``output`` and the
-        ``sinks``, each called with every block of rows, a 2-D array with ``time`` first)."""
+        ``sinks``, each called with every block of rows, a 2-D float array with ``time`` first:
+        Integer and Boolean columns as their exact values, String columns as NaN)."""
         return Session(self, step_size, start_time, stop_time, record, scheme, output, logging_on, chunk,
                        keep, sinks)
 
@@ -286,12 +209,13 @@ class CoSimulation:
             sinks: Iterable[Callable[[np.ndarray], None]] = ()) -> np.ndarray:
         """Simulate from ``start_time`` to ``stop_time`` [s] with the step ``step_size`` [s].
 
-        ``record``: (component, variable) pairs of Real variables, recorded after initialisation
-        and after every step. ``output``: a CSV file streamed during the run. ``progress`` is called
-        with the fraction done about ten times a second. ``logging_on`` is passed to every
-        instance (pythonfmu drops an FMU's log messages without it). Returns the structured array
-        (empty with ``keep=False``: the rows went to ``output`` and ``sinks`` only, and the memory
-        used does not grow with the duration).
+        ``record``: (component, variable) pairs of variables of any type, recorded after
+        initialisation and after every step. ``output``: a CSV file streamed during the run.
+        ``progress`` is called with the fraction done about ten times a second. ``logging_on`` is
+        passed to every instance (pythonfmu drops an FMU's log messages without it). Returns the
+        structured array (empty with ``keep=False``: the rows went to ``output`` and ``sinks`` only,
+        and the memory used does not grow with the duration). A slave that asks to terminate ends
+        the run early, normally: see ``end_reason``.
 
         The steps are taken in blocks of ``chunk``; SIGINT is deferred for the run (it must not
         reach Python code running inside an FMU, which pythonfmu would make fatal) and stops it
@@ -301,17 +225,21 @@ class CoSimulation:
         if not (np.isfinite(stop_time) and np.isfinite(start_time) and stop_time >= start_time):
             raise SystemDescriptionError([f"stop time {stop_time} s must be finite and not before the start {start_time} s"])
         steps = int(round((stop_time - start_time) / step_size)) if np.isfinite(step_size) and step_size > 0 else 0
+        self.end_reason = self.terminated_by = None
         with interrupt.deferred() as stop, \
                 self.session(step_size, start_time, stop_time, record, scheme, output, logging_on, chunk,
                              keep, sinks) as s:
             done = 0
-            while done < steps:
+            while done < steps and s.terminated_by is None:
                 stop.check(s.result, s.time)
                 piece = min(max(int(chunk), 1), steps - done)
                 s.advance(piece, None if progress is None else
                           (lambda frac, d=done, k=piece: progress((d + frac * k) / steps)))
                 done += piece
             stop.check(s.result, s.time)
+            if s.terminated_by is None:
+                s.end_reason = f"reached the stop time {s.time:.9g} s"
+            self.end_reason, self.terminated_by = s.end_reason, s.terminated_by
             if progress is not None:
                 progress(1.0)
             return s.result
@@ -319,7 +247,10 @@ class CoSimulation:
 
 class Session:
     """The FMI life cycle of one run: ``__enter__`` instantiates and initialises every component,
-    :meth:`advance` steps on the grid ``t_k = t0 + k h``, ``__exit__`` terminates and frees them."""
+    :meth:`advance` steps on the grid ``t_k = t0 + k h``, ``__exit__`` terminates and frees them.
+
+    ``terminated_by``: the component that asked to end the run (None while none has), ``end_reason``
+    a sentence saying so (set by :meth:`CoSimulation.run` when the stop time is reached)."""
 
     def __init__(self, sim: CoSimulation, step_size: float, start_time: float, stop_time: float | None,
                  record: Iterable[tuple[str, str]], scheme: str, output: str | Path | None,
@@ -336,21 +267,26 @@ class Session:
         self.step_size, self.start_time, self.stop_time = float(step_size), float(start_time), stop_time
         self.gauss_seidel = scheme == "gauss-seidel"
         self.names = ["time"] + [f"{c}.{v}" for c, v in self.record]
-        self.dtype = np.dtype([(n, np.float64) for n in self.names])
+        variables = {c.name: {v.name: v for v in self.descriptions[c.name].modelVariables} for c in self.system.components}
+        self.types = ["Real"] + [variables[c][v].type for c, v in self.record]
+        self.n_strings = self.types.count("String")
         self.output, self.logging_on, self.chunk = output, logging_on, chunk
         self.keep, self.sinks = keep, list(sinks)
         self.k = 0  # steps taken
-        self._rows: list[np.ndarray] = []  # blocks of recorded rows
-        self._stream: _CsvStream | None = None
-        self._comps: list[_Component] = []
-        self._by_name: dict[str, _Component] = {}
+        self.end_reason: str | None = None
+        self.terminated_by: str | None = None
+        self._rows: list[np.ndarray] = []  # blocks of recorded rows (numeric columns)
+        self._strings: list[np.ndarray] = []  # the String columns of those blocks
+        self._stream: CsvStream | None = None
+        self._comps: list[Component] = []
+        self._by_name: dict[str, Component] = {}
         self._current: str | None = None
         self._workdir: Path | None = None
 
     # ------------------------------------------------------------------ life cycle
     def __enter__(self) -> "Session":
         self._workdir = Path(tempfile.mkdtemp(prefix="conedea-cosim-"))
-        self._stream = _CsvStream(Path(self.output), self.names) if self.output is not None else None
+        self._stream = CsvStream(Path(self.output), self.names, self.types) if self.output is not None else None
         try:
             self._open()
         except BaseException:
@@ -369,10 +305,9 @@ class Session:
     def result(self) -> np.ndarray:
         """Every row recorded so far, as a structured array with ``time`` first."""
         rows = np.concatenate(self._rows) if self._rows else np.zeros((0, len(self.names)))
-        out = np.zeros(rows.shape[0], dtype=self.dtype)
-        for j, name in enumerate(self.names):
-            out[name] = rows[:, j]
-        return out
+        strings = (np.concatenate(self._strings) if self._strings else np.zeros((0, self.n_strings), object)) \
+            if self.n_strings else None
+        return structured(self.names, self.types, rows, strings)
 
     def _fail(self, exc: Exception) -> CoSimulationError:
         comp = self._by_name.get(self._current)
@@ -389,55 +324,15 @@ class Session:
                                  self.time, None, log, self.result)
 
     def _open(self) -> None:
-        system, record = self.system, self.record
         try:
-            for spec in system.components:
+            for spec in self.system.components:
                 self._current = spec.name
-                comp = _Component(spec, self.descriptions[spec.name], self._workdir, self.logging_on)
+                comp = Component(spec, self.descriptions[spec.name], self._workdir, self.logging_on)
                 self._comps.append(comp)
                 self._by_name[spec.name] = comp
-            comps, by_name = self._comps, self._by_name
-            # which outputs each component must deliver, and where each input comes from
-            needed: dict[str, list[str]] = {c.name: [] for c in comps}
-            for conn in system.connections:
-                if conn.source[1] not in needed[conn.source[0]]:
-                    needed[conn.source[0]].append(conn.source[1])
-            for comp_name, var in record:
-                if var not in needed[comp_name] and by_name[comp_name].vars[var].causality == "output":
-                    needed[comp_name].append(var)
-            feeds: dict[str, list[tuple[str, int]]] = {c.name: [] for c in comps}
-            for conn in system.connections:
-                feeds[conn.target[0]].append((conn.source[0], needed[conn.source[0]].index(conn.source[1])))
-            for comp in comps:
-                comp.bind([c.target[1] for c in system.connections if c.target[0] == comp.name], needed[comp.name])
-            # per target: one (source outputs, source indices, input indices) group per source, so
-            # that a step copies each group with one NumPy take instead of a loop over the links
-            self._wiring = []
-            for comp in comps:
-                groups = {}
-                for j, (src, i) in enumerate(feeds[comp.name]):
-                    groups.setdefault(src, ([], []))
-                    groups[src][0].append(i)
-                    groups[src][1].append(j)
-                self._wiring.append((comp, [(by_name[src], np.array(si), np.array(dj))
-                                            for src, (si, dj) in groups.items()]))
-            self._plan = [self._step_plan(comp, groups) for comp, groups in self._wiring]
-            # recorded non-output variables (inputs, parameters) are read through fmpy per row
-            self._rec_plan = []
-            for comp_name, var in record:
-                comp = by_name[comp_name]
-                if var in comp.out_names:
-                    self._rec_plan.append((comp.outputs, comp.out_names.index(var), None))
-                else:
-                    self._rec_plan.append((None, 0, (comp, comp.vars[var].valueReference)))
-            # the usual case, outputs only: the hot loop copies them from the ctypes buffers
-            self._rec_fast = None
-            if all(slow is None for _, _, slow in self._rec_plan):
-                out_bufs = {id(c.outputs): c.out_buf for c in comps}
-                self._rec_fast = [(j, out_bufs[id(buf)], i)
-                                  for j, (buf, i, _) in enumerate(self._rec_plan, start=1)]
+            self._bind()
             t = self.start_time
-            for comp in comps:
+            for comp in self._comps:
                 self._current = comp.name
                 comp.fmu.setupExperiment(startTime=self.start_time, stopTime=self.stop_time)
                 comp.set_start_values()
@@ -446,76 +341,123 @@ class Session:
             # mode, then in the stepping order each reads its inputs from the outputs of those before
             # it (their initial unknowns, true in initialisation mode: a driver's V(t0) reaches the
             # DEA before it solves its equilibrium), and only then do all leave initialisation.
-            for comp, groups in self._wiring:
+            for comp, scalar, vector, sets, _, _ in self._plan:
                 self._current = comp.name
-                for src, si, dj in groups:
-                    comp.inputs[dj] = src.outputs[si]
-                _check(comp, comp.push_inputs(), "fmi2SetReal", t)
-                _check(comp, comp.pull_outputs(), "fmi2GetReal", t)
-            for comp in comps:
+                _copy(scalar, vector)
+                for call, name in sets + comp.calls(initialising=True)[1]:
+                    _check(comp, call(), name, t)
+            for comp, _, _, _, _, gets in self._plan:
                 self._current = comp.name
                 comp.fmu.exitInitializationMode()
                 comp.initialized = True
-                _check(comp, comp.pull_outputs(), "fmi2GetReal", t)
+                for call, name in gets:  # the outputs again, and the recorded inputs and parameters
+                    _check(comp, call(), name, t)
             row = np.empty((1, len(self.names)))
-            self._record_row(row[0], t)
-            self._keep(row)
+            strings = np.empty((1, self.n_strings), object) if self.n_strings else None
+            self._record(row, strings, 0, t)
+            self._keep(row, strings)
         except Exception as exc:
             raise self._fail(exc) from None
 
-    @staticmethod
-    def _step_plan(comp: _Component, groups) -> tuple:
-        """What the hot loop does for ``comp``, prepared once: the link copies and the bound C calls.
-
-        A group of few links is copied element by element between the ctypes buffers (tens of
-        nanoseconds each), a larger one by NumPy fancy indexing (about 0.3 us whatever the size;
-        ``numpy.take`` with ``out`` is four times slower).
-        """
-        scalar, vector = [], []
-        for src, si, dj in groups:
-            if len(si) <= SCALAR_COPY_LIMIT:
-                scalar += [(comp.in_buf, int(j), src.out_buf, int(i)) for i, j in zip(si, dj)]
+    def _bind(self) -> None:
+        """Channels, link copies and the bound calls of every component, prepared once."""
+        system, comps, by_name = self.system, self._comps, self._by_name
+        # which outputs each component must deliver (connected, then recorded), what else is recorded
+        needed: dict[str, list[str]] = {c.name: [] for c in comps}
+        for conn in system.connections:
+            if conn.source[1] not in needed[conn.source[0]]:
+                needed[conn.source[0]].append(conn.source[1])
+        for comp_name, var in self.record:
+            if var not in needed[comp_name] and by_name[comp_name].vars[var].causality == "output":
+                needed[comp_name].append(var)
+        extra: dict[str, list[str]] = {c.name: [] for c in comps}
+        for comp_name, var in self.record:
+            if var not in needed[comp_name] and var not in extra[comp_name]:
+                extra[comp_name].append(var)
+        for comp in comps:
+            comp.bind([c.target[1] for c in system.connections if c.target[0] == comp.name],
+                      needed[comp.name] + extra[comp.name], len(needed[comp.name]))
+        # per target: one (source channel, source indices, input indices) group per source and type
+        self._plan = []
+        for comp in comps:
+            groups: dict[tuple[str, str], tuple] = {}
+            for conn in system.connections:
+                if conn.target[0] != comp.name:
+                    continue
+                src_ch, i = by_name[conn.source[0]].where[conn.source[1]]
+                dst_ch, j = comp.in_where[conn.target[1]]
+                group = groups.setdefault((conn.source[0], dst_ch.kind), (src_ch, [], [], dst_ch))
+                group[1].append(i)
+                group[2].append(j)
+            scalar, vector = [], []
+            for src_ch, si, dj, dst_ch in groups.values():
+                sc, vec = copy_plan([(src_ch, si, dj)], dst_ch, SCALAR_COPY_LIMIT)
+                scalar += sc
+                vector += vec
+            sets, gets = comp.calls()
+            self._plan.append((comp, scalar, vector, sets, functools.partial(comp._step, comp._c), gets))
+        # the record: numeric columns copied from the channels' buffers, Strings from their lists
+        self._rec_fast, self._rec_str = [], []
+        for j, (comp_name, var) in enumerate(self.record, start=1):
+            ch, i = by_name[comp_name].where[var]
+            if ch.kind == "String":
+                self._rec_str.append((len(self._rec_str), ch.out_values, i))
             else:
-                vector.append((src.outputs, si, comp.inputs, dj))
-        set_real = (functools.partial(comp._set, comp._c, comp.in_vr, len(comp.in_names), comp.in_buf)
-                    if comp.in_names else None)
-        get_real = (functools.partial(comp._get, comp._c, comp.out_vr, len(comp.out_names), comp.out_buf)
-                    if comp.out_names else None)
-        return comp, scalar, vector, set_real, functools.partial(comp._step, comp._c), get_real
+                self._rec_fast.append((j, ch.out_values, i))
+        self._nan_cols = [j for j, kind in enumerate(self.types) if kind == "String"]
 
-    def _record_row(self, row: np.ndarray, t: float) -> None:
-        row[0] = t
-        for j, (buf, i, slow) in enumerate(self._rec_plan, start=1):
-            row[j] = buf[i] if slow is None else slow[0].fmu.getReal([slow[1]])[0]
+    def _record(self, block: np.ndarray, strings: np.ndarray | None, s: int, t: float) -> None:
+        block[s, 0] = t
+        for j, buf, i in self._rec_fast:
+            block[s, j] = buf[i]
+        for j, values, i in self._rec_str:
+            strings[s, j] = values[i].decode("utf-8", "replace")
+        for j in self._nan_cols:
+            block[s, j] = np.nan
 
-    def _keep(self, rows: np.ndarray) -> None:
+    def _keep(self, rows: np.ndarray, strings: np.ndarray | None = None) -> None:
         if self.keep:
             self._rows.append(rows)
+            if strings is not None:
+                self._strings.append(strings)
         if self._stream is not None:
-            self._stream.write(rows)
+            self._stream.write(rows, strings)
         for sink in self.sinks:
             sink(rows)
 
+    def _terminated(self, comp: Component, t: float, when: float | None) -> None:
+        self.terminated_by = comp.name
+        told = f" (its last successful time {when:.9g} s)" if when is not None else ""
+        self.end_reason = (f"component '{comp.name}' asked to terminate in the step from t = {t:.9g} s{told}: "
+                           f"the run ended at t = {t:.9g} s")
+        tail = f"; its log: {comp.log[-1]}" if comp.log else ""
+        log.info("%s%s", self.end_reason, tail)
+
     def advance(self, steps: int, progress: Callable[[float], None] | None = None) -> np.ndarray:
-        """Take ``steps`` communication steps; return their recorded rows (structured)."""
+        """Take ``steps`` communication steps; return their recorded rows (structured).
+
+        Fewer rows come back if a component asks to terminate (``terminated_by`` is then set, and a
+        later call raises :class:`CoSimulationError`)."""
+        if self.terminated_by is not None:
+            raise CoSimulationError(f"the run has ended: {self.end_reason}", self.terminated_by, self.time, None, [],
+                                    self.result)
         steps = int(steps)
         block = np.empty((steps, len(self.names)))
+        strings = np.empty((steps, self.n_strings), object) if self.n_strings else None
         filled = 0
-        h, t0 = self.step_size, self.start_time
+        h, t0, chunk = self.step_size, self.start_time, self.chunk
         gauss_seidel = self.gauss_seidel
         perf_counter = _time.perf_counter
         last_report = _time.perf_counter()
-        plan, rec_fast = self._plan, self._rec_fast
+        plan, rec_fast, typed = self._hot_plan(), self._rec_fast, bool(self._rec_str or self._nan_cols)
+        ended = False
         try:
             for s in range(steps):
                 t = t0 + self.k * h
                 if not gauss_seidel:
-                    for _, scalar, vector, _, _, _ in plan:
-                        for dst, j, src, i in scalar:
-                            dst[j] = src[i]
-                        for src, si, dst, dj in vector:
-                            dst[dj] = src[si]
-                for comp, scalar, vector, set_real, do_step, get_real in plan:
+                    for _, scalar, vector, *_ in plan:
+                        _copy(scalar, vector)
+                for comp, scalar, vector, set0, set0_name, sets, do_step, get0, get0_name, gets in plan:
                     self._current = comp.name
                     if gauss_seidel:
                         for dst, j, src, i in scalar:
@@ -523,45 +465,69 @@ class Session:
                         for src, si, dst, dj in vector:
                             dst[dj] = src[si]
                     t_in = perf_counter()
-                    if set_real is not None:
-                        status = set_real()
+                    if set0 is not None:
+                        status = set0()
                         if status > 1:
-                            _check(comp, status, "fmi2SetReal", t)
+                            _check(comp, status, set0_name, t)
+                        for call, name in sets:  # the other types, if any
+                            status = call()
+                            if status > 1:
+                                _check(comp, status, name, t)
                     status = do_step(t, h, 1)
                     if status > 1:
+                        asked, when = comp.asks_to_terminate() if status == 2 else (False, None)
+                        if asked:
+                            self._terminated(comp, t, when)
+                            ended = True
+                            break
                         _check(comp, status, "fmi2DoStep", t)
-                    if get_real is not None:
-                        status = get_real()
+                    if get0 is not None:
+                        status = get0()
                         if status > 1:
-                            _check(comp, status, "fmi2GetReal", t)
+                            _check(comp, status, get0_name, t)
+                        for call, name in gets:
+                            status = call()
+                            if status > 1:
+                                _check(comp, status, name, t)
                     comp.seconds += perf_counter() - t_in
+                if ended:
+                    break
                 self.k += 1
-                if rec_fast is None:
-                    self._record_row(block[s], t0 + self.k * h)
+                if typed:
+                    self._record(block, strings, s, t0 + self.k * h)
                 else:
                     block[s, 0] = t0 + self.k * h
                     for j, buf, i in rec_fast:
                         block[s, j] = buf[i]
                 filled = s + 1
-                if filled % self.chunk == 0:
-                    self._keep(block[filled - self.chunk:filled])
+                if filled % chunk == 0:
+                    self._keep(block[filled - chunk:filled], None if strings is None else strings[filled - chunk:filled])
                 if progress is not None and _time.perf_counter() - last_report > 0.1:
                     progress(filled / steps)
                     last_report = _time.perf_counter()
         except Exception as exc:
-            tail = filled - filled % self.chunk
-            if filled > tail:
-                self._keep(block[tail:filled])
+            self._keep_tail(block, strings, filled)
             raise self._fail(exc) from None
-        tail = filled - filled % self.chunk
-        if filled > tail:
-            self._keep(block[tail:filled])
+        self._keep_tail(block, strings, filled)
         if progress is not None:
             progress(1.0)
-        out = np.zeros(filled, dtype=self.dtype)
-        for j, name in enumerate(self.names):
-            out[name] = block[:filled, j]
-        return out
+        return structured(self.names, self.types, block[:filled], None if strings is None else strings[:filled])
+
+    def _hot_plan(self) -> list[tuple]:
+        """The plan of the hot loop: each component's first set and get call apart from the others
+        (of other types, usually none), so that the Real-only path makes no loop over the calls."""
+        hot = []
+        for comp, scalar, vector, sets, do_step, gets in self._plan:
+            set0, set0_name = sets[0] if sets else (None, "")
+            get0, get0_name = gets[0] if gets else (None, "")
+            hot.append((comp, scalar, vector, set0, set0_name, tuple(sets[1:]), do_step, get0, get0_name,
+                        tuple(gets[1:])))
+        return hot
+
+    def _keep_tail(self, block: np.ndarray, strings: np.ndarray | None, filled: int) -> None:
+        tail = filled - filled % self.chunk
+        if filled > tail:
+            self._keep(block[tail:filled], None if strings is None else strings[tail:filled])
 
     def component_seconds(self) -> dict[str, float]:
         """Wall time spent in each component's FMI calls (inputs, doStep, outputs) so far [s]."""
@@ -581,7 +547,14 @@ class Session:
                 self._workdir = None
 
 
-def _check(comp: _Component, status: int, function: str, t: float) -> None:
+def _copy(scalar: list, vector: list) -> None:
+    for dst, j, src, i in scalar:
+        dst[j] = src[i]
+    for src, si, dst, dj in vector:
+        dst[dj] = src[si]
+
+
+def _check(comp: Component, status: int, function: str, t: float) -> None:
     if status > 1:
         label = STATUS[status] if 0 <= status < len(STATUS) else "illegal status"
         raise CoSimulationError(

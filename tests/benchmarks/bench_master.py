@@ -1,0 +1,113 @@
+"""Per-step overhead of the co-simulation master, this version beside an earlier one, in one run.
+
+The systems are the C FMUs of tests/fmus/typed_blocks.c (TypedSource -> TypedSink), whose calls cost
+well under a microsecond, so that the time per step is the master's own:
+- ``real``: one Real link (y -> u), u_sum recorded: the Real-only path the speaker systems take;
+  also with three Real columns, one of them an input (u), which the earlier master read through
+  fmpy row by row and this one gets in the batched fmi2GetReal;
+- ``typed``: every type linked (y -> u, count -> n, odd -> b, label -> s, phase -> e, phase -> m),
+  six columns of four types recorded (this version only: the earlier master refuses it).
+Optionally (``--speaker``) the design's chain driver -> DEA -> radiator FMUs at n = 5 and 48 kHz.
+
+Run:  PYTHONPATH=fmu_src:system:tests python tests/benchmarks/bench_master.py [--baseline REV] [--steps N]
+The baseline is ``system/conedea/cosim/master.py`` at git revision REV (default b26d2bf, the
+Real-only master before issue 12 item 8), loaded from git into a temporary module. Medians of
+``--repeats`` runs; the versions alternate within each repeat, so that drifts of the machine hit
+both alike.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from fmus.typed_blocks import build  # noqa: E402
+
+import conedea.cosim.master as current  # noqa: E402
+
+H = 1e-3
+ALL_LINKS = [("y", "u"), ("count", "n"), ("odd", "b"), ("label", "s"), ("phase", "e"), ("phase", "m")]
+TYPED_RECORD = [("src", "y"), ("src", "count"), ("src", "odd"), ("src", "label"), ("snk", "n_sum"), ("snk", "s_echo")]
+
+
+def baseline_module(rev: str, folder: Path):
+    text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:system/conedea/cosim/master.py"],
+                          capture_output=True, text=True, check=True).stdout
+    path = folder / "baseline_master.py"
+    path.write_text(text)
+    spec = importlib.util.spec_from_file_location("baseline_master", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["baseline_master"] = module  # (dataclasses look their module up)
+    spec.loader.exec_module(module)
+    return module
+
+
+def pair(m, fmus, links):
+    return m.SystemSpec("pair", (m.ComponentSpec("src", fmus["TypedSource"]), m.ComponentSpec("snk", fmus["TypedSink"])),
+                        tuple(m.Connection(("src", a), ("snk", b)) for a, b in links))
+
+
+def per_step(m, system, record, steps: int, h: float = H) -> float:
+    with m.CoSimulation(system).session(h, stop_time=None, record=record) as run:
+        run.advance(min(steps, 1000))  # warm-up
+        t = time.perf_counter()
+        run.advance(steps)
+        return (time.perf_counter() - t) / steps
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--baseline", default="b26d2bf", help="git revision of the earlier master (default b26d2bf)")
+    ap.add_argument("--steps", type=int, default=50000)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--speaker", action="store_true", help="also the driver -> DEA -> radiator FMUs at n = 5, 48 kHz")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        fmus = build(Path(tmp))
+        old = baseline_module(args.baseline, Path(tmp))
+        cases = [("real (1 link, 1 column)", [("y", "u")], [("snk", "u_sum")], True),
+                 ("real (1 link, 3 columns)", [("y", "u")], [("src", "y"), ("snk", "u_sum"), ("snk", "u")], True),
+                 ("typed (6 links, 4 types)", ALL_LINKS, TYPED_RECORD, False)]
+        times = {(label, v): [] for label, *_ in cases for v in ("baseline", "this")}
+        speaker = None
+        if args.speaker:
+            from conedea.cosim.speaker import fmu_directory, speaker_system
+            from conedea_plant import default_parameters
+            from conedea_plant.options import Options
+
+            # a SystemSpec of this version; the earlier master reads the same fields
+            speaker = speaker_system(default_parameters().replace(n=5), "sine", {"V0": 1500.0, "Va": 600.0, "f": 1000.0},
+                                     Options(fmus="separate"), fmu_dir=fmu_directory(5))
+            times.update({("speaker separate n = 5", v): [] for v in ("baseline", "this")})
+        for _ in range(args.repeats):
+            for label, links, record, both in cases:
+                for version, m in (("baseline", old), ("this", current)):
+                    if version == "baseline" and not both:
+                        continue
+                    times[(label, version)].append(per_step(m, pair(m, fmus, links), record, args.steps))
+            if speaker is not None:
+                for version, m in (("baseline", old), ("this", current)):
+                    times[("speaker separate n = 5", version)].append(
+                        per_step(m, speaker, [("radiator", "p")], 4800, 1.0 / 48000.0))
+        print(f"per-step wall time, median of {args.repeats} runs of {args.steps} steps (speaker: 4800); "
+              f"baseline = master.py at {args.baseline}")
+        for label in dict.fromkeys(k[0] for k in times):
+            base, this = times[(label, "baseline")], times[(label, "this")]
+            line = f"  {label:28s} this {statistics.median(this) * 1e6:7.3f} us"
+            if base:
+                line += (f"   baseline {statistics.median(base) * 1e6:7.3f} us   "
+                         f"this / baseline {statistics.median(this) / statistics.median(base):5.3f}")
+            print(line)
+
+
+if __name__ == "__main__":
+    main()
