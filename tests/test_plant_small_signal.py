@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conedea_plant import ConeDEA, default_parameters, drives
+from conedea_plant.air_loading import air_load
 from conedea_plant.integrator import DeaIntegrator, output_size
 from conedea_plant.linear import linearize
 from conedea_plant.radiator import pressure_kernel
@@ -25,14 +26,19 @@ def lin():
     return linearize(ConeDEA(default_parameters()), V0)
 
 
+@pytest.mark.parametrize("air", [False, True])
 @pytest.mark.parametrize("f", [400.0, 1000.0, 3000.0])
-def test_small_signal_pressure_matches_linear_response(lin, f):
+def test_small_signal_pressure_matches_linear_response(lin, f, air):
+    """With ``air``: the integrator's added mass (conedea_plant.air_time) against the linear analysis
+    with ``M + M_a(0)``, the same bounds (measured: amplitude 0.24 %, 0.83 %, 0.59 %; lag / (w H) 0.48,
+    0.87, 0.99 at 400 Hz, 1 kHz, 3 kHz). The exact comparison is in tests/test_air_time.py."""
     model = lin.model
     n = model.n
     w = 2 * np.pi * f
-    dyn = lin.stiffness.toarray() - w**2 * lin.mass.toarray() + 1j * w * lin.damping.toarray()
+    mass = lin.mass.toarray() + (air_load(model, lin.equilibrium.q).added_mass() if air else 0.0)
+    dyn = lin.stiffness.toarray() - w**2 * mass + 1j * w * lin.damping.toarray()
     p_lin = pressure_kernel(model, lin.equilibrium.q, np.array([w]))[0] @ np.linalg.solve(dyn, lin.d_voltage * VA)
-    it = DeaIntegrator(model, lin.equilibrium.q, rtol=1e-6, method="esdirk3")
+    it = DeaIntegrator(model, lin.equilibrium.q, rtol=1e-6, method="esdirk3", air_loading=air)
     radiator = StreamingRadiator(n, model.params.h_r, model.params.rho0, model.params.c0)
     y = np.empty(output_size(n))
     it.plant_outputs(y)
