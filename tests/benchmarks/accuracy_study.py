@@ -373,7 +373,9 @@ def write_docs(result: dict, docs: Path) -> None:
               "accurate, and the co-simulation is for signals (audio, transients).", "",
               "## Fidelity options beyond the paper", "",
               "What air loading and the directivity cost and how far they move the results: "
-              "[options.md](options.md) (tests/benchmarks/bench_options.py).", ""]
+              "[options.md](options.md) (tests/benchmarks/bench_options.py). Air loading in the time domain "
+              "(the co-simulation, the FMUs) is its added-mass limit: its band of validity and its cost per step "
+              "(tests/benchmarks/bench_air_time.py) are in options.md, \"Air loading in the time domain\".", ""]
     (docs / "accuracy.md").write_text("\n".join(lines))
 
 
