@@ -7,13 +7,14 @@ well under a microsecond, so that the time per step is the master's own:
   fmpy row by row and this one gets in the batched fmi2GetReal;
 - ``typed``: every type linked (y -> u, count -> n, odd -> b, label -> s, phase -> e, phase -> m),
   six columns of four types recorded (this version only: the earlier master refuses it).
-Optionally (``--speaker``) the design's chain driver -> DEA -> radiator FMUs at n = 5 and 48 kHz.
+Optionally (``--speaker``) the design's chain driver -> DEA -> radiator FMUs at n = 5 and 48 kHz,
+whose recorded pressure and disc position must be bit-identical in both versions (printed).
 
 Run:  PYTHONPATH=fmu_src:system:tests python tests/benchmarks/bench_master.py [--baseline REV] [--steps N]
 The baseline is ``system/conedea/cosim/master.py`` at git revision REV (default b26d2bf, the
 Real-only master before issue 12 item 8), loaded from git into a temporary module. Medians of
-``--repeats`` runs; the versions alternate within each repeat, so that drifts of the machine hit
-both alike.
+``--repeats`` runs (and their minimum, the least disturbed run on a shared machine); the versions
+alternate within each repeat, the first of them too, so that drifts of the machine hit both alike.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -56,12 +59,16 @@ def pair(m, fmus, links):
                         tuple(m.Connection(("src", a), ("snk", b)) for a, b in links))
 
 
-def per_step(m, system, record, steps: int, h: float = H) -> float:
+def per_step(m, system, record, steps: int, h: float = H) -> tuple[float, float]:
+    """Wall time a step, and the part of it outside the components' FMI calls (the master's own)."""
     with m.CoSimulation(system).session(h, stop_time=None, record=record) as run:
         run.advance(min(steps, 1000))  # warm-up
+        for comp in run._comps:
+            comp.seconds = 0.0
         t = time.perf_counter()
         run.advance(steps)
-        return (time.perf_counter() - t) / steps
+        wall = time.perf_counter() - t
+        return wall / steps, (wall - sum(run.component_seconds().values())) / steps
 
 
 def main() -> None:
@@ -88,24 +95,33 @@ def main() -> None:
             speaker = speaker_system(default_parameters().replace(n=5), "sine", {"V0": 1500.0, "Va": 600.0, "f": 1000.0},
                                      Options(fmus="separate"), fmu_dir=fmu_directory(5))
             times.update({("speaker separate n = 5", v): [] for v in ("baseline", "this")})
-        for _ in range(args.repeats):
+        for r in range(args.repeats):
+            order = (("baseline", old), ("this", current))[:: 1 if r % 2 == 0 else -1]  # who goes first alternates
             for label, links, record, both in cases:
-                for version, m in (("baseline", old), ("this", current)):
+                for version, m in order:
                     if version == "baseline" and not both:
                         continue
                     times[(label, version)].append(per_step(m, pair(m, fmus, links), record, args.steps))
             if speaker is not None:
-                for version, m in (("baseline", old), ("this", current)):
+                for version, m in order:
                     times[("speaker separate n = 5", version)].append(
                         per_step(m, speaker, [("radiator", "p")], 4800, 1.0 / 48000.0))
-        print(f"per-step wall time, median of {args.repeats} runs of {args.steps} steps (speaker: 4800); "
-              f"baseline = master.py at {args.baseline}")
+        if speaker is not None:
+            record = [("radiator", "p"), ("dea", "z_disc"), ("driver", "V")]
+            a, b = (m.CoSimulation(speaker).run(0.01, 1.0 / 48000.0, record=record) for m in (old, current))
+            same = a.dtype == b.dtype and all(np.array_equal(a[n], b[n]) for n in a.dtype.names)
+            print(f"speaker separate n = 5, 480 steps: radiator.p, dea.z_disc, driver.V bit-identical in both: {same}")
+        print(f"per-step time [us], median (min) of {args.repeats} runs of {args.steps} steps (speaker: 4800); "
+              f"baseline = master.py at {args.baseline}; 'master' = outside the FMI calls")
         for label in dict.fromkeys(k[0] for k in times):
-            base, this = times[(label, "baseline")], times[(label, "this")]
-            line = f"  {label:28s} this {statistics.median(this) * 1e6:7.3f} us"
-            if base:
-                line += (f"   baseline {statistics.median(base) * 1e6:7.3f} us   "
-                         f"this / baseline {statistics.median(this) / statistics.median(base):5.3f}")
+            line = f"  {label:26s}"
+            for part, what in ((0, "wall"), (1, "master")):
+                base = [r[part] for r in times[(label, "baseline")]]
+                this = [r[part] for r in times[(label, "this")]]
+                line += f" | {what}: this {statistics.median(this) * 1e6:6.2f} ({min(this) * 1e6:6.2f})"
+                if base:
+                    line += (f" baseline {statistics.median(base) * 1e6:6.2f} ({min(base) * 1e6:6.2f})"
+                             f" ratio {statistics.median(this) / statistics.median(base):5.3f}")
             print(line)
 
 

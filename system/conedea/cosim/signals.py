@@ -12,9 +12,9 @@ silent rounding or widening is a modelling decision, not the master's), Integer 
 Integer need not be an item), anything to or from Boolean or String of another type, and an
 Enumeration -> Enumeration whose source has items (value and name) the target's type does not declare.
 
-A :class:`Component` (one instantiated FMU) has a :class:`Channel` per type: that of one type holds the value references and ctypes buffers of all the
-variables of that type it sets (its connected inputs) and gets (the outputs others read, then those
-recorded), so that a step makes one ``fmi2SetXxx`` and one ``fmi2GetXxx`` per component and type,
+A :class:`Component` (one instantiated FMU) has a :class:`Channel` per base type, holding the value
+references and ctypes buffers of all the variables of that type it sets (its connected inputs) and
+gets (the outputs others read, then those recorded), so that a step makes one ``fmi2SetXxx`` and one ``fmi2GetXxx`` per component and type,
 each bound once to its arguments. Strings are copied out of the FMU right after the get (the FMU owns
 the ``char *`` only until its next call).
 
