@@ -14,11 +14,13 @@ from __future__ import annotations
 import math
 
 from conedea_fmu_common import ConedeaSlave, Fmi2Causality, submodule
-from conedea_fmu_plant import (BreakdownMonitor, declare_air_loading, declare_integrator_parameters, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, plant_setup)
+from conedea_fmu_plant import (BreakdownMonitor, declare_air_loading, declare_integrator_parameters, plant_input_slots, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, plant_setup)
 
 
 class ConeDEADynamics(ConedeaSlave):
     """Cone DEA loudspeaker: nonlinear electro-elastic dynamics (conedea, Eq. 10)."""
+
+    V, F_ext = plant_input_slots().values()  # the inputs, slots of self._inputs
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -50,7 +52,7 @@ class ConeDEADynamics(ConedeaSlave):
         self._model, integ = plant_setup(self, self._specs, self.n_elements)
         self._y[:] = 0.0
         self._integ = integ
-        self._update_outputs(0.0)
+        self._update_outputs(0.0, self.V)
         self._breakdown.start(self._model, self._integ.state.q, float(self.V))
 
     def initial_dependencies(self, name):
@@ -58,14 +60,14 @@ class ConeDEADynamics(ConedeaSlave):
         return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.input
                 or (v.causality == Fmi2Causality.parameter and v.name not in ("method", "rtol", "h_max"))]
 
-    def _update_outputs(self, h: float) -> None:
+    def _update_outputs(self, h: float, V: float) -> None:
         self._integ.plant_outputs(self._y)
-        self._integrator.charge_outputs(self._y, self.n_elements, float(self.V), float(h))
+        self._integrator.charge_outputs(self._y, self.n_elements, V, float(h))
 
     def step(self, current_time, step_size):
         if self.failed is not None or self._integ is None:
             return self.refuse_step()
-        V, F = self.V, self.F_ext
+        V, F = self._inputs.tolist()  # self.V, self.F_ext
         if not (math.isfinite(V) and math.isfinite(F)):
             return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
                               f"{self.non_finite_inputs((('V', V), ('F_ext', F)))} is not finite; step discarded")
@@ -74,7 +76,7 @@ class ConeDEADynamics(ConedeaSlave):
         except self._integration_error as exc:
             return self.error(f"{self.instance_name}: step of {step_size:.6g} s discarded: {exc}")
         self._t = current_time + step_size
-        self._update_outputs(step_size)
+        self._update_outputs(step_size, V)
         self._breakdown.update(self._model, self._integ.state.q, float(V), current_time)
         return True
 
@@ -93,7 +95,7 @@ class ConeDEADynamics(ConedeaSlave):
                 by_name[name].setter(value)
         if state["integ"] is not None and self._integ is not None:
             self._integ.state = state["integ"].copy()
-        self._y = state["y"].copy()
+        self._y[:] = state["y"]  # in place: the outputs stay where the fast path reads them
         self._t = state["t"]
         self.failed = state["failed"]
         self._breakdown.restore(state["breakdown"])

@@ -15,12 +15,15 @@ initialisation by the drive itself (one set of bounds and messages); a bad one i
 later step is discarded.
 """
 
-from conedea_fmu_common import ConedeaSlave, Fmi2Causality, Fmi2Variability, Integer, String, submodule
+import numpy as np
+
+from conedea_fmu_common import ArraySlot, ConedeaSlave, Fmi2Causality, Fmi2Variability, Integer, String, submodule
 
 class DriverSlave(ConedeaSlave):
     """A voltage driver: parameters from the drive's settings, output ``V``."""
 
     drive_name = ""
+    V = ArraySlot("_v", 0)  # the output, the slot of self._v (see ConedeaSlave's fast get/set paths)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -29,8 +32,8 @@ class DriverSlave(ConedeaSlave):
         self.description = f"Cone DEA loudspeaker driver: {self.drive_class.title}"
         for setting in self.drive_class.all_settings():
             self._declare(setting)
-        self.V = 0.0
-        self.real_output("V", lambda: self.V, "driving voltage [V]")
+        self._v = np.zeros(1)
+        self.real_output("V", lambda: self.V, "driving voltage [V]", slot=("_v", 0))
         self._drive = None
 
     def _declare(self, setting) -> None:

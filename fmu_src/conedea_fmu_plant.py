@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from conedea_fmu_common import (Boolean, ConedeaSlave, Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability,
+from conedea_fmu_common import (ArraySlot, Boolean, ConedeaSlave, Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability,
                                 Integer, submodule)
 
 def core_dir(core) -> Path:
@@ -112,13 +112,26 @@ def receptor_angle_problems(slave: ConedeaSlave, off_axis: bool = True) -> list[
     return []
 
 
+#: the plant slaves' inputs ``V``, ``F_ext``: slots of the array ``_inputs`` (class attributes of
+#: the DEA and speaker slaves; see ConedeaSlave's fast get/set paths)
+PLANT_INPUTS = ("V", "F_ext")
+
+
+def plant_input_slots() -> dict[str, ArraySlot]:
+    return {name: ArraySlot("_inputs", i) for i, name in enumerate(PLANT_INPUTS)}
+
+
 def declare_plant_inputs(slave: ConedeaSlave) -> None:
-    """The inputs ``V`` [V] and ``F_ext`` [N] (attributes of the same names)."""
-    slave.V = 0.0
-    slave.F_ext = 0.0
-    slave.real_input("V", lambda: slave.V, lambda v: setattr(slave, "V", v), "voltage across the DEA [V]")
+    """The inputs ``V`` [V] and ``F_ext`` [N] (attributes of the same names, slots of ``_inputs``:
+    the class defines them by :func:`plant_input_slots`)."""
+    for name in PLANT_INPUTS:
+        if not isinstance(type(slave).__dict__.get(name), ArraySlot):
+            raise TypeError(f"{type(slave).__name__} lacks the class attribute {name} = plant_input_slots()[{name!r}]")
+    slave._inputs = np.zeros(len(PLANT_INPUTS))
+    slave.real_input("V", lambda: slave.V, lambda v: setattr(slave, "V", v), "voltage across the DEA [V]",
+                     slot=("_inputs", 0))
     slave.real_input("F_ext", lambda: slave.F_ext, lambda v: setattr(slave, "F_ext", v),
-                     "external axial force on the disc, > 0 away from the listener [N]")
+                     "external axial force on the disc, > 0 away from the listener [N]", slot=("_inputs", 1))
 
 
 def declare_plant_outputs(slave: ConedeaSlave, n: int) -> None:
@@ -128,19 +141,19 @@ def declare_plant_outputs(slave: ConedeaSlave, n: int) -> None:
     slave._y = np.zeros(layout.output_size(n, charge=True))
     y = lambda i: (lambda: slave._y[i])  # noqa: E731  (the getter reads the current array)
     for name, index, description in layout.fmu_outputs(n):
-        slave.real_output(name, y(index), description)
+        slave.real_output(name, y(index), description, slot=("_y", index))
 
 
 def declare_radiator_inputs(slave: ConedeaSlave, n: int) -> None:
-    """The radiator's inputs (the DEA outputs it needs, ``layout.RADIATOR_INPUTS``) in one plain list
-    ``slave._u`` (cheap to set one by one), in the order of ``layout.radiator_inputs``."""
+    """The radiator's inputs (the DEA outputs it needs, ``layout.RADIATOR_INPUTS``) in one array
+    ``slave._u`` (set in one go by the fast path), in the order of ``layout.radiator_inputs``."""
     layout = submodule(slave.core, "layout")
     rows = layout.radiator_inputs(n)
-    slave._u = [0.0] * len(rows)
+    slave._u = np.zeros(len(rows))
     slave._u_names = [name for name, _ in rows]
     for i, (name, description) in enumerate(rows):
         slave.real_input(name, lambda i=i: slave._u[i], lambda v, i=i: slave._u.__setitem__(i, v),
-                         description)
+                         description, slot=("_u", i))
 
 
 class BreakdownMonitor:
@@ -197,9 +210,17 @@ class BreakdownMonitor:
         self._start, self._last = self._end, None
 
 
+#: the pressure output ``p``: the slot of the array ``_p`` (a class attribute of the radiator and
+#: speaker slaves)
+PRESSURE = ArraySlot("_p", 0)
+
+
 def declare_pressure_output(slave: ConedeaSlave) -> None:
-    slave.p = 0.0
-    slave.real_output("p", lambda: slave.p, "on-axis sound pressure at h_r [Pa]", initial=Fmi2Initial.exact)
+    if type(slave).__dict__.get("p") is not PRESSURE:
+        raise TypeError(f"{type(slave).__name__} lacks the class attribute p = PRESSURE")
+    slave._p = np.zeros(1)
+    slave.real_output("p", lambda: slave.p, "on-axis sound pressure at h_r [Pa]", initial=Fmi2Initial.exact,
+                      slot=("_p", 0))
 
 
 def plant_setup(slave: ConedeaSlave, specs, n: int):

@@ -14,12 +14,14 @@ import math
 import numpy as np
 
 from conedea_fmu_common import ConedeaSlave, submodule
-from conedea_fmu_plant import (RADIATOR_PARAMETERS, declare_disc_radiation, declare_receptor_angle, receptor_angle_problems, declare_plant_parameters, declare_pressure_output, declare_radiator_inputs, radiator_failure, radiator_problems)
+from conedea_fmu_plant import (PRESSURE, RADIATOR_PARAMETERS, declare_disc_radiation, declare_receptor_angle, receptor_angle_problems, declare_plant_parameters, declare_pressure_output, declare_radiator_inputs, radiator_failure, radiator_problems)
 
 
 class ConeDEARadiator(ConedeaSlave):
     """Cone DEA loudspeaker: radiated pressure at h_r on the axis, or at the angle theta [deg] from it,
     with retarded times (conedea, Eqs. 11-14; off the axis each element's ring by azimuth sources)."""
+
+    p = PRESSURE  # the pressure output, the slot of self._p
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -31,6 +33,7 @@ class ConeDEARadiator(ConedeaSlave):
         declare_disc_radiation(self)
         declare_receptor_angle(self)
         declare_radiator_inputs(self, n)
+        self._zeros = np.zeros_like(self._u)
         declare_pressure_output(self)
         self._rad = None
 
@@ -48,11 +51,11 @@ class ConeDEARadiator(ConedeaSlave):
         if self.failed is not None or self._rad is None:
             return self.refuse_step()
         n = self.n_elements
-        if not math.isfinite(math.fsum(self._u)):  # a NaN or an infinity anywhere
-            bad = [f"{name} = {x}" for name, x in zip(self._u_names, self._u) if not math.isfinite(x)]
+        u = self._u  # the inputs (push copies what it keeps)
+        if math.isnan(u.dot(self._zeros)):  # a NaN or an infinity anywhere (inf * 0 is NaN)
+            bad = [f"{name} = {float(x)}" for name, x in zip(self._u_names, u) if not math.isfinite(x)]
             return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
                               f"{', '.join(bad)} is not finite; step discarded")
-        u = np.array(self._u)
         status, p = self._rad.push(current_time, current_time + step_size, u[0:n], u[n:2 * n],
                                    u[2 * n:3 * n], u[3 * n:4 * n], u[4 * n], u[4 * n + 1])
         if status != self._streaming.OK:
@@ -61,13 +64,13 @@ class ConeDEARadiator(ConedeaSlave):
         return True
 
     def save_state(self):
-        return {"u": list(self._u), "p": self.p, "failed": self.failed,
+        return {"u": self._u.copy(), "p": self.p, "failed": self.failed,
                 "rad": None if self._rad is None else self._rad.snapshot(),
                 "params": {s.name: getattr(self, s.name) for s in self._specs} | {"theta": self.theta},
                 "disc_radiation": self.disc_radiation}
 
     def restore_state(self, state):
-        self._u = list(state["u"])
+        self._u[:] = state["u"]  # in place: the inputs stay where the fast path writes them
         self.p = state["p"]
         self.failed = state["failed"]
         for name, value in state["params"].items():

@@ -14,11 +14,14 @@ from __future__ import annotations
 import math
 
 from conedea_fmu_common import ConedeaSlave, Fmi2Causality, submodule
-from conedea_fmu_plant import (BreakdownMonitor, declare_air_loading, RADIATOR_PARAMETERS, declare_disc_radiation, declare_integrator_parameters, declare_receptor_angle, receptor_angle_problems, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, declare_pressure_output, plant_setup, radiator_failure, radiator_problems)
+from conedea_fmu_plant import (BreakdownMonitor, declare_air_loading, PRESSURE, RADIATOR_PARAMETERS, plant_input_slots, declare_disc_radiation, declare_integrator_parameters, declare_receptor_angle, receptor_angle_problems, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, declare_pressure_output, plant_setup, radiator_failure, radiator_problems)
 
 
 class ConeDEASpeaker(ConedeaSlave):
     """Cone DEA loudspeaker: dynamics and radiated pressure in one block (conedea, Eqs. 10-14)."""
+
+    V, F_ext = plant_input_slots().values()  # the inputs, slots of self._inputs
+    p = PRESSURE  # the pressure output, the slot of self._p
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -67,7 +70,7 @@ class ConeDEASpeaker(ConedeaSlave):
         speaker = self._speaker
         if speaker is None or self.failed is not None:
             return self.refuse_step()
-        V, F = self.V, self.F_ext
+        V, F = self._inputs.tolist()  # self.V, self.F_ext
         if not (math.isfinite(V) and math.isfinite(F)):
             return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
                               f"{self.non_finite_inputs((('V', V), ('F_ext', F)))} is not finite; step discarded")
@@ -75,7 +78,7 @@ class ConeDEASpeaker(ConedeaSlave):
         if part is None:
             self.p = speaker.p
             self._t = current_time + step_size
-            self._breakdown.update(self._model, speaker.state_vector[: self._model.N], float(V), current_time)
+            self._breakdown.update(self._model, speaker.positions, V, current_time)  # update copies q
             return True
         if part == "radiator":
             return radiator_failure(self, code, current_time, step_size, speaker.last_time)

@@ -140,6 +140,11 @@ class FusedSpeaker:
         return status_text(code, info, self._stress)
 
     @property
+    def positions(self) -> np.ndarray:
+        """``q`` at the current state (a view into the block's state: copy it to keep it)."""
+        return self._q
+
+    @property
     def state_vector(self) -> np.ndarray:
         """``(q, v)`` at the current state (a copy)."""
         return np.concatenate([self._q, self._v])

@@ -98,13 +98,18 @@ def _play_args(p: argparse.ArgumentParser) -> None:
                         "into the WAV's metadata and the result); pascal: float samples in Pa, which players clip "
                         "beyond +-1 Pa (a warning says so)")
     p.add_argument("--normalise", action="store_true", help="the same as --format pcm16 --scale peak")
+    p.add_argument("--separate", action="store_true",
+                   help="the design's shape: driver FMU -> DEA FMU -> radiator FMU (the same as --fmus separate; "
+                        "default: the fused speaker FMU, the same pressure in about half the time)")
 
 
 def _play_text(res) -> str:
     scale = (f"full scale = {res['pascal_per_full_scale']:.6g} Pa" if res["pascal_per_full_scale"]
              else "float samples in Pa")
     return (f"{res['output']}: {res['samples']} samples at {res['sample_rate_hz']} Hz ({res['duration_s']:.3f} s), "
-            f"{res['format']}, peak {res['peak_pa']:.4g} Pa, {scale}; SPL {res['spl_db']:.1f} dB over the file")
+            f"{res['format']}, peak {res['peak_pa']:.4g} Pa, {scale}; SPL {res['spl_db']:.1f} dB over the file\n"
+            f"{res['fmus']} FMUs: real-time factor {res['real_time_factor']:.3g} "
+            f"({res['stepping_s']:.3g} s of stepping for {res['duration_s']:.3g} s of audio)")
 
 
 @command("play", "play a WAV file through the co-simulated speaker into a WAV of the predicted pressure",
@@ -119,6 +124,11 @@ def run_play(args, params):
     from conedea.cosim.speaker import speaker_system
 
     check_not_input(args.output, args.input)
+    options = args.options
+    if args.separate:
+        if getattr(args, "option_fmus", None) not in (None, "separate"):
+            raise UsageError(f"--separate contradicts --fmus {args.option_fmus}")
+        options = options.replace(fmus="separate")
     # the drive (its settings and the file; the driver FMU reads it again) and the output place,
     # checked before the co-simulation (which is not to be thrown away)
     drive = Wav.from_keys({"bias": args.bias, "amplitude": args.amplitude, "mapping": args.drive,
@@ -134,8 +144,8 @@ def run_play(args, params):
     check_budget("play: samples", samples, MAX_STEPS)
     sample_format, scale = ("pcm16", "peak") if args.normalise else (args.sample_format, args.scale)
     # the fused speaker FMU: the same pressure as the separate DEA and radiator, twice as fast
-    system = speaker_system(params, drive.name, drive.values(), args.options)
-    recorded = ("speaker" if args.options.fmus == "fused" else "radiator", "p")
+    system = speaker_system(params, drive.name, drive.values(), options)
+    recorded = ("speaker" if options.fmus == "fused" else "radiator", "p")
     record = [recorded, ("driver", "V")] if args.plot else [recorded]
     writer = PressureWavWriter(args.output, rate, sample_format, scale)
     energy = [0.0]
@@ -149,10 +159,11 @@ def run_play(args, params):
             shown.append(np.array(rows[(-seen[0]) % stride::stride]))
         seen[0] += rows.shape[0]
 
+    sim = CoSimulation(system)
     try:
         with Progress("play", 1.0) as bar:
-            CoSimulation(system).run((samples - 1) / rate, 1.0 / rate, record=record,
-                                     progress=bar.fraction, keep=False, sinks=[sink])
+            sim.run((samples - 1) / rate, 1.0 / rate, record=record, progress=bar.fraction, keep=False,
+                    sinks=[sink])
     except (ConedeaError, KeyboardInterrupt) as exc:
         _keep_partial(writer, exc)
         raise
@@ -162,7 +173,9 @@ def run_play(args, params):
                "duration_s": samples / rate, "peak_pa": written.peak_pa, "format": sample_format, "scale": scale,
                "pascal_per_full_scale": written.pascal_per_full_scale,
                "spl_db": float(spl_of_rms(max(rms, 1e-30))), "drive": args.drive, "bias_V": args.bias,
-               "amplitude_V": args.amplitude, "elements": params.n}
+               "amplitude_V": args.amplitude, "elements": params.n, "fmus": options.fmus,
+               # stepping wall time (the communication steps, not the start-up) over the audio's duration
+               "stepping_s": sim.stepping_seconds, "real_time_factor": sim.stepping_seconds / (samples / rate)}
     series = None
     if shown:
         rows = np.concatenate(shown)

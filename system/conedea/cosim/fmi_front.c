@@ -16,6 +16,13 @@
  * - the host's callback functions copied into the instance (pythonfmu keeps the host's pointer);
  * - the Python library made global before pythonfmu's binary loads (Python's extension modules need
  *   its symbols; a host loads the FMU with RTLD_LOCAL), so a C host needs no LD_PRELOAD.
+ * - a fast path for fmi2GetReal / fmi2SetReal: while stepping, a slave hands over (conedea_fmi_fast,
+ *   through ctypes, during one of its calls) where the values of its array-slot variables live in
+ *   memory (NumPy arrays it keeps and never moves while stepping); a call whose value references all
+ *   have a place (for fmi2SetReal: all inputs) is then answered here, without entering Python, with
+ *   the same values; any other call goes to the slave as before (which refuses bad ones with its
+ *   log message). The slave takes the table back when it leaves stepping (terminate, a restored
+ *   state of another mode); fmi2Reset, a fatal status and fmi2FreeInstance drop it.
  *
  * Built by conedea.cosim.fmu_binary with -DCONEDEA_LIBPYTHON="/path/libpython3.x.so.1.0"; the inner
  * library is the one named like this file with "_pythonfmu" before ".so". */
@@ -35,7 +42,7 @@ typedef int fmi2Boolean;
 typedef const char *fmi2String;
 typedef char fmi2Byte;
 typedef int fmi2Status; /* fmi2OK 0, fmi2Warning 1, fmi2Discard 2, fmi2Error 3, fmi2Fatal 4 */
-enum { OK = 0, DISCARD = 2, ERROR = 3 };
+enum { OK = 0, DISCARD = 2, ERROR = 3, FATAL = 4 };
 enum { TERMINATED = 3 }; /* fmi2StatusKind fmi2Terminated */
 
 typedef struct {
@@ -57,13 +64,73 @@ typedef struct {
     char *name;
     State *states;
     int terminated;
+    size_t fast_n;     /* value references below fast_n have an entry in the tables below */
+    double **fast_get; /* value reference -> where its value is, or NULL */
+    double **fast_set; /* value reference -> where an input's value goes, or NULL */
 } Wrap;
 
 static __thread int refused;   /* the status a slave asked for during the current call */
 static __thread int wants_end; /* the slave asked to end the simulation during the current call */
 
+static __thread Wrap *current; /* the instance whose call is running in this thread */
+
 void conedea_fmi_refuse(int status) { if (status > refused) refused = status; }
 void conedea_fmi_terminate(void) { wants_end = 1; }
+
+static void fast_drop(Wrap *w) {
+    free(w->fast_get);
+    free(w->fast_set);
+    w->fast_get = w->fast_set = NULL;
+    w->fast_n = 0;
+}
+
+/* The fast table of the instance whose call is running: n value references with where each value
+ * lives and whether fmi2SetReal may write it (n = 0: no table). Returns 0, or -1 (no table then). */
+int conedea_fmi_fast(size_t n, const unsigned *vr, double *const *where, const int *settable) {
+    Wrap *w = current;
+    if (!w) return -1;
+    fast_drop(w);
+    if (n == 0) return 0;
+    size_t top = 0;
+    for (size_t i = 0; i < n; i++)
+        if ((size_t)vr[i] + 1 > top) top = (size_t)vr[i] + 1;
+    w->fast_get = calloc(top, sizeof *w->fast_get);
+    w->fast_set = calloc(top, sizeof *w->fast_set);
+    if (!w->fast_get || !w->fast_set) { fast_drop(w); return -1; }
+    for (size_t i = 0; i < n; i++) {
+        w->fast_get[vr[i]] = where[i];
+        if (settable[i]) w->fast_set[vr[i]] = where[i];
+    }
+    w->fast_n = top;
+    return 0;
+}
+
+/* how many variables the instance's fast table holds (0: none; for tests and diagnostics) */
+size_t conedea_fmi_fast_entries(fmi2Component c) {
+    const Wrap *w = c;
+    size_t count = 0;
+    if (w)
+        for (size_t i = 0; i < w->fast_n; i++) count += w->fast_get[i] != NULL;
+    return count;
+}
+
+/* 1 if every value reference has a place in the table (then the values are copied), else 0 */
+static int fast_get(const Wrap *w, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    if (!w->fast_n || !n || !vr || !v) return 0;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= w->fast_n || !w->fast_get[vr[i]]) return 0;
+        v[i] = *w->fast_get[vr[i]];
+    }
+    return 1;
+}
+
+static int fast_set(const Wrap *w, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+    if (!w->fast_n || !n || !vr || !v) return 0;
+    for (size_t i = 0; i < n; i++)
+        if (vr[i] >= w->fast_n || !w->fast_set[vr[i]]) return 0; /* nothing set */
+    for (size_t i = 0; i < n; i++) *w->fast_set[vr[i]] = v[i];
+    return 1;
+}
 
 /* ------------------------------------------------------------------ the inner library */
 #define INNER_FUNCTIONS(X) \
@@ -147,14 +214,15 @@ void fmi2FreeInstance(fmi2Component c) {
         owns(w, s, 1);
         ((fmi2Status(*)(fmi2Component, fmi2FMUstate *))p_fmi2FreeFMUstate)(w->inner, &s);
     }
+    fast_drop(w);
     ((void (*)(fmi2Component))p_fmi2FreeInstance)(w->inner);
     free(w->name);
     free(w);
 }
 
 /* forward, then answer the status the slave asked for if it is worse */
-#define BEGIN Wrap *w = c; if (!w) return ERROR; refused = 0; wants_end = 0; fmi2Status st =
-#define END ; if (st < refused) st = refused; return st;
+#define BEGIN Wrap *w = c; if (!w) return ERROR; refused = 0; wants_end = 0; current = w; fmi2Status st =
+#define END ; current = NULL; if (st >= FATAL) fast_drop(w); if (st < refused) st = refused; return st;
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
     BEGIN ((fmi2Status(*)(fmi2Component, fmi2Boolean, size_t, const fmi2String *))p_fmi2SetDebugLogging)(w->inner, on, n, cats) END
@@ -165,14 +233,21 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_on, fmi2Real tol
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { BEGIN ((fmi2Status(*)(fmi2Component))p_fmi2EnterInitializationMode)(w->inner) END }
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) { BEGIN ((fmi2Status(*)(fmi2Component))p_fmi2ExitInitializationMode)(w->inner) END }
 fmi2Status fmi2Terminate(fmi2Component c) { BEGIN ((fmi2Status(*)(fmi2Component))p_fmi2Terminate)(w->inner) END }
-fmi2Status fmi2Reset(fmi2Component c) { BEGIN ((fmi2Status(*)(fmi2Component))p_fmi2Reset)(w->inner); w->terminated = 0 END }
+fmi2Status fmi2Reset(fmi2Component c) { BEGIN ((fmi2Status(*)(fmi2Component))p_fmi2Reset)(w->inner); w->terminated = 0; fast_drop(w) END }
 
 #define GETSET(Name, T) \
     fmi2Status fmi2Get##Name(fmi2Component c, const fmi2ValueReference vr[], size_t n, T v[]) { \
         BEGIN ((fmi2Status(*)(fmi2Component, const fmi2ValueReference *, size_t, T *))p_fmi2Get##Name)(w->inner, vr, n, v) END } \
     fmi2Status fmi2Set##Name(fmi2Component c, const fmi2ValueReference vr[], size_t n, const T v[]) { \
         BEGIN ((fmi2Status(*)(fmi2Component, const fmi2ValueReference *, size_t, const T *))p_fmi2Set##Name)(w->inner, vr, n, v) END }
-GETSET(Real, fmi2Real)
+#define GETSET_FAST(Name, T) \
+    fmi2Status fmi2Get##Name(fmi2Component c, const fmi2ValueReference vr[], size_t n, T v[]) { \
+        if (c && fast_get(c, vr, n, v)) return OK; \
+        BEGIN ((fmi2Status(*)(fmi2Component, const fmi2ValueReference *, size_t, T *))p_fmi2Get##Name)(w->inner, vr, n, v) END } \
+    fmi2Status fmi2Set##Name(fmi2Component c, const fmi2ValueReference vr[], size_t n, const T v[]) { \
+        if (c && fast_set(c, vr, n, v)) return OK; \
+        BEGIN ((fmi2Status(*)(fmi2Component, const fmi2ValueReference *, size_t, const T *))p_fmi2Set##Name)(w->inner, vr, n, v) END }
+GETSET_FAST(Real, fmi2Real)
 GETSET(Integer, fmi2Integer)
 GETSET(Boolean, fmi2Boolean)
 GETSET(String, fmi2String)
@@ -196,7 +271,10 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
     State *node = calloc(1, sizeof *node);
     if (!node) return ERROR;
     refused = 0;
+    current = w;
     fmi2Status st = ((fmi2Status(*)(fmi2Component, fmi2FMUstate *))p_fmi2GetFMUstate)(w->inner, &node->state);
+    current = NULL;
+    if (st >= FATAL) fast_drop(w);
     if (st > 1 || !node->state) { free(node); return st > 1 ? st : ERROR; }
     node->next = w->states;
     w->states = node;
@@ -212,7 +290,10 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
         return ERROR;
     }
     refused = 0;
+    current = w;
     fmi2Status st = ((fmi2Status(*)(fmi2Component, fmi2FMUstate))p_fmi2SetFMUstate)(w->inner, state);
+    current = NULL;
+    if (st >= FATAL) fast_drop(w);
     if (st <= 1) w->terminated = 0;
     return st < refused ? refused : st;
 }

@@ -189,6 +189,7 @@ class CoSimulation:
         self.descriptions = check_system(system)
         self.end_reason: str | None = None
         self.terminated_by: str | None = None
+        self.stepping_seconds = 0.0  # of the last run
 
     def session(self, step_size: float, start_time: float = 0.0, stop_time: float | None = None,
                 record: Iterable[tuple[str, str]] = (), scheme: str = "gauss-seidel",
@@ -226,6 +227,7 @@ class CoSimulation:
             raise SystemDescriptionError([f"stop time {stop_time} s must be finite and not before the start {start_time} s"])
         steps = int(round((stop_time - start_time) / step_size)) if np.isfinite(step_size) and step_size > 0 else 0
         self.end_reason = self.terminated_by = None
+        self.stepping_seconds = 0.0  # wall time in the steps (Session.advance), start-up excluded
         with interrupt.deferred() as stop, \
                 self.session(step_size, start_time, stop_time, record, scheme, output, logging_on, chunk,
                              keep, sinks) as s:
@@ -233,8 +235,10 @@ class CoSimulation:
             while done < steps and s.terminated_by is None:
                 stop.check(s.result, s.time)
                 piece = min(max(int(chunk), 1), steps - done)
+                began = _time.perf_counter()
                 s.advance(piece, None if progress is None else
                           (lambda frac, d=done, k=piece: progress((d + frac * k) / steps)))
+                self.stepping_seconds += _time.perf_counter() - began
                 done += piece
             stop.check(s.result, s.time)
             if s.terminated_by is None:

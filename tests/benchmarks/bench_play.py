@@ -1,0 +1,133 @@
+"""Real-time factor of ``conedea play`` at 48 kHz: the separate FMUs (driver -> DEA -> radiator, the
+design's shape, ``--separate``) and the fused speaker FMU (the default), side by side in one run, each
+with the FMUs' fast get/set paths and without them (``CONEDEA_FMU_FAST=0``: every value through its own
+Python getter or setter, as pythonfmu does), beside the fused block stepped in-process without FMI
+(not collected by pytest).
+
+    PYTHONPATH=fmu_src:system python tests/benchmarks/bench_play.py [--seconds 0.5] [--runs 5] [--elements 5]
+
+Each run plays the same WAV (a full-scale 1 kHz sine at 48 kHz, ``--seconds`` long) through
+``conedea play`` (in this process, its ``--json`` result) once per configuration, the configurations
+in turn within the run, so that a change of the machine's load touches them alike. Printed: the
+median over the runs of the real-time factor (``play``'s ``real_time_factor``: the wall time of the
+communication steps over the audio's duration; the start-up is not in it), of the microseconds per
+step, and of the ratio fast / per-variable within each run; the load average before and after.
+The in-process line: ``conedea_plant.fused.FusedSpeaker`` (the fused FMU's compiled step) driven with
+the same voltage at play's settings (rtol 1e-5, sqrt mapping about 1.5 kV, 600 V at full scale).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import math
+import os
+import statistics
+import sys
+import tempfile
+import time
+import wave
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+RATE = 48000
+V0, VA, F = 1500.0, 600.0, 1000.0
+CONFIGS = [("separate", True), ("separate", False), ("fused", True), ("fused", False)]
+
+
+def write_wav(path: Path, seconds: float) -> np.ndarray:
+    t = np.arange(int(round(seconds * RATE))) / RATE
+    s = np.sin(2 * np.pi * F * t)
+    with wave.open(str(path), "wb") as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(RATE)
+        w.writeframes((s * 32767).astype("<i2").tobytes())
+    return s
+
+
+def play(wav: Path, out: Path, fmus: str, fast: bool, elements: int) -> dict:
+    from conedea.cli.app import main
+
+    argv = ["play", str(wav), str(out), "--elements", str(elements), "--json"] + (["--separate"] if fmus == "separate" else [])
+    old = os.environ.get("CONEDEA_FMU_FAST")
+    os.environ["CONEDEA_FMU_FAST"] = "1" if fast else "0"  # read at each FMU's instantiation
+    buf = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
+            code = main(argv)
+    finally:
+        if old is None:
+            os.environ.pop("CONEDEA_FMU_FAST")
+        else:
+            os.environ["CONEDEA_FMU_FAST"] = old
+    if code != 0:
+        raise SystemExit(f"play {fmus} failed with status {code}")
+    return json.loads(buf.getvalue())
+
+
+def in_process(elements: int, samples: int, signal: np.ndarray) -> float:
+    """Wall time per step [us] of the fused block in-process (play's settings)."""
+    from conedea_plant import ConeDEA, default_parameters
+    from conedea_plant.fused import FusedSpeaker
+    from conedea_plant.integrator import DeaIntegrator
+    from conedea_plant.statics import equilibrium
+
+    p = default_parameters().replace(n=elements)
+    model = ConeDEA(p)
+    volts = np.sqrt(V0 ** 2 + VA ** 2 + 2 * V0 * VA * signal)  # the sqrt mapping
+    eq = equilibrium(model, float(volts[0]))
+    speaker = FusedSpeaker(DeaIntegrator(model, eq.q, rtol=1e-5, h_max=1e-3, method="esdirk3"),
+                           p.h_r, p.rho0, p.c0, False, p.r_i, V=float(volts[0]))
+    h = 1.0 / RATE
+    t0 = time.perf_counter()
+    for k in range(samples - 1):
+        speaker.step(k * h, h, float(volts[k + 1]))
+    return (time.perf_counter() - t0) / (samples - 1) * 1e6
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seconds", type=float, default=0.5)
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--elements", type=int, default=5)
+    args = ap.parse_args()
+    load_before = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        wav = Path(tmp) / "sine.wav"
+        signal = write_wav(wav, args.seconds)
+        play(wav, Path(tmp) / "warm.wav", "separate", True, args.elements)  # builds the FMUs, compiles
+        play(wav, Path(tmp) / "warm.wav", "fused", True, args.elements)
+        rtf = {c: [] for c in CONFIGS}
+        us = {c: [] for c in CONFIGS}
+        inproc = []
+        for _ in range(args.runs):
+            for fmus, fast in CONFIGS:
+                res = play(wav, Path(tmp) / "out.wav", fmus, fast, args.elements)
+                rtf[fmus, fast].append(res["real_time_factor"])
+                us[fmus, fast].append(res["stepping_s"] / res["samples"] * 1e6)
+            inproc.append(in_process(args.elements, signal.size, signal))
+    load_after = os.getloadavg()
+    med = statistics.median
+    print(f"conedea play at {RATE} Hz, n = {args.elements}, {args.seconds:g} s of a 1 kHz sine (sqrt drive, "
+          f"1.5 kV, 600 V), medians of {args.runs} runs; load average {load_before[0]:.2f} before, "
+          f"{load_after[0]:.2f} after; {os.cpu_count()} CPUs")
+    print(f"{'':34s} {'real-time factor':>17s} {'us/step':>9s} {'fast / per-variable':>20s}")
+    for fmus, fast in CONFIGS:
+        ratio = ""
+        if fast:
+            ratios = [a / b for a, b in zip(rtf[fmus, True], rtf[fmus, False])]
+            ratio = f"{med(ratios):.3f}"
+        label = f"{'--separate' if fmus == 'separate' else 'fused (default)'}, {'fast get/set' if fast else 'per-variable'}"
+        print(f"{label:34s} {med(rtf[fmus, fast]):17.3f} {med(us[fmus, fast]):9.2f} {ratio:>20s}")
+    print(f"{'fused block in-process (no FMI)':34s} {med(inproc) * RATE / 1e6:17.3f} {med(inproc):9.2f}")
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(ROOT / "system"))
+    sys.path.insert(0, str(ROOT / "fmu_src"))
+    main()
