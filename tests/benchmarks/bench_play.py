@@ -11,7 +11,9 @@ Each run plays the same WAV (a full-scale 1 kHz sine at 48 kHz, ``--seconds`` lo
 in turn within the run, so that a change of the machine's load touches them alike. Printed: the
 median over the runs of the real-time factor (``play``'s ``real_time_factor``: the wall time of the
 communication steps over the audio's duration; the start-up is not in it), of the microseconds per
-step, and of the ratio fast / per-variable within each run; the load average before and after.
+step (wall, and the process's CPU time, ``stepping_cpu_s``, which other processes' load does not add
+to), and of the ratio fast / per-variable of the real-time factor within each run; the load average
+before and after.
 The in-process line: ``conedea_plant.fused.FusedSpeaker`` (the fused FMU's compiled step) driven with
 the same voltage at play's settings (rtol 1e-5, sqrt mapping about 1.5 kV, 600 V at full scale).
 """
@@ -71,7 +73,7 @@ def play(wav: Path, out: Path, fmus: str, fast: bool, elements: int) -> dict:
 
 
 def in_process(elements: int, samples: int, signal: np.ndarray) -> float:
-    """Wall time per step [us] of the fused block in-process (play's settings)."""
+    """Wall and CPU time per step [us] of the fused block in-process (play's settings)."""
     from conedea_plant import ConeDEA, default_parameters
     from conedea_plant.fused import FusedSpeaker
     from conedea_plant.integrator import DeaIntegrator
@@ -84,10 +86,10 @@ def in_process(elements: int, samples: int, signal: np.ndarray) -> float:
     speaker = FusedSpeaker(DeaIntegrator(model, eq.q, rtol=1e-5, h_max=1e-3, method="esdirk3"),
                            p.h_r, p.rho0, p.c0, False, p.r_i, V=float(volts[0]))
     h = 1.0 / RATE
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for k in range(samples - 1):
         speaker.step(k * h, h, float(volts[k + 1]))
-    return (time.perf_counter() - t0) / (samples - 1) * 1e6
+    return ((time.perf_counter() - t0) / (samples - 1) * 1e6, (time.process_time() - c0) / (samples - 1) * 1e6)
 
 
 def main() -> None:
@@ -104,27 +106,31 @@ def main() -> None:
         play(wav, Path(tmp) / "warm.wav", "fused", True, args.elements)
         rtf = {c: [] for c in CONFIGS}
         us = {c: [] for c in CONFIGS}
+        cpu = {c: [] for c in CONFIGS}
         inproc = []
         for _ in range(args.runs):
             for fmus, fast in CONFIGS:
                 res = play(wav, Path(tmp) / "out.wav", fmus, fast, args.elements)
                 rtf[fmus, fast].append(res["real_time_factor"])
                 us[fmus, fast].append(res["stepping_s"] / res["samples"] * 1e6)
+                cpu[fmus, fast].append(res["stepping_cpu_s"] / res["samples"] * 1e6)
             inproc.append(in_process(args.elements, signal.size, signal))
     load_after = os.getloadavg()
     med = statistics.median
     print(f"conedea play at {RATE} Hz, n = {args.elements}, {args.seconds:g} s of a 1 kHz sine (sqrt drive, "
           f"1.5 kV, 600 V), medians of {args.runs} runs; load average {load_before[0]:.2f} before, "
           f"{load_after[0]:.2f} after; {os.cpu_count()} CPUs")
-    print(f"{'':34s} {'real-time factor':>17s} {'us/step':>9s} {'fast / per-variable':>20s}")
+    print(f"{'':34s} {'real-time factor':>17s} {'us/step':>9s} {'CPU us/step':>12s} {'fast / per-variable':>20s}")
     for fmus, fast in CONFIGS:
         ratio = ""
         if fast:
             ratios = [a / b for a, b in zip(rtf[fmus, True], rtf[fmus, False])]
             ratio = f"{med(ratios):.3f}"
         label = f"{'--separate' if fmus == 'separate' else 'fused (default)'}, {'fast get/set' if fast else 'per-variable'}"
-        print(f"{label:34s} {med(rtf[fmus, fast]):17.3f} {med(us[fmus, fast]):9.2f} {ratio:>20s}")
-    print(f"{'fused block in-process (no FMI)':34s} {med(inproc) * RATE / 1e6:17.3f} {med(inproc):9.2f}")
+        print(f"{label:34s} {med(rtf[fmus, fast]):17.3f} {med(us[fmus, fast]):9.2f} {med(cpu[fmus, fast]):12.2f} "
+              f"{ratio:>20s}")
+    print(f"{'fused block in-process (no FMI)':34s} {med(w for w, _ in inproc) * RATE / 1e6:17.3f} "
+          f"{med(w for w, _ in inproc):9.2f} {med(c for _, c in inproc):12.2f}")
 
 
 if __name__ == "__main__":

@@ -175,7 +175,8 @@ def run_play(args, params):
                "spl_db": float(spl_of_rms(max(rms, 1e-30))), "drive": args.drive, "bias_V": args.bias,
                "amplitude_V": args.amplitude, "elements": params.n, "fmus": options.fmus,
                # stepping wall time (the communication steps, not the start-up) over the audio's duration
-               "stepping_s": sim.stepping_seconds, "real_time_factor": sim.stepping_seconds / (samples / rate)}
+               "stepping_s": sim.stepping_seconds, "real_time_factor": sim.stepping_seconds / (samples / rate),
+               "stepping_cpu_s": sim.stepping_cpu_seconds}  # the CPU time in them (the load does not add to it)
     series = None
     if shown:
         rows = np.concatenate(shown)

@@ -189,7 +189,7 @@ class CoSimulation:
         self.descriptions = check_system(system)
         self.end_reason: str | None = None
         self.terminated_by: str | None = None
-        self.stepping_seconds = 0.0  # of the last run
+        self.stepping_seconds = self.stepping_cpu_seconds = 0.0  # of the last run (wall, CPU)
 
     def session(self, step_size: float, start_time: float = 0.0, stop_time: float | None = None,
                 record: Iterable[tuple[str, str]] = (), scheme: str = "gauss-seidel",
@@ -228,6 +228,7 @@ class CoSimulation:
         steps = int(round((stop_time - start_time) / step_size)) if np.isfinite(step_size) and step_size > 0 else 0
         self.end_reason = self.terminated_by = None
         self.stepping_seconds = 0.0  # wall time in the steps (Session.advance), start-up excluded
+        self.stepping_cpu_seconds = 0.0  # the process's CPU time in them
         with interrupt.deferred() as stop, \
                 self.session(step_size, start_time, stop_time, record, scheme, output, logging_on, chunk,
                              keep, sinks) as s:
@@ -235,10 +236,11 @@ class CoSimulation:
             while done < steps and s.terminated_by is None:
                 stop.check(s.result, s.time)
                 piece = min(max(int(chunk), 1), steps - done)
-                began = _time.perf_counter()
+                began, began_cpu = _time.perf_counter(), _time.process_time()
                 s.advance(piece, None if progress is None else
                           (lambda frac, d=done, k=piece: progress((d + frac * k) / steps)))
                 self.stepping_seconds += _time.perf_counter() - began
+                self.stepping_cpu_seconds += _time.process_time() - began_cpu
                 done += piece
             stop.check(s.result, s.time)
             if s.terminated_by is None:
