@@ -450,8 +450,9 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
               fmu_dir=None, series: dict | None = None) -> dict[str, Any]:
     """Compute every result of ``scene`` into ``out``; return a summary (also written as scene.json).
 
-    ``series``, if given, receives the time series drawn in ``timeseries.png`` (name -> (t, values),
-    at most :data:`PLOT_ROWS` rows), for a caller's own figure."""
+    ``series``, if given, receives the time series drawn in ``timeseries.png`` (name -> (t, values)
+    or its min-max envelope (t, low, high), :class:`conedea.report.envelope.Envelope`), for a
+    caller's own figure."""
     out = ensure_folder(out)
     summary: dict[str, Any] = {"scene": scene.source, "elements": scene.params.n, "plan": scene.plan(),
                                "options": scene.options.given(), "results": {}, "files": [],
@@ -487,6 +488,7 @@ def _run_cosim(run: _Run, wanted: list[str]) -> None:
     """The co-simulation of the time-series results; what it computed goes into the summary however it ends."""
     from conedea.report import plots
     from conedea.report.audio import PressureWavWriter
+    from conedea.report.envelope import Envelope
     from conedea.report.plots import save
     from conedea.cosim.master import CoSimulation
     from conedea.cosim.speaker import speaker_system
@@ -518,8 +520,8 @@ def _run_cosim(run: _Run, wanted: list[str]) -> None:
     names = ["time"] + [f"{c}.{v}" for c, v in record]
     steps = int(round(float(scene.simulation["duration"]) / h))
     # memory flat in the duration: the rows stream to the CSV, the pressure to the WAV writer, and
-    # at most PLOT_ROWS evenly spaced rows are kept for the figure
-    plot_rows = _Decimated(names, steps + 1, PLOT_ROWS)
+    # the figure keeps a min-max envelope of a fixed number of bins
+    plot_rows = Envelope(names, steps + 1)
     sinks = [plot_rows.add]
     wav = None
     if "pressure" in wanted:
@@ -535,11 +537,9 @@ def _run_cosim(run: _Run, wanted: list[str]) -> None:
         if csv.is_file() and plot_rows.rows:
             keep(csv)
             found["timeseries"] = {"file": csv.name, "rows": plot_rows.rows, "step_s": h, "columns": names}
-            res = plot_rows.result()
             shown = ["driver.V", "radiator.p", "dea.z_disc", "dea.v_disc", "dea.i", "dea.C"]
-            shown += [n for n in names if n.startswith("dea.z[")]
-            shown += [n for n in names if n.startswith("dea.r[")]
-            run.series.update({name: (res["time"], res[name]) for name in shown if name in names})
+            shown += [n for n in names if n.startswith(("dea.z[", "dea.r["))]
+            run.series.update(plot_rows.series(shown))
             keep(save(plots.timeseries(run.series, f"{kind} drive, n = {p.n}"), run.out / "timeseries.png"))
         if wav is not None and wav.frames:
             written = wav.close()
@@ -549,28 +549,3 @@ def _run_cosim(run: _Run, wanted: list[str]) -> None:
         elif wav is not None:
             wav.discard()
         run.summary["results"].update(found)
-
-
-#: rows of a co-simulation kept in memory for its figure
-PLOT_ROWS = 20000
-
-
-class _Decimated:
-    """Every k-th row of a run of ``total`` rows, so that at most ``limit`` are kept."""
-
-    def __init__(self, names: list[str], total: int, limit: int):
-        self.names, self.stride = names, max(1, -(-total // limit))
-        self.kept: list[np.ndarray] = []
-        self.rows = 0
-
-    def add(self, block: np.ndarray) -> None:
-        first = (-self.rows) % self.stride
-        self.kept.append(np.array(block[first::self.stride]))
-        self.rows += block.shape[0]
-
-    def result(self) -> np.ndarray:
-        rows = np.concatenate(self.kept) if self.kept else np.zeros((0, len(self.names)))
-        out = np.zeros(rows.shape[0], dtype=[(n, float) for n in self.names])
-        for j, n in enumerate(self.names):
-            out[n] = rows[:, j]
-        return out

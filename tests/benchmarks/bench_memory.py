@@ -1,7 +1,9 @@
 """Peak memory of ``conedea play`` and ``conedea simulate`` against the duration (issue 13: flat).
 
 Each run is a fresh process; its own peak resident set (``ru_maxrss``) is printed for inputs of
-increasing length. Usage:
+increasing length, and the growth over the shortest. ``simulate`` records the disc motion and the
+pressure (CSV, WAV and ``timeseries.png``, a min-max envelope of the streamed rows); ``play`` writes
+its WAV and, with ``--plot``, its figure. Usage:
 ``python tests/benchmarks/bench_memory.py [SECONDS ...]`` (default 5 20 80 at 8 kHz).
 """
 
@@ -38,17 +40,22 @@ def main(durations: list[float]) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         print("peak resident memory [MB] of each run (its own process)")
+        first = None
         for seconds in durations:
             n = int(seconds * RATE)
             wavfile.write(folder / "in.wav", RATE, (0.3 * np.sin(2 * np.pi * 440 * np.arange(n) / RATE) * 32767)
                           .astype(np.int16))
             play = peak_mb(["play", "in.wav", "out.wav"], folder)
+            play_plot = peak_mb(["play", "in.wav", "out.wav", "--plot", "play.png"], folder)
             (folder / "scene.toml").write_text(
                 '[driver]\nkind = "sine"\nbias = 1500.0\namplitude = 600.0\nfrequency = 400.0\n'
                 f'[results]\nwant = ["disc_motion", "pressure"]\n[simulation]\nduration = {seconds}\n'
                 f"sample_rate = {RATE}.0\n")
             sim = peak_mb(["simulate", "scene.toml", "--out", "out"], folder)
-            print(f"{seconds:8.1f} s of sound ({n} steps): play {play:7.1f} MB, simulate {sim:7.1f} MB")
+            first = first or (play, play_plot, sim)
+            print(f"{seconds:8.1f} s of sound ({n:8d} steps): play {play:6.1f} MB ({play - first[0]:+5.1f}), "
+                  f"play --plot {play_plot:6.1f} MB ({play_plot - first[1]:+5.1f}), "
+                  f"simulate {sim:6.1f} MB ({sim - first[2]:+5.1f})", flush=True)
 
 
 if __name__ == "__main__":

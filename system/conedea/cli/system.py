@@ -19,8 +19,6 @@ from conedea.budget import MAX_STEPS, check_budget
 from conedea.cli.common import UsageError, command, finite_float
 from conedea.results import TimeSeriesResult
 
-#: rows of a co-simulation kept for a figure (evenly spaced)
-PLOT_ROWS = 20000
 from conedea.io import check_not_input
 
 
@@ -118,6 +116,7 @@ def _play_text(res) -> str:
 def run_play(args, params):
     from conedea_plant.elements import spl_of_rms
 
+    from conedea.report.envelope import Envelope
     from conedea.report.progress import Progress
 
     from conedea.cosim.master import CoSimulation
@@ -149,15 +148,14 @@ def run_play(args, params):
     record = [recorded, ("driver", "V")] if args.plot else [recorded]
     writer = PressureWavWriter(args.output, rate, sample_format, scale)
     energy = [0.0]
-    stride, shown, seen = max(1, -(-samples // PLOT_ROWS)), [], [0]  # the figure's rows: at most PLOT_ROWS
+    shown = Envelope(["time", ".".join(recorded), "driver.V"], samples) if args.plot else None  # min-max bands
 
     def sink(rows):
         p = rows[:, 1][: max(samples - writer.frames, 0)]
         energy[0] += float(np.dot(p, p))
         writer.write(p)
-        if args.plot:
-            shown.append(np.array(rows[(-seen[0]) % stride::stride]))
-        seen[0] += rows.shape[0]
+        if shown is not None:
+            shown.add(rows)
 
     sim = CoSimulation(system)
     try:
@@ -177,10 +175,7 @@ def run_play(args, params):
                # stepping wall time (the communication steps, not the start-up) over the audio's duration
                "stepping_s": sim.stepping_seconds, "real_time_factor": sim.stepping_seconds / (samples / rate),
                "stepping_cpu_s": sim.stepping_cpu_seconds}  # the CPU time in them (the load does not add to it)
-    series = None
-    if shown:
-        rows = np.concatenate(shown)
-        series = {".".join(recorded): (rows[:, 0], rows[:, 1]), "driver.V": (rows[:, 0], rows[:, 2])}
+    series = shown.series() if shown is not None and shown.rows else None
     return TimeSeriesResult(summary, series, f"play {Path(args.input).name}: {args.drive} drive, V0 = {args.bias:g} V, "
                                              f"Va = {args.amplitude:g} V, n = {params.n}")
 

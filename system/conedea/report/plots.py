@@ -148,34 +148,49 @@ SIGNALS = {
 NODE_SIGNALS = {"dea.z[": ("z_j", "mm", 1e3), "dea.r[": ("r_j", "mm", 1e3)}
 
 
-def _panels(curves: dict[str, tuple[np.ndarray, np.ndarray]]):
-    """``(label, unit, [(legend, t, y scaled)])`` per panel: one per signal, one per node quantity
-    holding every moving node (j = 1..n; node 0 is the fixed frame edge and is left out)."""
-    panels = [(label, unit, [(None, *curves[name][:1], np.asarray(curves[name][1]) * factor)])
+def _panels(curves: dict[str, tuple]):
+    """``(label, unit, [(legend, t, values scaled)])`` per panel: one per signal, one per node
+    quantity holding every moving node (j = 1..n; node 0 is the fixed frame edge and is left out).
+    A curve is ``(t, y)`` or, for a long run, its min-max envelope ``(t, low, high)``
+    (:mod:`conedea.report.envelope`); ``values`` is ``(y,)`` or ``(low, high)``."""
+    def scaled(name: str, factor: float):
+        t, *values = curves[name]
+        return t, tuple(np.asarray(v) * factor for v in values)
+
+    panels = [(label, unit, [(None, *scaled(name, factor))])
               for name, (label, unit, factor) in SIGNALS.items() if name in curves]
     for prefix, (label, unit, factor) in NODE_SIGNALS.items():
         nodes = sorted((int(n[len(prefix):-1]), n) for n in curves if n.startswith(prefix))
-        lines = [(f"j = {j}", curves[n][0], np.asarray(curves[n][1]) * factor) for j, n in nodes if j > 0]
+        lines = [(f"j = {j}", *scaled(n, factor)) for j, n in nodes if j > 0]
         if lines:
             panels.append((label, unit, lines))
     return panels
 
 
-def timeseries(curves: dict[str, tuple[np.ndarray, np.ndarray]], title: str):
+def timeseries(curves: dict[str, tuple], title: str):
     """One panel per recorded signal with its unit; node positions one panel per quantity, every
-    moving node in it (the fixed edge j = 0 left out)."""
+    moving node in it (the fixed edge j = 0 left out). A curve given as a min-max envelope
+    ``(t, low, high)`` is drawn as the band between them (a long run: every excursion shown, in a
+    figure whose size does not grow with the duration)."""
     panels = _panels(curves)
     if not panels:
         raise ValueError("no known signal to draw")
     fig, grid = plt.subplots(len(panels), 1, figsize=(8, 1.8 * len(panels) + 0.6), sharex=True, squeeze=False)
+    enveloped = False
     for ax, (label, unit, lines) in zip(grid[:, 0], panels):
-        for legend, t, y in lines:
-            ax.plot(np.asarray(t) * 1e3, y, lw=0.8, label=legend)
+        for k, (legend, t, values) in enumerate(lines):
+            if len(values) == 1:
+                ax.plot(np.asarray(t) * 1e3, values[0], lw=0.8, label=legend)
+            else:
+                ax.fill_between(np.asarray(t) * 1e3, *values, color=f"C{k % 10}", lw=0.5, label=legend,
+                                alpha=0.7 if len(lines) > 1 else 1.0)
+                enveloped = True
         ax.set_ylabel(f"{label} [{unit}]", fontsize=8)
         ax.grid(alpha=0.3)
         if len(lines) > 1:
             legend_outside(ax, ncol=1 + len(lines) // 12)
-    grid[-1, 0].set_xlabel("t [ms]")
+    grid[-1, 0].set_xlabel("t [ms]" + ("  (bands: the smallest to the largest sample over each pixel's span)"
+                                       if enveloped else ""))
     fig.suptitle(title)
     fig.tight_layout()
     return fig
