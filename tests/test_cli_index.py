@@ -24,10 +24,28 @@ def test_the_linear_commands_choices_are_the_linear_analysis_own():
     assert linear.SOLVER_NAMES == tuple(SOLVERS) and linear.BODE_OUTPUT_NAMES == tuple(BODE_OUTPUTS)
 
 
+def test_the_play_and_thd_choices_are_the_drives_and_the_wav_writer_own():
+    from conedea_plant import drives
+    from conedea_plant.drives import MAPPING_NAMES
+
+    from conedea.cli import system, thd
+    from conedea.report import audio
+
+    assert system.DRIVE_MAPPINGS == tuple(MAPPING_NAMES) and thd.TONE_DRIVES == tuple(drives.names("tone"))
+    assert (system.SAMPLE_FORMATS, system.SCALES) == (audio.SAMPLE_FORMATS, audio.SCALES)
+
+
 def test_help_and_a_bad_argument_import_neither_numpy_nor_the_model():
+    """Every command's --help and a bad argument (unknown flag, bad number, unknown or bad --set,
+    a missing positional) answer before NumPy is imported (issue 13: <= 0.3 s,
+    tests/benchmarks/bench_cli_startup.py)."""
+    argvs = [["--help"], ["sing"], ["static", "--voltage", "x"], ["spl", "--points", "x"],
+             ["static", "--set", "foo=1"], ["static", "--set", "k_e=x"], ["modes", "--elements", "0"],
+             ["play", "a.wav"], ["play", "a.wav", "b.wav", "--bias", "x"], ["simulate"]]
+    argvs += [[name, "--help"] for name in app.COMMAND_INDEX] + [[name, "--no-such-flag"] for name in app.COMMAND_INDEX]
     probe = ("import sys\nfrom conedea.cli import main\n"
-             "for argv in (['--help'], ['static', '--voltage', 'x'], ['spl', '--points', 'x']):\n"
-             "    try:\n        main(argv)\n    except SystemExit:\n        pass\n"
+             f"for argv in {argvs!r}:\n"
+             "    try:\n        assert main(argv) == 2, argv\n    except SystemExit as e:\n        assert e.code == 0, argv\n"
              "print(sorted(m for m in ('numpy', 'conedea_plant.model', 'control') if m in sys.modules))")
     run = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
     assert run.stdout.strip().splitlines()[-1] == "[]", run.stderr

@@ -9,17 +9,18 @@ import sys
 import warnings
 from pathlib import Path
 
-import numpy as np
-
 from conedea_plant import ConedeaError, ConedeaWarning
-from conedea_plant.drives import MAPPING_NAMES, Wav
 
-from conedea.report.audio import SAMPLE_FORMATS, SCALES, AudioError, PressureWavWriter, input_wav_warnings
 from conedea.budget import MAX_STEPS, check_budget
 from conedea.cli.common import UsageError, command, finite_float
+from conedea.io import check_not_input
 from conedea.results import TimeSeriesResult
 
-from conedea.io import check_not_input
+#: the choices of play's flags, spelt out so that ``play --help`` and a bad argument need no NumPy
+#: (a test checks them against conedea_plant.drives.MAPPING_NAMES and conedea.report.audio)
+DRIVE_MAPPINGS = ("sine", "sqrt")
+SAMPLE_FORMATS = ("float", "pcm16")
+SCALES = ("peak", "pascal")
 
 
 def _simulate_args(p: argparse.ArgumentParser) -> None:
@@ -87,7 +88,7 @@ def _play_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("output", metavar="OUT.wav", help="the predicted on-axis sound pressure, at the input's rate")
     p.add_argument("--bias", type=finite_float, default=1500.0, help="bias V0 [V] (default 1500)")
     p.add_argument("--amplitude", type=finite_float, default=600.0, help="amplitude Va [V] at full scale (default 600)")
-    p.add_argument("--drive", choices=list(MAPPING_NAMES), default="sqrt",
+    p.add_argument("--drive", choices=DRIVE_MAPPINGS, default="sqrt",
                    help="mapping of the signal onto the voltage: V0 + Va s (sine) or sqrt(V0^2 + Va^2 + 2 V0 Va s)")
     p.add_argument("--format", choices=SAMPLE_FORMATS, default="float", dest="sample_format",
                    help="sample format of OUT.wav: 32-bit float or 16-bit PCM")
@@ -114,7 +115,12 @@ def _play_text(res) -> str:
          _play_args, _play_text, options={"disc_radiation": None, "air_loading": None, "integrator": None, "rtol": 1e-5, "h_max": None,
                                           "fmus": "fused"})
 def run_play(args, params):
+    import numpy as np
+
+    from conedea_plant.drives import Wav
     from conedea_plant.elements import spl_of_rms
+
+    from conedea.report.audio import AudioError, PressureWavWriter, input_wav_warnings
 
     from conedea.report.envelope import Envelope
     from conedea.report.progress import Progress

@@ -15,12 +15,15 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--amplitude", type=finite_float, default=600.0, help="amplitude Va [V] (default 600)")
 
 
-def _thd_args(p: argparse.ArgumentParser) -> None:
-    from conedea_plant import drives
+#: the tone drives (``conedea_plant.drives.names("tone")``), spelt out so that ``thd --help`` and a
+#: bad argument need no NumPy (tests/test_cli_index.py checks them)
+TONE_DRIVES = ("sine", "sqrt", "predistorted")
 
+
+def _thd_args(p: argparse.ArgumentParser) -> None:
     _common(p)
     p.add_argument("--frequency", type=finite_float, default=400.0, help="drive frequency f [Hz] (default 400)")
-    p.add_argument("--drive", choices=list(drives.names("tone")), default="sine", help="voltage waveform (default sine)")
+    p.add_argument("--drive", choices=TONE_DRIVES, default="sine", help="voltage waveform (default sine)")
     p.add_argument("--causes", action="store_true",
                    help="also split the THD into the quadratic-voltage and the mechanical part")
 
