@@ -620,3 +620,131 @@ def test_sigint_ends_play_and_simulate_with_130_keeping_what_was_computed(capsys
     assert rows.shape[0] == summary["results"]["timeseries"]["rows"] > 1
     assert wavfile.read(folder / "pressure.wav")[1].size == rows.shape[0]
     assert sorted(q.name for q in folder.iterdir()) == sorted(summary["files"] + ["scene.json"])
+
+
+# -------------------------------------------------- outputs that cannot be written (also as root)
+#: commands whose output goes into a folder (``{D}``: one that cannot be written), each refused
+#: before any work with one line naming the path; {S}: a scene file, {W}: a WAV file
+UNWRITABLE = [
+    ["simulate", "{S}", "--out", "{D}/out"],
+    ["simulate", "{S}", "--out", "{D}"],
+    ["play", "{W}", "{D}/out.wav"],
+    ["static", "--plot", "{D}/static.png"],
+    ["spl", "--points", "3", "--plot", "{D}/spl.png"],
+    ["thd-sweep", "--points", "2", "--out", "{D}/sweep"],
+    ["paper", "--out", "{D}/paper"],
+    ["build-fmus", "--out", "{D}/fmu"],
+]
+
+
+def _unprivileged() -> tuple[list[str], str]:
+    """A prefix that runs a command as a user to whom file permissions apply (``nobody`` when we are
+    root, as in CI: root writes into a folder of mode 0555), or the reason there is none."""
+    import os
+    import shutil
+
+    if os.geteuid() != 0:
+        return [], ""
+    if shutil.which("setpriv"):
+        return ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"], ""
+    if shutil.which("runuser"):
+        return ["runuser", "-u", "nobody", "--"], ""
+    return [], "running as root without setpriv or runuser, no user to whom the folder's permissions apply"
+
+
+def _read_only(folder) -> tuple[list[str], str]:
+    """A prefix that runs a command in a mount namespace where ``folder`` is a read-only bind mount
+    (root: ``unshare -m``; another user: ``unshare -rm``, a user namespace), or why there is none."""
+    import os
+    import shutil
+    import subprocess
+
+    if not shutil.which("unshare"):
+        return [], "unshare (util-linux) is not installed"
+    script = f'mount --bind "{folder}" "{folder}" && mount -o remount,ro,bind "{folder}" && exec "$@"'
+    prefix = ["unshare", "-m" if os.geteuid() == 0 else "-rm", "sh", "-c", script, "sh"]
+    probe = subprocess.run(prefix + ["touch", f"{folder}/probe"], capture_output=True, text=True)
+    if "Read-only file system" not in probe.stderr:
+        return [], f"no read-only bind mount here (mount namespaces not permitted: {probe.stderr.strip()[:120]})"
+    return prefix, ""
+
+
+@pytest.fixture
+def shared_tmp():
+    """A folder every user may read (pytest's tmp_path is private to its owner)."""
+    import os
+    import shutil
+    import tempfile
+
+    folder = tempfile.mkdtemp(prefix="conedea-ro-")
+    os.chmod(folder, 0o755)
+    yield __import__("pathlib").Path(folder)
+    for sub in __import__("pathlib").Path(folder).rglob("*"):
+        if sub.is_dir():
+            sub.chmod(0o755)
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+def _tree(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if not p.is_relative_to(folder / "cache"))
+
+
+@pytest.mark.parametrize("how", ["no permission", "read-only file system"])
+def test_an_output_that_cannot_be_written_is_one_line_naming_it_also_as_root(shared_tmp, how):
+    """``--out`` or ``--plot`` in a folder without write permission, or on a read-only file system:
+    exit 2, one line naming the path and the true reason, before any work; nothing written
+    anywhere (issue 13). As root (CI), the command runs as ``nobody``, or in a mount namespace
+    where the folder is mounted read-only."""
+    import os
+    import subprocess
+    import sys
+
+    target = shared_tmp / "target"
+    target.mkdir()
+    scene, wav = shared_tmp / "scene.toml", shared_tmp / "in.wav"
+    scene.write_text(DRIVER + '[results]\nwant = ["pressure"]\n[simulation]\nduration = 0.01\nsample_rate = 8000.0\n')
+    wavfile.write(wav, 8000, np.zeros(80, dtype=np.int16))
+    if how == "no permission":
+        prefix, why_not = _unprivileged()
+        target.chmod(0o555)
+        reason = "Permission denied"
+    else:
+        prefix, why_not = _read_only(target)
+        reason = "Read-only file system"
+    if why_not:
+        pytest.skip(why_not)
+    cache = shared_tmp / "cache"  # numba's, which any user may write (it is no output of the commands)
+    cache.mkdir(mode=0o777)
+    cache.chmod(0o777)
+    before = _tree(shared_tmp)
+    env = {**os.environ, "HOME": str(cache), "XDG_CACHE_HOME": str(cache), "NUMBA_CACHE_DIR": str(cache)}
+    argvs = [[a.format(D=target, S=scene, W=wav) for a in argv] for argv in UNWRITABLE]
+    run_ = subprocess.run(prefix + [sys.executable, "-c", _EACH, json.dumps(argvs)], capture_output=True, text=True,
+                          cwd=shared_tmp, env=env, timeout=600)
+    assert run_.returncode == 0, run_.stderr
+    for argv, (code, out, err) in zip(argvs, json.loads(run_.stdout.strip().splitlines()[-1])):
+        lines = err.strip().splitlines()
+        assert code == 2 and len(lines) == 1 and out == "", (argv, err)
+        assert lines[0].startswith("conedea: error: ") and str(target) in lines[0] and reason in lines[0], argv
+    assert _tree(shared_tmp) == before  # not even an empty folder or a temporary file
+
+
+#: runs ``conedea`` on each command line of argv[1] (JSON) in one process (the imports once);
+#: prints [status, stdout, stderr] of each as JSON, a traceback as the stderr of its command
+_EACH = """
+import contextlib, io, json, sys, traceback
+from conedea.cli import main
+done = []
+for argv in json.loads(sys.argv[1]):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(argv)
+        except SystemExit as exc:
+            code = exc.code
+        except BaseException:
+            code = 1
+            traceback.print_exc(file=err)
+    done.append([code, out.getvalue(), err.getvalue()])
+print(json.dumps(done))
+"""

@@ -37,17 +37,37 @@ def _umask():
     return mask
 
 
-def test_an_unwritable_folder_is_one_line(tmp_path):
-    folder = tmp_path / "ro"
-    folder.mkdir()
-    folder.chmod(0o500)
+def test_an_unwritable_folder_is_one_line():
+    """As root (CI), whom permissions do not stop, the write runs as the user nobody."""
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    prefix = []
+    if os.geteuid() == 0:
+        if not shutil.which("setpriv"):
+            pytest.skip("running as root without setpriv: no user to whom the folder's permissions apply")
+        prefix = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+    base = Path(tempfile.mkdtemp(prefix="conedea-io-"))
     try:
-        if os.access(folder, os.W_OK):
-            pytest.skip("running as a user that ignores permissions")
-        with pytest.raises(OutputError, match=r"cannot write .*out.txt: Permission denied"):
-            write_text(folder / "out.txt", "x")
+        base.chmod(0o755)
+        folder = base / "ro"
+        folder.mkdir()
+        folder.chmod(0o555)
+        probe = ("import sys\nfrom conedea.io import OutputError, ensure_folder, write_text\n"
+                 "for write in (lambda: write_text(sys.argv[1] + '/out.txt', 'x'), lambda: ensure_folder(sys.argv[1]),\n"
+                 "              lambda: ensure_folder(sys.argv[1] + '/sub')):\n"
+                 "    try:\n        write()\n    except OutputError as exc:\n        print(exc)\n")
+        run = subprocess.run(prefix + [sys.executable, "-c", probe, str(folder)], capture_output=True, text=True,
+                             timeout=60)
+        assert run.stdout.splitlines() == [f"cannot write {folder}/out.txt: Permission denied",
+                                           f"cannot write into the output folder {folder}: Permission denied",
+                                           f"cannot create the output folder {folder}/sub: Permission denied"], run.stderr
+        assert list(folder.iterdir()) == []
     finally:
-        folder.chmod(0o700)
+        shutil.rmtree(base, ignore_errors=True)
 
 
 def test_an_output_that_is_an_input_is_refused(tmp_path):

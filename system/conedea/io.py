@@ -10,7 +10,8 @@ Every file conedea writes goes through this module:
   same for file objects.
 - :class:`AtomicFile` is the streaming form (a CSV or WAV written during a long run):
   :meth:`AtomicFile.commit` publishes what was written so far, :meth:`AtomicFile.discard` drops it.
-- :func:`check_not_input` refuses an output that is one of the inputs (``play x.wav x.wav``).
+- :func:`check_not_input` refuses an output that is one of the inputs (``play x.wav x.wav``);
+  :func:`check_writable` refuses up front an output file that cannot be written.
 - :func:`plain` and :func:`dumps` make strict JSON (NaN and +-inf become ``null``).
 - :func:`locked` holds an exclusive :func:`fcntl.flock` on a lock file, so that two runs into one
   folder (``thd-sweep --out``, ``build-fmus --out``) take turns instead of racing.
@@ -55,9 +56,34 @@ def ensure_folder(folder: str | Path) -> Path:
         raise OutputError(f"cannot create the output folder {folder}: {_why(exc)}") from None
     if not folder.is_dir():
         raise OutputError(f"the output folder {folder} is not a folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise OutputError(f"cannot write into the output folder {folder}: permission denied")
+    _probe(folder, f"cannot write into the output folder {folder}")
     return folder
+
+
+def _probe(folder: Path, prefix: str) -> None:
+    """Create and remove a file in ``folder``: the true reason it cannot be written (no permission,
+    a read-only file system, no space for an inode) rather than :func:`os.access`'s guess, which
+    says yes to root whatever the permissions and no on a read-only mount for the wrong reason."""
+    try:
+        fd, name = tempfile.mkstemp(prefix=".conedea-probe.", dir=folder)
+    except OSError as exc:
+        raise OutputError(f"{prefix}: {_why(exc)}") from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(name)
+
+
+def check_writable(path: str | Path, what: str = "") -> Path:
+    """Refuse, before any work, an output file ``path`` whose folder does not exist or cannot be
+    written (one line naming the path and why); nothing is left behind."""
+    path = Path(path)
+    folder = path.parent
+    if path.is_dir():
+        raise OutputError(f"cannot write {what + ' ' if what else ''}{path}: it is a folder")
+    if not folder.is_dir():
+        raise OutputError(f"cannot write {what + ' ' if what else ''}{path}: the folder {folder} does not exist")
+    _probe(folder, f"cannot write {what + ' ' if what else ''}{path}")
+    return path
 
 
 def _umask() -> int:

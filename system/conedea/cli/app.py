@@ -20,7 +20,7 @@ from typing import Any
 
 from conedea_plant import ConedeaError, ConedeaWarning, Parameters
 
-from conedea.io import dumps
+from conedea.io import check_writable, dumps
 from conedea.results import Result
 from conedea.cli.common import (_COMMANDS, Command, UsageError, _Parser, command_options, fidelity_options,
                                 speaker_options, speaker_parameters)
@@ -186,6 +186,9 @@ def _foreign_error(exc: Exception) -> str | None:
         return f"out of memory ({exc}); ask for fewer points, elements or steps"
     if name == "LinAlgError":
         return f"linear algebra failed: {exc} (the parameters make the system singular or ill-conditioned)"
+    if isinstance(exc, RuntimeError) and "no locator available" in str(exc):  # numba's cache=True
+        return (f"cannot cache the compiled model: {exc}; set NUMBA_CACHE_DIR to a writable folder "
+                "(it defaults to one beside the installed package)")
     if isinstance(exc, (OverflowError, FloatingPointError, ZeroDivisionError)):
         return f"numerical failure: {exc} (the parameters are beyond what the model computes in floating point)"
     return None
@@ -201,6 +204,8 @@ def main(argv: list[str] | None = None) -> int:
         cmd = _COMMANDS[args.command]
         args.options = command_options(cmd, args)
         params = speaker_parameters(args)
+        if getattr(args, "plot", None):  # before the work: a figure that cannot be written is refused now
+            check_writable(args.plot, "the figure")
         caught: list[warnings.WarningMessage] = []
         failed = True
         try:

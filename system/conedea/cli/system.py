@@ -4,7 +4,6 @@ co-simulation to the predicted sound pressure)."""
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import warnings
 from pathlib import Path
@@ -13,7 +12,7 @@ from conedea_plant import ConedeaError, ConedeaWarning
 
 from conedea.budget import MAX_STEPS, check_budget
 from conedea.cli.common import UsageError, command, finite_float
-from conedea.io import check_not_input
+from conedea.io import check_not_input, check_writable
 from conedea.results import TimeSeriesResult
 
 #: the choices of play's flags, spelt out so that ``play --help`` and a bad argument need no NumPy
@@ -120,7 +119,7 @@ def run_play(args, params):
     from conedea_plant.drives import Wav
     from conedea_plant.elements import spl_of_rms
 
-    from conedea.report.audio import AudioError, PressureWavWriter, input_wav_warnings
+    from conedea.report.audio import PressureWavWriter, input_wav_warnings
 
     from conedea.report.envelope import Envelope
     from conedea.report.progress import Progress
@@ -141,9 +140,7 @@ def run_play(args, params):
     signal = drive.signal
     for problem in input_wav_warnings(args.input):
         warnings.warn(ConedeaWarning(problem), stacklevel=2)
-    folder = Path(args.output).resolve().parent
-    if not folder.is_dir() or not os.access(folder, os.W_OK):
-        raise AudioError(f"cannot write {args.output}: the folder {folder} does not exist or is not writable")
+    check_writable(args.output)
     rate = signal.sample_rate
     samples = signal.samples.size
     check_budget("play: samples", samples, MAX_STEPS)
@@ -209,8 +206,10 @@ def _build_args(p: argparse.ArgumentParser) -> None:
          _build_args, lambda res: "\n".join(res["fmus"]), plots=False)
 def run_build(args, params):
     import subprocess
-    import sys
 
+    from conedea.io import ensure_folder
+
+    ensure_folder(args.out)  # an unwritable --out is one line here, not the builder's traceback
     run = subprocess.run([sys.executable, "-m", "conedea.cosim.package", "--elements", str(params.n), "--out", args.out],
                          capture_output=True, text=True)
     if run.returncode != 0:

@@ -106,6 +106,7 @@ def run_thd_sweep(args, params):
     from conedea.report import plots_thd
     from conedea.report.progress import Progress
     from conedea.analysis.distortion import DRIVES, run_sweep
+    from conedea.io import ensure_folder
 
     if not 0 < args.fmin <= args.fmax:
         raise UsageError(f"need 0 < --fmin <= --fmax (got {args.fmin:g} and {args.fmax:g} Hz)")
@@ -113,6 +114,7 @@ def run_thd_sweep(args, params):
     unknown = [d for d in drive_names if d not in DRIVES]
     if unknown or not drive_names:
         raise UsageError(f"--drives: unknown drive(s) {', '.join(unknown) or '(none given)'} (choose from {', '.join(DRIVES)})")
+    ensure_folder(args.out)  # before any work (the modes of the warning below already take a while)
     freqs = np.geomspace(args.fmin, args.fmax, args.points) if args.points > 1 else np.array([args.fmin])
     _warn_if_unresolved(params, args.bias, float(np.max(freqs)))
     with Progress("thd-sweep", len(freqs) * len(drive_names)) as bar:

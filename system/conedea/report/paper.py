@@ -26,7 +26,7 @@ from conedea_plant.linear import linearize, modes
 from conedea_plant.options import Options
 from conedea_plant.statics import equilibrium, force_displacement
 
-from conedea.io import atomic_open, atomic_path, dumps, write_text
+from conedea.io import atomic_open, atomic_path, dumps, ensure_folder, write_text
 from conedea.report import plots
 from conedea.report import plots_linear
 from conedea.report import converged as conv
@@ -512,8 +512,7 @@ FIGURES: list[Callable[[Context], Figure]] = [fig2, fig3, fig4, fig5, fig6, fig7
 
 def run_paper(params: Parameters, out: str | Path = "results", quick: bool = False, workers: int | None = None,
               progress: bool = True, only: list[str] | None = None) -> dict[str, Any]:
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = ensure_folder(out)
     ctx = Context(params, out, quick, workers, progress)
     _write_json(out / "parameters.json", params.as_dict())
     start = time.perf_counter()
