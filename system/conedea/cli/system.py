@@ -120,7 +120,6 @@ def run_play(args, params):
     from conedea_plant.elements import spl_of_rms
 
     from conedea.report.audio import PressureWavWriter, input_wav_warnings
-
     from conedea.report.envelope import Envelope
     from conedea.report.progress import Progress
 
