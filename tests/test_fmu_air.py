@@ -53,3 +53,26 @@ def test_fused_speaker_with_air_loading_equals_the_separate_chain(table1, fmus):
     assert np.max(np.abs(b["speaker.p"] - a["radiator.p"])) <= 1e-13 * scale
     assert np.max(np.abs(b["speaker.z_disc"] - a["dea.z_disc"])) <= 1e-13 * np.max(np.abs(a["dea.z_disc"]))
     assert np.max(np.abs(c["speaker.p"] - b["speaker.p"])) > 0.01 * scale
+
+
+def test_speaker_state_roll_back_with_air_loading_is_bit_exact(slave_factory, fmus):
+    """The dense segments of the packed state (M + M_a, its LU, the Newton factor) are saved and
+    restored with the rest: stepping again from a restored FMU state repeats the outputs bit for bit."""
+    s = slave_factory(fmus["ConeDEASpeaker"], {"V": 1500.0, "air_loading": True})
+
+    def run(count, start):
+        rows = []
+        for k in range(count):
+            s.set({"V": 1500.0 + 600.0 * np.sin(0.13 * (k + start))})
+            s.step(H48)
+            rows.append(tuple(s.get(["p", "z_disc"])))
+        return rows
+
+    run(160, 0)
+    state, t_saved = s.fmu.getFMUstate(), s.t
+    first = run(30, 160)
+    s.fmu.setFMUstate(state)
+    s.t = t_saved
+    second = run(30, 160)
+    s.fmu.freeFMUstate(state)
+    assert any(row[0] != 0.0 for row in first) and first == second
