@@ -7,6 +7,9 @@ per-element radiator inputs, the capacitance, the charge and the mean current ov
 Breakdown margin: the parameter ``E_b`` and the output ``E_peak`` (:class:`BreakdownMonitor`). Air
 loading: the Boolean parameter ``air_loading`` (off by default), the air's added mass about the initial
 equilibrium (``conedea_plant.air_time``).
+Electrode resistance: the parameters ``R_sq``, ``R_s`` (0: the paper's ideal source) make ``V`` the
+amplifier's open-circuit voltage behind the electrodes' RC line (:mod:`conedea_plant.rc_line`); the
+outputs ``V_el[k]`` are the element voltages, ``i`` the mean current drawn (``V i`` the mean power).
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from __future__ import annotations
 import math
 
 from conedea_fmu_common import ConedeaSlave, Fmi2Causality, submodule
-from conedea_fmu_plant import (BreakdownMonitor, declare_air_loading, declare_integrator_parameters, plant_input_slots, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, plant_setup)
+from conedea_fmu_plant import (BreakdownMonitor, declare_air_loading, declare_electrode_line, declare_integrator_parameters, plant_input_slots, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, element_voltages, plant_setup)
 
 
 class ConeDEADynamics(ConedeaSlave):
@@ -36,6 +39,7 @@ class ConeDEADynamics(ConedeaSlave):
         self._breakdown = BreakdownMonitor(self)
         self._specs += self._breakdown.specs
         declare_air_loading(self)  # last: the value references before it stay as they were
+        self._specs += declare_electrode_line(self, n)  # R_sq, R_s; the outputs V_el[k] (after air_loading)
         self._integ = None
         self._integrator = submodule(self.core, "integrator")
         self._integration_error = self._integrator.IntegrationError
@@ -52,8 +56,9 @@ class ConeDEADynamics(ConedeaSlave):
         self._model, integ = plant_setup(self, self._specs, self.n_elements)
         self._y[:] = 0.0
         self._integ = integ
+        self._rc, self._V_el = integ.rc, element_voltages(self, integ)
         self._update_outputs(0.0, self.V)
-        self._breakdown.start(self._model, self._integ.state.q, float(self.V))
+        self._breakdown.start(self._model, integ.state.q, integ.state.V_el if self._rc else float(self.V))
 
     def initial_dependencies(self, name):
         # the equilibrium depends on the inputs and the speaker's parameters, not on the integrator's
@@ -62,7 +67,11 @@ class ConeDEADynamics(ConedeaSlave):
 
     def _update_outputs(self, h: float, V: float) -> None:
         self._integ.plant_outputs(self._y)
-        self._integrator.charge_outputs(self._y, self.n_elements, V, float(h))
+        if self._rc:  # the charge of the RC line's state
+            submodule(self.core, "rc_line").charge_outputs_rc(self._y, self.n_elements, self._integ.state.Q_el,
+                                                               float(h))
+        else:
+            self._integrator.charge_outputs(self._y, self.n_elements, V, float(h))
 
     def step(self, current_time, step_size):
         if self.failed is not None or self._integ is None:
@@ -77,7 +86,9 @@ class ConeDEADynamics(ConedeaSlave):
             return self.error(f"{self.instance_name}: step of {step_size:.6g} s discarded: {exc}")
         self._t = current_time + step_size
         self._update_outputs(step_size, V)
-        self._breakdown.update(self._model, self._integ.state.q, float(V), current_time)
+        # each element's voltage (the monitor copies the RC line's view), or V
+        self._breakdown.update(self._model, self._integ.state.q, self._integ.state.V_el if self._rc else V,
+                               current_time)
         return True
 
     # ------------------------------------------------------------------ FMU state

@@ -128,7 +128,8 @@ def declare_plant_inputs(slave: ConedeaSlave) -> None:
         if not isinstance(type(slave).__dict__.get(name), ArraySlot):
             raise TypeError(f"{type(slave).__name__} lacks the class attribute {name} = plant_input_slots()[{name!r}]")
     slave._inputs = np.zeros(len(PLANT_INPUTS))
-    slave.real_input("V", lambda: slave.V, lambda v: setattr(slave, "V", v), "voltage across the DEA [V]",
+    slave.real_input("V", lambda: slave.V, lambda v: setattr(slave, "V", v),
+                     "voltage across the DEA; with R_sq > 0 the amplifier's open-circuit voltage behind R_s [V]",
                      slot=("_inputs", 0))
     slave.real_input("F_ext", lambda: slave.F_ext, lambda v: setattr(slave, "F_ext", v),
                      "external axial force on the disc, > 0 away from the listener [N]", slot=("_inputs", 1))
@@ -156,6 +157,38 @@ def declare_radiator_inputs(slave: ConedeaSlave, n: int) -> None:
                          description, slot=("_u", i))
 
 
+def declare_electrode_line(slave: ConedeaSlave, n: int) -> list:
+    """The electrodes' RC line (issue 15 item 2, :mod:`conedea_plant.rc_line`): the parameters
+    ``R_sq`` [ohm/sq] and ``R_s`` [ohm] (0: the paper's ideal source) and the outputs ``V_el[k]``
+    [V], the element voltages (``V`` at every element without the line), read from
+    ``slave._V_el`` (set at initialisation: a view of the state, or ``V``); returns the specs.
+    The mean power drawn over the last step is ``V i`` (``V`` held over the step)."""
+    specs = declare_plant_parameters(slave, ("R_sq", "R_s"))
+    slave._V_el = np.zeros(n)
+    for k in range(n):
+        slave.real_output(f"V_el[{k + 1}]", lambda k=k: float(slave._V_el[k]),
+                          f"voltage across element {k + 1} (with R_sq > 0 behind the electrodes' RC line) [V]")
+    return specs
+
+
+def element_voltages(slave: ConedeaSlave, integ):
+    """What ``V_el`` reads: the integrator's element voltages (a view) with the RC line, else ``V``
+    at every element (a slave's attribute read when it is read)."""
+    if integ.rc:
+        return integ.state.V_el
+    return _SourceVoltage(slave)
+
+
+class _SourceVoltage:
+    """``V`` at every element (the paper's ideal source)."""
+
+    def __init__(self, slave):
+        self.slave = slave
+
+    def __getitem__(self, k):
+        return float(self.slave.V)
+
+
 class BreakdownMonitor:
     """The breakdown margin of a plant slave (issue 15 item 4): its parameter ``E_b`` [V/m] (0: no
     check, declared from the parameter spec) and the output ``E_peak`` [V/m], the largest element
@@ -176,7 +209,7 @@ class BreakdownMonitor:
 
     @staticmethod
     def _field(end: tuple) -> float:
-        model, q, V = end
+        model, q, V = end  # V: the voltage, or the element voltages (the RC line)
         return float(max(model.element_fields(q, V)))
 
     def peak(self) -> float:
@@ -194,7 +227,7 @@ class BreakdownMonitor:
 
     def update(self, model, q, V: float, current_time: float) -> None:
         self._start = self._end if self._last is None else self._last
-        self._last = (model, q.copy(), float(V))
+        self._last = (model, q.copy(), V.copy() if isinstance(V, np.ndarray) else float(V))
         E_b = model.params.E_b
         if E_b > 0.0 and not self._warned and self.peak() >= E_b:
             self._warned = True
@@ -245,7 +278,7 @@ def plant_setup(slave: ConedeaSlave, specs, n: int):
     eq = statics.equilibrium(model, float(slave.V), float(slave.F_ext))
     integ = integrator.DeaIntegrator(model, eq.q, rtol=float(slave.rtol), h_max=float(slave.h_max),
                                      method=by_code[int(slave.method)], t0=slave._t,
-                                     air_loading=bool(getattr(slave, "air_loading", False)))
+                                     air_loading=bool(getattr(slave, "air_loading", False)), V0=float(slave.V))
     integ.state.a[:] = integ.acceleration(eq.q, np.zeros(model.N), slave.V, slave.F_ext)
     return model, integ
 

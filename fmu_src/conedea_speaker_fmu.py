@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 from conedea_fmu_common import ConedeaSlave, Fmi2Causality, submodule
-from conedea_fmu_plant import (BreakdownMonitor, declare_air_loading, PRESSURE, RADIATOR_PARAMETERS, plant_input_slots, declare_disc_radiation, declare_integrator_parameters, declare_receptor_angle, receptor_angle_problems, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, declare_pressure_output, plant_setup, radiator_failure, radiator_problems)
+from conedea_fmu_plant import (BreakdownMonitor, declare_air_loading, declare_electrode_line, element_voltages, PRESSURE, RADIATOR_PARAMETERS, plant_input_slots, declare_disc_radiation, declare_integrator_parameters, declare_receptor_angle, receptor_angle_problems, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, declare_pressure_output, plant_setup, radiator_failure, radiator_problems)
 
 
 class ConeDEASpeaker(ConedeaSlave):
@@ -40,6 +40,7 @@ class ConeDEASpeaker(ConedeaSlave):
         self._breakdown = BreakdownMonitor(self)
         self._specs += self._breakdown.specs
         declare_air_loading(self)  # last: the value references before it stay as they were
+        self._specs += declare_electrode_line(self, n)  # R_sq, R_s; the outputs V_el[k] (after air_loading)
         self._speaker = None
         self._t = 0.0
 
@@ -59,8 +60,14 @@ class ConeDEASpeaker(ConedeaSlave):
         self._speaker = fused.FusedSpeaker(integ, float(self.h_r), float(self.rho0), float(self.c0),
                                            bool(self.disc_radiation), float(self.r_i), V=float(self.V))
         self._y = self._speaker.outputs  # a view: the output getters read the block's own array
+        self._rc = integ.rc
+        self._V_el = self._speaker.element_voltages if self._rc else element_voltages(self, integ)
         self.p = 0.0
-        self._breakdown.start(self._model, self._speaker.state_vector[: self._model.N], float(self.V))
+        self._breakdown.start(self._model, self._speaker.state_vector[: self._model.N], self._volts())
+
+    def _volts(self):
+        """``V``, or the RC line's element voltages."""
+        return self._speaker.element_voltages if self._rc else float(self.V)
 
     def initial_dependencies(self, name):
         return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.input
@@ -78,7 +85,7 @@ class ConeDEASpeaker(ConedeaSlave):
         if part is None:
             self.p = speaker.p
             self._t = current_time + step_size
-            self._breakdown.update(self._model, speaker.positions, V, current_time)  # update copies q
+            self._breakdown.update(self._model, speaker.positions, self._volts(), current_time)  # update copies q
             return True
         if part == "radiator":
             return radiator_failure(self, code, current_time, step_size, speaker.last_time)

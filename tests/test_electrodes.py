@@ -123,12 +123,10 @@ def test_without_resistance_every_result_is_the_papers():
         assert np.array_equal(getattr(new, name)(F).frdata, getattr(old, name)(F).frdata), name
 
 
-def test_the_time_domain_refuses_a_line_it_does_not_model():
-    from conedea_plant.periodic import PeriodicError, periodic_steady_state
-
+def test_the_state_space_refuses_a_line_it_does_not_model():
+    # (the periodic solver, the integrator and the FMUs have the line: tests/test_periodic_rc.py,
+    # tests/test_rc_line.py, tests/test_fmu_rc.py)
     model = ConeDEA(default_parameters().replace(R_sq=1e5))
-    with pytest.raises(PeriodicError, match="RC line"):
-        periodic_steady_state(model, lambda t: 1500.0 + 0 * t, 400.0)
     with pytest.raises(ValueError, match="ideal voltage source"):
         LinearPlant.at_bias(model, 1500.0).state_space()
 

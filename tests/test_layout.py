@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conedea_plant import layout
+from conedea_plant import ConeDEA, layout
 from conedea_plant.integrator import METHOD_CODES, DeaIntegrator, charge_outputs, plant_outputs
 from conedea_plant.statics import equilibrium
 
@@ -83,16 +83,23 @@ def test_packed_state_segments_follow_the_table(model5):
     sl = layout.state_slices(it.ib)
     assert [k for k in sl] == [seg.name for seg in layout.STATE]
     for seg in layout.STATE:
-        assert sl[seg.name].stop - sl[seg.name].start == (0 if seg.dense else seg.size(n, s)), seg.name
-    assert it.fb.size == sl["stress"].stop  # without air loading the dense segments are empty
+        assert sl[seg.name].stop - sl[seg.name].start == (0 if seg.dense or seg.rc else seg.size(n, s)), seg.name
+    assert it.fb.size == sl["stress"].stop  # without air loading and RC line their segments are empty
     wet = DeaIntegrator(model5, eq.q, method="trbdf2", air_loading=True)
     sl = layout.state_slices(wet.ib)
     for seg in layout.STATE:
-        assert sl[seg.name].stop - sl[seg.name].start == seg.size(n, s), seg.name
+        assert sl[seg.name].stop - sl[seg.name].start == (0 if seg.rc else seg.size(n, s)), seg.name
     assert wet.fb.size == sl["W_dense"].stop
     wet_views = state_views(wet.fb, wet.ib)
     assert wet_views.Md.shape == (N, N) and np.shares_memory(wet_views.Md, wet.fb)
     np.testing.assert_allclose(wet_views.Md, model5.mass.toarray() + wet.added_mass, rtol=1e-15)
+    lossy = ConeDEA(model5.params.replace(R_sq=1e5))  # the electrodes' RC line: its segments
+    line = DeaIntegrator(lossy, eq.q, method="trbdf2", V0=1500.0)
+    sl = layout.state_slices(line.ib)
+    for seg in layout.STATE:
+        assert sl[seg.name].stop - sl[seg.name].start == (0 if seg.dense else seg.size(n, s)), seg.name
+    assert line.fb.size == sl["saved_rc"].stop
+    assert state_views(line.fb, line.ib).W_rc.shape == (3 * n - 1, 13)
     views = state_views(it.fb, it.ib)
     np.testing.assert_array_equal(views.q, eq.q)
     np.testing.assert_array_equal(views.mass_ab, model5.mass.ab)

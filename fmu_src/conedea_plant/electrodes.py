@@ -63,6 +63,17 @@ def has_resistance(params) -> bool:
     return params.R_sq > 0.0 or params.R_s > 0.0
 
 
+def line_problem(params) -> str | None:
+    """Why the parameters give no RC line (one line), or None: ``R_s > 0`` with ``R_sq = 0`` would join
+    the elements by perfect conductors (a lumped ``R_s C``; a tiny ``R_sq`` gives it)."""
+    if params.R_sq > 0.0:
+        return None
+    if params.R_s > 0.0:
+        return (f"R_s = {params.R_s:g} ohm with R_sq = 0: the RC line needs R_sq > 0 (a tiny R_sq gives the "
+                "lumped R_s C of an ideal electrode)")
+    return "the RC line needs R_sq > 0 or R_s > 0 (no line when both are 0)"
+
+
 def ring_resistances(model: ConeDEA) -> np.ndarray:
     """``R_1 .. R_n`` [ohm] of the ladder (module docstring); ``R_1`` includes ``R_s``."""
     p = model.params
@@ -99,7 +110,7 @@ class ElectrodeLine:
     def at(cls, model: ConeDEA, q0: np.ndarray, V0: float) -> "ElectrodeLine":
         R = ring_resistances(model)
         if np.any(R <= 0.0):
-            raise ElectrodeError("the RC line needs R_sq > 0 or R_s > 0 (no line when both are 0)")
+            raise ElectrodeError(line_problem(model.params))
         C, grad = element_capacitance_gradients(model, q0)
         return cls(1.0 / R, C, V0 * grad)
 

@@ -29,6 +29,7 @@ from numba import njit
 
 from . import layout as lay
 from .integrator import OK, DeaIntegrator, state_views, status_text, step, update_outputs
+from .rc_line import step_rc, update_outputs_rc
 from .streaming import NOT_AFTER_LAST, OK as RAD_OK, make_room, push_and_evaluate, source_samples
 
 #: the radiator's fixed-size state: float segments (size as a function of the number of sources ns)
@@ -55,7 +56,8 @@ def speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
     ns = (rfb.shape[0] - 4) // 2
     dist, weight, sc = rfb[0:ns], rfb[ns:2 * ns], rfb[2 * ns:2 * ns + 4]
     cursor, saved = rib[1:1 + ns], rib[1 + ns:1 + 2 * ns]
-    y = state_views(fb, ib).y
+    views = state_views(fb, ib)
+    y = views.y
     n = ib[0]
     o_area, o_rmid = lay.y_offset(lay.S, n), lay.y_offset(lay.R_MID, n)
     o_zmid, o_edges = lay.y_offset(lay.Z_MID, n), lay.y_offset(lay.R, n)
@@ -70,14 +72,22 @@ def speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
         for i in range(ns):
             cursor[i] = saved[i]
         return 1, status, 0, 0.0
-    # 2. the DEA: the integrator's committed step (nothing changes if it fails)
-    status, info = step(fb, ib, dt, V, F)
+    # 2. the DEA: the integrator's committed step (nothing changes if it fails); with the
+    # electrodes' RC line (R_sq > 0) its step, V then the amplifier's open-circuit voltage
+    rc = views.sc[lay.RC] != 0.0
+    if rc:
+        status, info = step_rc(fb, ib, dt, V, F)
+    else:
+        status, info = step(fb, ib, dt, V, F)
     if status != OK:
         for i in range(ns):
             cursor[i] = saved[i]
         return 2, status, info, 0.0
     # 3. the outputs of the new state, the charge and the mean current
-    update_outputs(fb, ib, V, dt)
+    if rc:
+        update_outputs_rc(fb, ib, dt)
+    else:
+        update_outputs(fb, ib, V, dt)
     return 0, 0, 0, p
 
 
@@ -107,13 +117,18 @@ class FusedSpeaker:
         self.outputs = views.y
         self._stress = views.stress
         self._q, self._v = views.q, views.v
+        #: the element voltages [V] (a view; the RC line's, R_sq > 0, else unused)
+        self.element_voltages = views.V_el
         self.h_r, self.c0 = float(h_r), float(c0)
         self.arrival = np.zeros((capacity, ns))
         self.value = np.zeros((capacity, ns))
         self.count = 0
         self.last_time = -np.inf
         self.p = 0.0
-        update_outputs(self.fb, self.ib, float(V), 0.0)
+        if integrator.rc:
+            update_outputs_rc(self.fb, self.ib, 0.0)
+        else:
+            update_outputs(self.fb, self.ib, float(V), 0.0)
 
     def step(self, t: float, dt: float, V: float, F: float = 0.0) -> tuple[str | None, int, int]:
         """Advance ``[t, t + dt]`` [s] at ``V`` [V], ``F`` [N]. Returns ``(None, 0, 0)`` on success

@@ -62,6 +62,7 @@ from .air_time import dense_lu_solve, dense_newton_matrix, factor_solve, load_de
 from .banded import band_lu, band_lu_solve
 from .dynamics import (charge_outputs, element_outputs, force, geometry_code,  # noqa: F401
                        least_stress, plant_outputs)  # (least_stress, geometry_code: re-exported)
+from .electrodes import has_resistance
 from .elements import band_matvec_into, tension_message
 from .elements import least_stress as elements_least_stress
 from .errors import ConedeaError, ParameterError
@@ -119,7 +120,7 @@ METHOD_NAMES = tuple(METHODS)
 DeaState = namedtuple("DeaState", ["q", "v", "a", "stats", "W", "dfdq", "jac_info", "mass_ab", "mass_W",
                                    "A", "b", "bhat", "H", "Sig", "Omega", "cap", "y", "sc", "saved",
                                    "stress", "piv", "mass_piv", "dof", "n", "Md", "Md_lu", "Wd", "pivd",
-                                   "mass_pivd"])
+                                   "mass_pivd", "Q_el", "V_el", "g_el", "W_rc", "saved_rc", "piv_rc"])
 
 
 @njit(inline="always")
@@ -132,6 +133,7 @@ def state_views(fb, ib):
     p = ib[lay.INT_OFFSETS:lay.HEADER]
     f = lambda k: fb[o[k]:o[k + 1]]  # noqa: E731
     d = N if o[lay.SMASS_DENSE + 1] > o[lay.SMASS_DENSE] else 0  # the dense mass (air loading) or none
+    m = 3 * n - 1 if o[lay.SW_RC + 1] > o[lay.SW_RC] else 0  # the RC line's Newton matrix or none
     return DeaState(f(lay.SQ), f(lay.SV), f(lay.SA), f(lay.SSTATS), f(lay.SW).reshape((N, 10)),
                     f(lay.SDFDQ).reshape((7, N)), f(lay.SJAC), f(lay.SMASS_AB).reshape((7, N)),
                     f(lay.SMASS_W).reshape((N, 10)), f(lay.SA_TAB).reshape((s, s)), f(lay.SB), f(lay.SBHAT),
@@ -140,7 +142,9 @@ def state_views(fb, ib):
                     ib[p[lay.IMASS_PIV]:p[lay.IMASS_PIV + 1]], ib[p[lay.IDOF]:p[lay.IDOF + 1]].reshape((n, 4)), n,
                     f(lay.SMASS_DENSE).reshape((d, d)), f(lay.SMASS_DENSE_LU).reshape((d, d)),
                     f(lay.SW_DENSE).reshape((d, d)), ib[p[lay.IPIV_DENSE]:p[lay.IPIV_DENSE + 1]],
-                    ib[p[lay.IMASS_PIV_DENSE]:p[lay.IMASS_PIV_DENSE + 1]])
+                    ib[p[lay.IMASS_PIV_DENSE]:p[lay.IMASS_PIV_DENSE + 1]],
+                    f(lay.SQ_EL), f(lay.SV_EL), f(lay.SG_EL), f(lay.SW_RC).reshape((m, 13)), f(lay.SSAVED_RC),
+                    ib[p[lay.IPIV_RC]:p[lay.IPIV_RC + 1]])
 
 
 @njit(inline="always")
@@ -473,6 +477,8 @@ class IntegratorState:
 
         return property(get, put, doc=doc)
 
+    Q_el = property(lambda self: self._views["Q_el"], doc="element charges [C] (the RC line's states)")
+    V_el = property(lambda self: self._views["V_el"], doc="element voltages [V] (the RC line)")
     t = _scalar(lay.T, "time of the state [s]")
     h = _scalar(lay.H_NEXT, "the internal step to try next [s]")
     del _scalar
@@ -492,7 +498,8 @@ class DeaIntegrator:
 
     def __init__(self, model: ConeDEA, q0: np.ndarray, v0: np.ndarray | None = None,
                  rtol: float = 1e-6, h_max: float = 1e-3, method: str = "esdirk3", t0: float = 0.0,
-                 check_tension: bool = True, air_loading: bool = False, air_point: np.ndarray | None = None):
+                 check_tension: bool = True, air_loading: bool = False, air_point: np.ndarray | None = None,
+                 V0: float = 0.0):
         if method not in METHODS:
             raise ParameterError(f"unknown integrator method '{method}' (valid: {', '.join(METHODS)})")
         if not (np.isfinite(rtol) and RTOL_RANGE[0] <= rtol <= RTOL_RANGE[1]):
@@ -507,8 +514,9 @@ class DeaIntegrator:
         A, b, bhat, p, phat = METHODS[method]
         n = model.n
         self.air_loading = bool(air_loading)
-        self.fb, self.ib = lay.state_arrays(n, A.shape[0], dense=self.air_loading)
         pp = model.params
+        self.rc = has_resistance(pp)  # the electrodes' RC line (R_sq > 0, :mod:`conedea_plant.rc_line`)
+        self.fb, self.ib = lay.state_arrays(n, A.shape[0], dense=self.air_loading, rc=self.rc)
         self._consts = (n, pp.r_o, pp.r_i, model.H, model.Sig, model.Omega, model.cap,
                         pp.lambda_p, pp.C10, pp.C20, pp.C30, pp.k_e, pp.l_e, pp.eta, pp.B_zn, model.dof)
         sc = np.zeros(len(lay.SCALARS))
@@ -531,6 +539,11 @@ class DeaIntegrator:
         self._views = st
         self._stress = st.stress
         self._state = IntegratorState(self.fb, self.ib)
+        self._step = step
+        if self.rc:  # the element voltages start at V0 [V] (the static equilibrium's): its step
+            from .rc_line import start_line
+
+            self._step = start_line(self, V0)
 
     @property
     def state(self) -> IntegratorState:
@@ -557,11 +570,12 @@ class DeaIntegrator:
         """Advance ``dt`` [s] at constant ``V`` [V], ``F`` [N] (:func:`step`); raises
         :class:`IntegrationError`. On failure the state is left as it was before the call."""
         t = self._views.sc[lay.T]
-        status, info = step(self.fb, self.ib, dt, V, F)
+        status, info = self._step(self.fb, self.ib, dt, V, F)
         if status != OK:
             raise IntegrationError(f"at t = {t + dt if status == LOST_TENSION else t:.9g} s, "
                                    f"V = {V:.6g} V, F_ext = {F:.6g} N: "
                                    + status_text(status, info, self._stress), status, int(info))
+
 
     def outputs(self) -> dict[str, np.ndarray]:
         """Per-element radiator inputs and node motion at the current state (see :func:`element_outputs`)."""

@@ -165,9 +165,11 @@ class Segment:
     #: present only in a state with a dense mass (air loading, :mod:`conedea_plant.air_time`): its
     #: size is ``size(n, s)`` then, else 0
     dense: bool = False
+    #: present only in a state with the electrodes' RC line (:mod:`conedea_plant.rc_line`), else 0
+    rc: bool = False
 
-    def length(self, n: int, s: int, dense: bool = False) -> int:
-        return self.size(n, s) if dense or not self.dense else 0
+    def length(self, n: int, s: int, dense: bool = False, rc: bool = False) -> int:
+        return self.size(n, s) if (dense or not self.dense) and (rc or not self.rc) else 0
 
 
 def _n_coords(n: int, s: int) -> int:
@@ -182,9 +184,10 @@ SCALARS = (("t", "s", "time of the state"), ("h", "s", "the internal step to try
            ("C10", "Pa", "Yeoh"), ("C20", "Pa", "Yeoh"), ("C30", "Pa", "Yeoh"),
            ("k_e", "N/m", "spring"), ("l_e", "m", "spring's free position"), ("eta", "s", "viscosity"),
            ("B_zn", "N s/m", "disc damping"), ("eps_over_t0_sq", "F/m^3", "epsilon / t0^2"),
-           ("check_tension", "1", "1: refuse an interval ending with a stress <= 0"))
-T, H_NEXT, RTOL, H_MAX, ERR_EXP, R_O, R_I, LAMBDA_P, C10, C20, C30, K_E, L_E, ETA, B_ZN, EPS_T0, CHECK_TENSION = \
-    range(len(SCALARS))
+           ("check_tension", "1", "1: refuse an interval ending with a stress <= 0"),
+           ("rc", "1", "1: the electrodes' RC line (R_sq or R_s > 0, conedea_plant.rc_line)"))
+(T, H_NEXT, RTOL, H_MAX, ERR_EXP, R_O, R_I, LAMBDA_P, C10, C20, C30, K_E, L_E, ETA, B_ZN, EPS_T0, CHECK_TENSION,
+ RC) = range(len(SCALARS))
 
 STATE = (
     Segment("q", _n_coords, "m", "generalised coordinates, interleaved (conedea_plant.kernels)"),
@@ -212,6 +215,13 @@ STATE = (
             "(row-major; conedea_plant.air_time)", dense=True),
     Segment("mass_dense_lu", lambda n, s: (2 * n - 1) ** 2, "kg", "its LU (dense, partial pivoting)", dense=True),
     Segment("W_dense", lambda n, s: (2 * n - 1) ** 2, "1", "the factored dense Newton matrix", dense=True),
+    # the electrodes' RC line (conedea_plant.rc_line; present with R_sq > 0 only)
+    Segment("Q_el", lambda n, s: n, "C", "element charges, the RC line's states", rc=True),
+    Segment("V_el", lambda n, s: n, "V", "element voltages Q_k / C_k(q)", rc=True),
+    Segment("g_el", lambda n, s: n, "S", "the ladder's conductances g_1 .. g_n (g_1 includes R_s)", rc=True),
+    Segment("W_rc", lambda n, s: 13 * (3 * n - 1), "1", "the coupled Newton matrix (mechanics and line), band LU",
+            rc=True),
+    Segment("saved_rc", lambda n, s: 2 * n, "-", "Q_el, V_el before the interval (roll-back)", rc=True),
 )
 #: the integer array: the header (n, s and the offsets of both arrays), then these segments
 INT_STATE = (
@@ -220,31 +230,34 @@ INT_STATE = (
     Segment("dof", lambda n, s: 4 * n, "1", "element-local coordinates -> q (-1: fixed)"),
     Segment("piv_dense", _n_coords, "1", "pivots of W_dense", dense=True),
     Segment("mass_piv_dense", _n_coords, "1", "pivots of mass_dense_lu", dense=True),
+    Segment("piv_rc", lambda n, s: 3 * n - 1, "1", "pivots of W_rc", rc=True),
 )
 (SQ, SV, SA, SSTATS, SW, SDFDQ, SJAC, SMASS_AB, SMASS_W, SA_TAB, SB, SBHAT, SH, SSIG, SOMEGA, SCAP, SY,
- SSCALARS, SSAVED, SSTRESS, SMASS_DENSE, SMASS_DENSE_LU, SW_DENSE) = range(len(STATE))
-IPIV, IMASS_PIV, IDOF, IPIV_DENSE, IMASS_PIV_DENSE = range(len(INT_STATE))
+ SSCALARS, SSAVED, SSTRESS, SMASS_DENSE, SMASS_DENSE_LU, SW_DENSE, SQ_EL, SV_EL, SG_EL, SW_RC, SSAVED_RC) = \
+    range(len(STATE))
+IPIV, IMASS_PIV, IDOF, IPIV_DENSE, IMASS_PIV_DENSE, IPIV_RC = range(len(INT_STATE))
 #: the header: n, s, then len(STATE) + 1 float offsets, then len(INT_STATE) + 1 integer offsets
 FLOAT_OFFSETS = 2
 INT_OFFSETS = FLOAT_OFFSETS + len(STATE) + 1
 HEADER = INT_OFFSETS + len(INT_STATE) + 1
-if ([seg.name for seg in STATE][SSTRESS:] != ["stress", "mass_dense", "mass_dense_lu", "W_dense"]
-        or [seg.name for seg in INT_STATE] != ["piv", "mass_piv", "dof", "piv_dense", "mass_piv_dense"]):
+if ([seg.name for seg in STATE][SSTRESS:] != ["stress", "mass_dense", "mass_dense_lu", "W_dense", "Q_el", "V_el",
+                                            "g_el", "W_rc", "saved_rc"]
+        or [seg.name for seg in INT_STATE] != ["piv", "mass_piv", "dof", "piv_dense", "mass_piv_dense", "piv_rc"]):
     raise ImportError("layout.STATE and its segment constants disagree")
 
 
-def state_header(n: int, s: int, dense: bool = False) -> np.ndarray:
+def state_header(n: int, s: int, dense: bool = False, rc: bool = False) -> np.ndarray:
     """The integer array's header for ``n`` elements and ``s`` stages (offsets of every segment; the
-    ``dense`` segments are empty unless ``dense``)."""
-    fo = np.concatenate([[0], np.cumsum([seg.length(n, s, dense) for seg in STATE])])
-    io = HEADER + np.concatenate([[0], np.cumsum([seg.length(n, s, dense) for seg in INT_STATE])])
+    ``dense`` segments are empty unless ``dense``, the ``rc`` ones unless ``rc``)."""
+    fo = np.concatenate([[0], np.cumsum([seg.length(n, s, dense, rc) for seg in STATE])])
+    io = HEADER + np.concatenate([[0], np.cumsum([seg.length(n, s, dense, rc) for seg in INT_STATE])])
     return np.concatenate([[n, s], fo, io]).astype(np.int64)
 
 
-def state_arrays(n: int, s: int, dense: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def state_arrays(n: int, s: int, dense: bool = False, rc: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """A zero float array and an integer array with its header, of the sizes of :data:`STATE`
-    (with ``dense``: the segments of a dense mass, air loading, too)."""
-    header = state_header(n, s, dense)
+    (with ``dense``: the segments of a dense mass, air loading, too; with ``rc``: the RC line's)."""
+    header = state_header(n, s, dense, rc)
     ib = np.zeros(int(header[-1]), dtype=np.int64)
     ib[:HEADER] = header
     return np.zeros(int(header[INT_OFFSETS - 1])), ib

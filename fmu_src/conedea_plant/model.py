@@ -198,12 +198,14 @@ class ConeDEA:
         if problem is not None:
             raise GeometryError(problem)
 
-    def element_fields(self, q: np.ndarray, V: float) -> np.ndarray:
-        """Electric field through each element [V/m]: ``E = V / t = V lambda_1 lambda_2 / t0``
+    def element_fields(self, q: np.ndarray, V) -> np.ndarray:
+        """Electric field through each element [V/m]: ``E = V / t = V lambda_1 lambda_2 / t0`` (``V``
+        one voltage, or each element's: the RC line)
         (incompressible: the thickness is ``t0 / (lambda_1 lambda_2)``); breakdown where it reaches
         the dielectric strength ``E_b``."""
         lam1, lam2 = self.stretches(q)
-        return elements.electric_field(float(V), lam1, lam2, self.params.t0)
+        return elements.electric_field(np.asarray(V, dtype=float) if np.ndim(V) else float(V), lam1, lam2,
+                                       self.params.t0)
 
     def element_stresses(self, q: np.ndarray, V: float) -> tuple[np.ndarray, np.ndarray]:
         """True (Cauchy) meridian and circumferential stresses [Pa] incl. the Maxwell stress.

@@ -25,6 +25,10 @@ The pressure of the steady state uses the same radiator as the time-domain co-si
 11-14 with the geometry of each instant and exact retarded times, :func:`radiator.retarded_pressure`),
 evaluated from the Fourier series on a fine grid of samples; its harmonics then give the THD (Eq. 20).
 
+With the electrodes' RC line (``R_sq > 0``) the element voltages' harmonics are unknowns too and
+the voltage is the amplifier's open-circuit one (:mod:`conedea_plant.periodic_rc`; the homotopy then
+runs linearly in the voltage, the line being linear in it; dense Newton matrix).
+
 Cost: a Newton step costs ``m`` compiled force-Jacobian evaluations and a banded LU of size
 ``(2H+1) N`` with ``4(2H+1) - 1`` diagonals either side (the harmonics of one coordinate side by side,
 :mod:`conedea_plant.periodic_newton`): O(n H^3) time and O(n H^2) memory per Newton step, so that
@@ -42,6 +46,7 @@ from typing import Callable
 import numpy as np
 
 from .distortion import Harmonics, harmonics
+from .electrodes import has_resistance
 from .elements import electric_field, longest_sound_delay, tension_message
 from .errors import ConedeaError
 from .model import ConeDEA
@@ -66,6 +71,8 @@ class PeriodicSolution:
     voltage: VoltageFunction
     relative_residual: float
     newton_iterations: int
+    #: (2H+1, n): the element voltages' series with the electrodes' RC line (R_sq > 0), else None
+    element_voltages: np.ndarray | None = None
 
     @property
     def harmonics_count(self) -> int:
@@ -88,12 +95,14 @@ class PeriodicSolution:
         """The largest field ``V lambda_1 lambda_2 / t0`` [V/m] over one period and all elements,
         with the element (1-based) and the time [s] where it occurs (compare with ``E_b``)."""
         t = np.arange(samples_per_period) / (samples_per_period * self.frequency)
-        Q, V = self.coordinates(t), np.asarray(self.voltage(t), dtype=float)
+        Q, V = self.coordinates(t), np.asarray(self.voltage(t), dtype=float)[:, None]
+        if self.element_voltages is not None:  # each element's own voltage (the RC line)
+            V = self._basis(t, 0) @ self.element_voltages
         model, p = self.model, self.model.params
         r, z = model.nodes_many(Q)
         lam1 = p.lambda_p * np.hypot(np.diff(r, axis=1), np.diff(z, axis=1)) / model.H
         lam2 = p.lambda_p * (r[:, :-1] + r[:, 1:]) / model.Sig
-        E = electric_field(V[:, None], lam1, lam2, p.t0)  # (samples, n)
+        E = electric_field(V, lam1, lam2, p.t0)  # (samples, n)
         j, k = np.unravel_index(int(np.argmax(E)), E.shape)
         return float(E[j, k]), int(k) + 1, float(t[j])
 
@@ -158,9 +167,6 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
     """
     if not (np.isfinite(frequency) and frequency > 0):
         raise PeriodicError(f"frequency = {frequency} Hz must be positive and finite")
-    if model.params.R_sq > 0.0 or model.params.R_s > 0.0:
-        raise PeriodicError("R_sq, R_s > 0: the electrodes' RC line is in the linear analysis only "
-                            "(spl, bode); the periodic solver drives every element with the source voltage")
     H = int(harmonics_count)
     if H < 1:
         raise PeriodicError(f"harmonics_count = {H} must be >= 1")
@@ -178,6 +184,11 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
     scale = reference_force(model)
     C = np.zeros((2 * H + 1, model.N))
     C[0] = equilibrium(model, np.sqrt(v2_mean), force).q
+    if has_resistance(model.params):
+        if air_loading:
+            raise PeriodicError("air_loading with R_sq, R_s > 0: the periodic solver has the air load or the "
+                                "electrodes' RC line, not both together (the linear analysis has both)")
+        return _line_steady_state(model, voltage, frequency, H, m, force, tol, max_iter, C[0], V, scale)
     air = None
     if air_loading:
         from .air_loading import air_load
@@ -186,11 +197,22 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
         linear_solver = "dense"
     colloc, t = collocation(model, frequency, H, m, force, linear_solver, air)
 
+    C, res, it = _continuation(colloc, C, lambda s: np.sqrt(np.maximum((1 - s) * v2_mean + s * v2, 0.0)),
+                               scale, tol, max_iter, H, frequency)
+    problem = _tension_problem(colloc, C, voltage, frequency, 4 * m)
+    if problem is not None:
+        raise PeriodicError(f"the periodic steady state at {frequency:g} Hz leaves the model's domain: {problem}")
+    return PeriodicSolution(model, float(frequency), C, voltage, float(res), int(it))
+
+
+def _continuation(colloc, C, volts_at, scale: float, tol: float, max_iter: int, H: int, frequency: float):
+    """Newton along the homotopy ``volts_at(s)``, ``s: 0 -> 1``, with halved steps where it fails:
+    ``(C, residual, iterations)``."""
     s, ds = 0.0, 1.0
     result = (C, 0.0, 0)
     while s < 1.0:
         s_try = min(1.0, s + ds)
-        volts = np.sqrt(np.maximum((1 - s_try) * v2_mean + s_try * v2, 0.0))
+        volts = volts_at(s_try)
         attempt = _newton(colloc, result[0], volts, scale, tol, max_iter)
         if attempt is None:
             ds *= 0.5
@@ -202,11 +224,38 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
         s, result = s_try, attempt
         if attempt[2] <= 3:
             ds *= 2.0
-    C, res, it = result
-    problem = _tension_problem(colloc, C, voltage, frequency, 4 * m)
-    if problem is not None:
-        raise PeriodicError(f"the periodic steady state at {frequency:g} Hz leaves the model's domain: {problem}")
-    return PeriodicSolution(model, float(frequency), C, voltage, float(res), int(it))
+    return result
+
+
+def _line_steady_state(model, voltage, frequency, H, m, force, tol, max_iter, q0, V, scale):
+    """The balance with the electrodes' RC line (:mod:`conedea_plant.periodic_rc`): the element
+    voltages' harmonics solved with the motion's, along the homotopy ``(1 - s) V_c + s V_a(t)`` from
+    the static state at the constant ``V_c = sqrt(mean V_a^2)``."""
+    from .electrodes import element_capacitance_gradients, line_problem
+    from .periodic_rc import LineCollocation
+
+    if line_problem(model.params) is not None:
+        raise PeriodicError(line_problem(model.params))
+
+    omega = 2 * np.pi * frequency
+    t = np.arange(m) / (m * frequency)
+    E0 = basis(t, H, omega, 0)
+    D = _derivative_matrix(H, omega)
+    P = np.linalg.solve(E0.T @ E0, E0.T)
+    Vc = float(np.sqrt(np.mean(V**2)))
+    colloc = LineCollocation(model, E0, E0 @ D, P, D, force, omega, Vc, scale,
+                             float(element_capacitance_gradients(model, q0)[0].sum()))
+    X = np.zeros((2 * H + 1, model.N + model.n))
+    X[0, :model.N], X[0, model.N:] = q0, Vc
+    X, res, it = _continuation(colloc, X, lambda s: (1 - s) * Vc + s * V, scale, tol, max_iter, H, frequency)
+    C, CU = X[:, :model.N], X[:, model.N:]
+    ts = np.arange(4 * m) / (4 * m * frequency)
+    Eh = basis(ts, H, omega)
+    stress, k, direction, j = colloc.least_stress(Eh @ C, Eh @ CU)
+    if not stress > 0.0:
+        raise PeriodicError(f"the periodic steady state at {frequency:g} Hz leaves the model's domain: "
+                            + tension_message(direction, k, stress) + f" at t = {ts[j]:.4g} s: the drive is too strong")
+    return PeriodicSolution(model, float(frequency), C, voltage, float(res), int(it), CU)
 
 
 def collocation(model: ConeDEA, frequency: float, harmonics_count: int, time_points: int, force: float = 0.0,

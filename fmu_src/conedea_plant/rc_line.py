@@ -1,0 +1,555 @@
+r"""The electrodes' RC line in the compiled integrator (issue 15 item 2, time domain).
+
+The plant with electrode resistance (:mod:`conedea_plant.electrodes`: ``R_sq`` per electrode, both
+in series, fed at the frame; the amplifier's open-circuit voltage ``V_a`` behind ``R_s``) is the DAE
+
+    M q'' = f_m(q, q', F) + sum_k (V_k^2 / 2) grad C_k(q)                  (Eq. 10, per element)
+    Q_k'  = g_k (V_{k-1} - V_k) - g_{k+1} (V_k - V_{k+1}),   V_0 = V_a,  g_{n+1} = 0
+    0     = C_k(q) V_k - Q_k                                               (k = 1..n)
+
+with the element charges ``Q_k`` the differential states and the element voltages ``V_k`` algebraic
+(index 1: ``C_k > 0``). ``f_m`` is Eq. 10's force without the electrostatic part; the force at a
+given ``V_k`` is :func:`conedea_plant.dynamics.force` with ``V = 1`` and the capacitance coefficients
+``cap_k V_k^2`` (the electrostatic term of element k is ``-(V^2/2) cap_k (l1 l2)^2`` differentiated: one
+implementation of Eq. 10 for both paths).
+
+Which state: the charges. ``Q_k' = I_k(V)`` is linear in ``V`` and free of ``q'``; Kirchhoff's
+charge balance holds to round-off in the discretisation (the charge drawn over a step is ``sum_k
+Q_k`` at its end minus at its start, so the FMU's mean current is the exact mean of ``g_1 (V_a -
+V_1)``); and with ``V_k`` (not ``Q_k``) as the stage unknowns the Newton matrix stays banded: row k
+of the line couples ``V_{k-1}, V_k, V_{k+1}`` and element k's four coordinates only, whereas
+eliminating ``V = Q / C(q)`` would couple ``Q_k'`` to the coordinates of elements k-1 .. k+1
+(bandwidth 5 in the order below, and a ``1/C^2`` in the Jacobian). The voltage form (``C_k V_k' =
+I_k - V_k grad C_k . q'``) has the same bandwidth but couples to the velocities and conserves charge
+only to the tolerance.
+
+Stages (ESDIRK of :mod:`conedea_plant.integrator`, same tableau, same step control): the stage
+unknowns are the acceleration ``A`` (N) and the element voltages ``U`` (n);
+``Yq = Zq + h g Zv + (h g)^2 A``, ``Yv = Zv + h g A``, ``YQ = ZQ + h g I(U)`` and
+
+    R_m = M A - f(Yq, Yv; U, F) = 0,      R_e = C(Yq) U - ZQ - h g I(U) = 0
+
+    d(R_m, R_e)/d(A, U) = [ M - hg f_v - hg^2 f_q|_U      -U_k grad C_k       ]
+                          [ hg^2 U_k grad C_k^T           diag C + hg L_g     ]
+
+(``L_g`` the ladder's conductance matrix of :class:`~conedea_plant.electrodes.ElectrodeLine`). In the
+order ``[V_1, r_1, z_1, V_2, r_2, z_2, ..., V_n, z_n]`` (:meth:`ElectrodeLine.order`) it has bandwidth
+4: one banded LU with partial pivoting of size ``3n - 1`` (the mechanics alone: ``2n - 1``,
+bandwidth 3), formed at a step's start and reused like the mechanics' (simplified Newton).
+The RC time constants (about 0.1 ms at 100 kOhm/sq for Table 1, the fastest ladder mode far
+shorter) are stiff against an audio step; the L-stable methods damp them and the error filter
+below keeps them from forcing small steps.
+
+Error estimate: ``e = h sum (b_i - bhat_i) k_i`` on ``(q, v, Q)`` filtered by ``(I - h g J)^-1``
+(Hosea & Shampine) with ``J`` the ODE's Jacobian after ``V = Q / C(q)``; with ``eV = V_q eq' + V_Q eQ'``
+the filtered errors solve the Newton matrix's system
+
+    [ev'; hg eV'] = W^-1 [M ev + hg f_q eq;  hg (eQ - V grad C^T eq)],   eq' = eq + hg ev',
+    eQ' = C eV' + V grad C^T eq'
+
+and enter the weighted RMS norm with the weights ``atol_Q + rtol max(|Q_n|, |Q_n+1|)``,
+``atol_Q,k = rtol cap_k 1 V``. Newton's corrections of ``U`` are weighted by ``rtol (1 V + |U|)``.
+
+With ``R_sq = R_s = 0`` none of this runs: :class:`~conedea_plant.integrator.DeaIntegrator` and the
+fused block call the paper's :func:`conedea_plant.integrator.step` (bit-identical results).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from . import layout as lay
+from .banded import band_lu_solve
+from .dynamics import force, geometry_code, plant_outputs
+from .elements import band_matvec_into, element_capacitance, element_stretches, true_stresses
+from .integrator import (FOLDED, NEWTON_FAILED, NEWTON_KAPPA, NEWTON_MAX, NOT_FINITE, OK, LOST_TENSION,
+                         REUSE_THETA, MAX_STEPS_PER_INTERVAL, TOO_MANY_STEPS, ATOL_LENGTH_FRACTION,
+                         VELOCITY_FREQUENCY, next_step, plant_constants, retry_step, state_views)
+from .errors import ParameterError
+from .kernels import assemble_energy, assemble_viscous
+
+#: the coupled Newton matrix's bandwidth (each element's voltage beside its outer edge)
+BW = 4
+#: [V]: the voltage scale of the line's absolute tolerances (rtol times this)
+ATOL_VOLTAGE = 1.0
+
+
+# ----------------------------------------------------------------------------- pieces
+@njit(inline="always")
+def position(j):
+    """Position of the coordinate ``q[j]`` in the coupled order (``V_k``, 0-based k, is at ``3 k``):
+    node ``j // 2 + 1``'s r (even j; z_n, the last, too) or z at ``3 node - 2 + j % 2``."""
+    return 3 * (j // 2 + 1) - 2 + (j % 2)
+
+
+@njit(inline="always")
+def element_capacitance_gradient(e, q, dof, r_o, r_i, H, Sig, lam_p, cap, grad):
+    """``C_e`` [F] (Eq. 6) of element ``e`` at ``q``, and its gradient on the local coordinates
+    ``(r_a, z_a, r_b, z_b)`` into ``grad`` [F/m]: ``2 cap l1 l2 (l2 grad l1 + l1 grad l2)``."""
+    d0, d1, d2, d3 = dof[e, 0], dof[e, 1], dof[e, 2], dof[e, 3]
+    ra = q[d0] if d0 >= 0 else r_o
+    za = q[d1] if d1 >= 0 else 0.0
+    rb = q[d2] if d2 >= 0 else r_i
+    zb = q[d3] if d3 >= 0 else 0.0
+    l1, l2, _, er, ez = element_stretches(ra, za, rb, zb, H[e], Sig[e], lam_p)
+    c1 = lam_p / H[e]
+    c2 = lam_p / Sig[e]
+    s = 2.0 * cap[e] * l1 * l2
+    grad[0] = s * (-l2 * c1 * er + l1 * c2)
+    grad[1] = -s * l2 * c1 * ez
+    grad[2] = s * (l2 * c1 * er + l1 * c2)
+    grad[3] = s * l2 * c1 * ez
+    return element_capacitance(cap[e], l1, l2)
+
+
+@njit(inline="always")
+def ladder_currents(g, V_a, U, out):
+    """``I_k = g_k (U_{k-1} - U_k) - g_{k+1} (U_k - U_{k+1})`` [A] into ``out`` (``U_0 = V_a``)."""
+    n = U.shape[0]
+    into = g[0] * (V_a - U[0])
+    for k in range(n):
+        nxt = g[k + 1] * (U[k] - U[k + 1]) if k + 1 < n else 0.0
+        out[k] = into - nxt
+        into = nxt
+
+
+@njit(inline="always")
+def rc_force(c, q, v, U, F, capv, out):
+    """``f(q, v; U, F)`` into ``out``: :func:`conedea_plant.dynamics.force` with the per-element
+    voltages as the capacitance coefficients ``cap_k U_k^2`` at ``V = 1`` (``c``: ``plant_constants``)."""
+    cap = c[6]
+    for e in range(U.shape[0]):
+        capv[e] = cap[e] * U[e] * U[e]
+    force(q, v, 1.0, F, c[0], c[1], c[2], c[3], c[4], c[5], capv, c[7], c[8], c[9], c[10], c[11], c[12],
+          c[13], c[14], c[15], out)
+
+
+@njit(inline="always")
+def _lu_solve(W, piv, b):
+    """Solve in place with the factors of :func:`band_lu_rows` (bandwidth :data:`BW`)."""
+    M, l = b.shape[0], BW
+    for k in range(M):
+        p = piv[k]
+        if p != k:
+            t = b[k]
+            b[k] = b[p]
+            b[p] = t
+        for i in range(k + 1, min(M, k + l + 1)):
+            b[i] -= W[i, k - i + l] * b[k]
+    for k in range(M - 1, -1, -1):
+        s = b[k]
+        for j in range(k + 1, min(M, k + 2 * l + 1)):
+            s -= W[k, j - k + l] * b[j]
+        b[k] = s / W[k, l]
+
+
+@njit(cache=True)
+def band_lu_rows(W, piv):
+    """LU with partial pivoting, in place, of the band matrix held by rows in ``W`` (M, 3 BW + 1):
+    ``W[i, j - i + BW]`` is row i, column j (``j`` in ``i - BW .. i + 2 BW``: pivoting fills BW more
+    super-diagonals; those columns are zero on entry). Returns False if a pivot is zero."""
+    M, l = W.shape[0], BW
+    for k in range(M):
+        last = min(M - 1, k + l)
+        p = k
+        best = abs(W[k, l])
+        for i in range(k + 1, last + 1):
+            a = abs(W[i, k - i + l])
+            if a > best:
+                best = a
+                p = i
+        piv[k] = p
+        if best == 0.0 or not np.isfinite(best):
+            return False
+        jend = min(M - 1, k + 2 * l)
+        if p != k:
+            for j in range(k, jend + 1):
+                t = W[k, j - k + l]
+                W[k, j - k + l] = W[p, j - p + l]
+                W[p, j - p + l] = t
+        pivot = W[k, l]
+        for i in range(k + 1, last + 1):
+            m = W[i, k - i + l] / pivot
+            W[i, k - i + l] = m
+            if m != 0.0:
+                for j in range(k + 1, jend + 1):
+                    W[i, j - i + l] -= m * W[k, j - k + l]
+    return True
+
+
+# ----------------------------------------------------------------------------- the Newton matrix
+@njit(cache=True)
+def rc_newton_matrix(c, q, v, U, g, hg, mass_ab, W, piv, dfdq, jac_info, stats, capv, grad):
+    """Form the coupled Newton matrix (module docstring) at ``(q, v, U)`` into ``W`` and factor it;
+    keeps ``f_q|_U`` in ``dfdq`` for the error filter. Returns False if a pivot is zero."""
+    n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta, B_zn, dof = c
+    N, l = q.shape[0], BW
+    for e in range(n):
+        capv[e] = cap[e] * U[e] * U[e]
+    _, _, hess = assemble_energy(q, 1.0, -0.5, True, n, r_o, r_i, H, Sig, Omega, capv, lam_p, C10, C20, C30,
+                                 k_e, l_e, dof)
+    _, b_ab, dq_ab = assemble_viscous(q, v, eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
+    stats[3] += 1
+    W[:, :] = 0.0
+    for r in range(7):
+        for j in range(N):
+            dfdq[r, j] = -(hess[r, j] + dq_ab[r, j])
+            i = j + r - 3
+            if 0 <= i < N:
+                pi, pj = position(i), position(j)
+                if abs(pi - pj) <= l:  # the rest of the (3, 3) band is structurally zero
+                    W[pi, pj - pi + l] += mass_ab[r, j] + hg * b_ab[r, j] - hg * hg * dfdq[r, j]
+    W[position(N - 1), l] += hg * B_zn
+    for e in range(n):
+        pv = 3 * e
+        C = element_capacitance_gradient(e, q, dof, r_o, r_i, H, Sig, lam_p, cap, grad)
+        for i in range(4):
+            d = dof[e, i]
+            if d >= 0:
+                pd = position(d)
+                W[pd, pv - pd + l] -= U[e] * grad[i]
+                W[pv, pd - pv + l] += hg * hg * U[e] * grad[i]
+        W[pv, l] += C + hg * g[e]
+        if e + 1 < n:
+            W[pv, l] += hg * g[e + 1]
+            W[pv, 3 + l] -= hg * g[e + 1]
+            W[pv + 3, l - 3] -= hg * g[e + 1]
+    ok = band_lu_rows(W, piv)
+    jac_info[0] = 1.0 if ok else 0.0
+    jac_info[1] = hg
+    return ok
+
+
+# ----------------------------------------------------------------------------- one stage, one step
+#: rows of the line's work array: ZQ, the stage voltages U, currents I, capacitances, cap U^2,
+#: the step-start voltages' error terms
+_ZQ, _U, _I, _CS, _CAPV, _EQ = range(6)
+
+
+@njit(cache=True)
+def _rc_newton(c, g, V_a, F, hg, mass_ab, W, piv, stats, work, we, x, grad, eta_newton, atol_q, atol_v,
+               atol_V, rtol):
+    """The simplified Newton iteration of one stage: ``work[4]`` (A) and ``we[_U]`` (U); returns
+    ``(converged, eta_newton)``."""
+    Zq, Zv, Yq, Yv, Ai, res, tmp = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
+    ZQ, U, I, Cs, capv = we[_ZQ], we[_U], we[_I], we[_CS], we[_CAPV]
+    n, r_o, r_i, H, Sig, lam_p, cap, dof = c[0], c[1], c[2], c[3], c[4], c[7], c[6], c[15]
+    N = Yq.shape[0]
+    prev = 0.0
+    for it in range(NEWTON_MAX):
+        stats[2] += 1
+        for j in range(N):
+            Yv[j] = Zv[j] + hg * Ai[j]
+            Yq[j] = Zq[j] + hg * Zv[j] + hg * hg * Ai[j]
+        rc_force(c, Yq, Yv, U, F, capv, tmp)
+        band_matvec_into(mass_ab, Ai, res)
+        ladder_currents(g, V_a, U, I)
+        for j in range(N):
+            x[position(j)] = tmp[j] - res[j]  # -R_m
+        for e in range(n):
+            Cs[e] = element_capacitance_gradient(e, Yq, dof, r_o, r_i, H, Sig, lam_p, cap, grad)
+            x[3 * e] = ZQ[e] + hg * I[e] - Cs[e] * U[e]  # -R_e
+        _lu_solve(W, piv, x)
+        norm = 0.0
+        finite = True
+        for j in range(N):
+            d = x[position(j)]
+            Ai[j] += d
+            dq = hg * hg * d / (atol_q + rtol * abs(Zq[j]))
+            dv = hg * d / (atol_v + rtol * abs(Zv[j]))
+            norm += dq * dq + dv * dv
+            finite = finite and np.isfinite(d)
+        for e in range(n):
+            d = x[3 * e]
+            du = d / (atol_V + rtol * abs(U[e]))
+            U[e] += d
+            norm += du * du
+            finite = finite and np.isfinite(d)
+        if not finite:
+            return False, eta_newton
+        norm = np.sqrt(norm / (2 * N + n))
+        if it > 0:
+            rate = norm / prev
+            if rate >= 1.0:
+                return False, eta_newton
+            eta_newton = max(rate / (1.0 - rate), 1e-2)
+        if eta_newton * norm <= NEWTON_KAPPA:
+            return True, eta_newton
+        prev = norm
+    return False, eta_newton
+
+
+@njit(cache=True)
+def rc_stage_solve(c, g, q, v, a, Q, Vel, V_a, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, kQ, work, we,
+                   YQ, x, grad, eta_newton, atol_q, atol_v, atol_V, rtol):
+    """Every implicit stage of one step of size ``h``: the last stage, the new state, is left in
+    ``work[2..4]`` (q, v, a), ``YQ`` and ``we[_U]``. Returns ``(status, element that folded, eta_newton)``."""
+    Zq, Zv, Yq, Yv, Ai = work[0], work[1], work[2], work[3], work[4]
+    ZQ, U, I = we[_ZQ], we[_U], we[_I]
+    N, n, s = q.shape[0], Q.shape[0], A.shape[0]
+    for j in range(N):
+        kq[0, j] = v[j]
+        ka[0, j] = a[j]
+        Ai[j] = a[j]
+    ladder_currents(g, V_a, Vel, I)
+    for e in range(n):
+        kQ[0, e] = I[e]
+        U[e] = Vel[e]
+    for i in range(1, s):
+        for j in range(N):
+            sq = 0.0
+            sv = 0.0
+            for m in range(i):
+                sq += A[i, m] * kq[m, j]
+                sv += A[i, m] * ka[m, j]
+            Zq[j] = q[j] + h * sq
+            Zv[j] = v[j] + h * sv
+        for e in range(n):
+            sQ = 0.0
+            for m in range(i):
+                sQ += A[i, m] * kQ[m, e]
+            ZQ[e] = Q[e] + h * sQ
+        converged, eta_newton = _rc_newton(c, g, V_a, F, hg, mass_ab, W, piv, stats, work, we, x, grad,
+                                           eta_newton, atol_q, atol_v, atol_V, rtol)
+        if not converged:
+            return NEWTON_FAILED, 0, eta_newton
+        for j in range(N):
+            Yv[j] = Zv[j] + hg * Ai[j]
+            Yq[j] = Zq[j] + hg * Zv[j] + hg * hg * Ai[j]
+            kq[i, j] = Yv[j]
+            ka[i, j] = Ai[j]
+        ladder_currents(g, V_a, U, I)
+        for e in range(n):
+            kQ[i, e] = I[e]
+            YQ[e] = ZQ[e] + hg * I[e]
+        fold = geometry_code(Yq, c[0], c[1], c[2])
+        if fold != 0:
+            return (FOLDED if fold > 0 else NOT_FINITE), fold, eta_newton
+    return OK, 0, eta_newton
+
+
+@njit(cache=True)
+def rc_error_norm(c, q, v, Q, Vel, YQ, h, hg, b, bhat, mass_ab, dfdq, W, piv, kq, ka, kQ, work, we, x, grad,
+                  atol_q, atol_v, atol_Q, rtol):
+    """The weighted RMS norm of the filtered local error estimate of ``(q, v, Q)`` (module docstring)."""
+    eq, ev, tmp, res, Yq, Yv = work[7], work[8], work[6], work[5], work[2], work[3]
+    eQ = we[_EQ]
+    n, r_o, r_i, H, Sig, lam_p, cap, dof = c[0], c[1], c[2], c[3], c[4], c[7], c[6], c[15]
+    N, s = q.shape[0], b.shape[0]
+    for j in range(N):
+        sq = 0.0
+        sv = 0.0
+        for m in range(s):
+            sq += (b[m] - bhat[m]) * kq[m, j]
+            sv += (b[m] - bhat[m]) * ka[m, j]
+        eq[j] = h * sq
+        ev[j] = h * sv
+    band_matvec_into(mass_ab, ev, tmp)
+    band_matvec_into(dfdq, eq, res)
+    for j in range(N):
+        x[position(j)] = tmp[j] + hg * res[j]
+    Cs = we[_CS]
+    for e in range(n):
+        sQ = 0.0
+        for m in range(s):
+            sQ += (b[m] - bhat[m]) * kQ[m, e]
+        Cs[e] = element_capacitance_gradient(e, q, dof, r_o, r_i, H, Sig, lam_p, cap, grad)
+        ge = 0.0
+        for i in range(4):
+            if dof[e, i] >= 0:
+                ge += grad[i] * eq[dof[e, i]]
+        eQ[e] = Vel[e] * ge  # V grad C^T eq (the charge a position error carries at fixed V)
+        x[3 * e] = hg * (h * sQ - eQ[e])
+    _lu_solve(W, piv, x)
+    err = 0.0
+    for j in range(N):
+        e_v = x[position(j)]
+        e_q = eq[j] + hg * e_v
+        eq[j] = e_q
+        wq = atol_q + rtol * max(abs(q[j]), abs(Yq[j]))
+        wv = atol_v + rtol * max(abs(v[j]), abs(Yv[j]))
+        err += (e_q / wq) ** 2 + (e_v / wv) ** 2
+    for e in range(n):
+        Cs[e] = element_capacitance_gradient(e, q, dof, r_o, r_i, H, Sig, lam_p, cap, grad)
+        ge = 0.0
+        for i in range(4):
+            if dof[e, i] >= 0:
+                ge += grad[i] * eq[dof[e, i]]
+        e_Q = Cs[e] * x[3 * e] / hg + Vel[e] * ge
+        wQ = atol_Q[e] + rtol * max(abs(Q[e]), abs(YQ[e]))
+        err += (e_Q / wQ) ** 2
+    return np.sqrt(err / (2 * N + n))
+
+
+@njit(cache=True)
+def _acceleration(c, q, v, U, F, capv, mass_W, mass_piv, a):
+    """``a = M^-1 f(q, v; U, F)``."""
+    rc_force(c, q, v, U, F, capv, a)
+    band_lu_solve(mass_W, mass_piv, a)
+
+
+@njit(cache=True)
+def advance_rc(st, t_span, V_a, F):
+    """:func:`conedea_plant.integrator.advance` with the RC line: integrate ``(q, v, Q_el)`` over
+    ``t_span`` [s] at the amplifier's open-circuit voltage ``V_a`` [V] and the disc force ``F`` [N]
+    (held); the same step control, Newton factor reuse and statistics."""
+    q, v, a, stats, jac_info, dfdq, sc = st.q, st.v, st.a, st.stats, st.jac_info, st.dfdq, st.sc
+    Q, Vel, g, W, piv = st.Q_el, st.V_el, st.g_el, st.W_rc, st.piv_rc
+    mass_ab, A = st.mass_ab, st.A
+    c = plant_constants(st)
+    N, n, s = q.shape[0], Q.shape[0], A.shape[0]
+    gam, err_exp, h_max, rtol = A[1, 1], sc[lay.ERR_EXP], sc[lay.H_MAX], sc[lay.RTOL]
+    atol_q = rtol * ATOL_LENGTH_FRACTION * (sc[lay.R_O] - sc[lay.R_I])
+    atol_v = atol_q * 2.0 * np.pi * VELOCITY_FREQUENCY
+    atol_V = rtol * ATOL_VOLTAGE
+    atol_Q = np.empty(n)
+    for e in range(n):
+        atol_Q[e] = atol_V * st.cap[e]
+    h_min = 1e-14 * max(t_span, 1e-9)
+    kq, ka, kQ = np.empty((s, N)), np.empty((s, N)), np.empty((s, n))
+    work, we, YQ, x, grad = np.empty((9, N)), np.empty((6, n)), np.empty(n), np.empty(N + n), np.empty(4)
+    eta_newton = stats[4] if stats[4] > 0.0 else 1e3
+    t, steps, last_fold, last_status = 0.0, 0, 0, OK
+    _acceleration(c, q, v, Vel, F, we[_CAPV], st.mass_W, st.mass_piv, a)  # F may have changed
+    h = min(sc[lay.H_NEXT], h_max, t_span)
+    while t < t_span:
+        steps += 1
+        if steps > MAX_STEPS_PER_INTERVAL:
+            return TOO_MANY_STEPS, h, 0
+        rest = t_span - t
+        if h >= 0.99 * rest:
+            h = rest
+        hg = h * gam
+        reused = jac_info[0] == 1.0 and jac_info[1] == hg and eta_newton <= REUSE_THETA / (1.0 - REUSE_THETA)
+        ok = reused or rc_newton_matrix(c, q, v, Vel, g, hg, mass_ab, W, piv, dfdq, jac_info, stats, we[_CAPV],
+                                        grad)
+        status, fold, err = NEWTON_FAILED, 0, 2.0
+        if ok:
+            status, fold, eta_newton = rc_stage_solve(c, g, q, v, a, Q, Vel, V_a, F, h, hg, A, mass_ab, W, piv,
+                                                      stats, kq, ka, kQ, work, we, YQ, x, grad, eta_newton,
+                                                      atol_q, atol_v, atol_V, rtol)
+        if status == OK:
+            err = rc_error_norm(c, q, v, Q, Vel, YQ, h, hg, st.b, st.bhat, mass_ab, dfdq, W, piv, kq, ka, kQ,
+                                work, we, x, grad, atol_q, atol_v, atol_Q, rtol)
+            if not np.isfinite(err):
+                status = NOT_FINITE
+        if fold != 0:
+            last_fold = fold
+        if status == OK and err <= 1.0:
+            t = t_span if h == rest else t + h
+            q[:], v[:], a[:] = work[2], work[3], work[4]
+            Q[:], Vel[:] = YQ, we[_U]
+            stats[0] += 1
+            h = next_step(err, h, err_exp, h_max)
+            last_status = OK
+        elif status == NEWTON_FAILED and reused:
+            jac_info[0] = 0.0
+            eta_newton = 1e3
+        else:
+            stats[1] += 1
+            if status != OK:
+                last_status = status
+            h = retry_step(status, err, h, err_exp)
+            if h < h_min:
+                return (NEWTON_FAILED if last_status == OK else last_status), h, last_fold
+    stats[4] = eta_newton
+    _acceleration(c, q, v, Vel, F, we[_CAPV], st.mass_W, st.mass_piv, a)
+    return OK, h, 0
+
+
+@njit(cache=True)
+def _least_stress_rc(q, Vel, st, out):
+    """The least true stress over the elements at their own voltages into ``out`` (as
+    :func:`conedea_plant.elements.least_stress`)."""
+    sc, dof = st.sc, st.dof
+    worst, element, direction = np.inf, 0, 0
+    for e in range(st.n):
+        d0, d1, d2, d3 = dof[e, 0], dof[e, 1], dof[e, 2], dof[e, 3]
+        ra = q[d0] if d0 >= 0 else sc[lay.R_O]
+        za = q[d1] if d1 >= 0 else 0.0
+        rb = q[d2] if d2 >= 0 else sc[lay.R_I]
+        zb = q[d3] if d3 >= 0 else 0.0
+        l1, l2, _, _, _ = element_stretches(ra, za, rb, zb, st.H[e], st.Sig[e], sc[lay.LAMBDA_P])
+        s1, s2 = true_stresses(l1, l2, Vel[e], sc[lay.C10], sc[lay.C20], sc[lay.C30], sc[lay.EPS_T0])
+        if s1 < worst:
+            worst, element, direction = s1, e + 1, 1
+        if s2 < worst:
+            worst, element, direction = s2, e + 1, 2
+    out[0], out[1], out[2] = worst, element, direction
+
+
+@njit(cache=True)
+def step_rc(fb, ib, dt, V_a, F):
+    """:func:`conedea_plant.integrator.step` with the RC line (``V_a``: the amplifier's open-circuit
+    voltage [V]): committed only if it succeeds, the tension checked at the element voltages."""
+    st = state_views(fb, ib)
+    q, v, a, stats, sv, stress, sc = st.q, st.v, st.a, st.stats, st.saved, st.stress, st.sc
+    Q, Vel, sv_rc = st.Q_el, st.V_el, st.saved_rc
+    N, n = q.shape[0], Q.shape[0]
+    for j in range(N):
+        sv[j], sv[N + j], sv[2 * N + j] = q[j], v[j], a[j]
+    for j in range(5):
+        sv[3 * N + j] = stats[j]
+    for e in range(n):
+        sv_rc[e], sv_rc[n + e] = Q[e], Vel[e]
+    status, h, info = advance_rc(st, dt, V_a, F)
+    if status == OK and sc[lay.CHECK_TENSION] != 0.0:
+        _least_stress_rc(q, Vel, st, stress)
+        if not stress[0] > 0.0:
+            status, info = LOST_TENSION, int(stress[1])
+    if status != OK:
+        for j in range(N):
+            q[j], v[j], a[j] = sv[j], sv[N + j], sv[2 * N + j]
+        for j in range(5):
+            stats[j] = sv[3 * N + j]
+        for e in range(n):
+            Q[e], Vel[e] = sv_rc[e], sv_rc[n + e]
+        return status, info
+    sc[lay.T] += dt
+    sc[lay.H_NEXT] = h
+    return OK, 0
+
+
+@njit(cache=True)
+def charge_outputs_rc(y, n, Q, dt):
+    """The charge ``sum_k Q_k`` [C] into ``y`` and the mean current drawn from the amplifier over the
+    last ``dt``, ``(Q - Q_before) / dt`` [A] (exact: the line conserves charge; 0 if ``dt`` is 0)."""
+    iQ = lay.y_offset(lay.Q, n)
+    total = 0.0
+    for e in range(n):
+        total += Q[e]
+    y[lay.y_offset(lay.I, n)] = (total - y[iQ]) / dt if dt > 0.0 else 0.0
+    y[iQ] = total
+
+
+@njit(cache=True)
+def update_outputs_rc(fb, ib, dt):
+    """:func:`conedea_plant.integrator.update_outputs` with the RC line's charge."""
+    st = state_views(fb, ib)
+    sc = st.sc
+    plant_outputs(st.q, st.v, st.a, st.n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig, st.Omega, st.cap,
+                  sc[lay.LAMBDA_P], st.y)
+    charge_outputs_rc(st.y, st.n, st.Q_el, dt)
+
+
+def start_line(integ, V0: float):
+    """Switch the RC line on in the packed state of ``integ`` (a
+    :class:`~conedea_plant.integrator.DeaIntegrator` whose parameters have ``R_sq`` or ``R_s`` > 0):
+    the conductances, and the element voltages ``V0`` [V] with their charges ``C_k(q) V0`` (the
+    static equilibrium at ``V0`` carries no current). Returns the step to use, :func:`step_rc`."""
+    from .electrodes import element_capacitance_gradients, line_problem, ring_resistances
+
+    if integ.air_loading:
+        raise ParameterError("air_loading with R_sq, R_s > 0: the time domain has the air's added mass or "
+                             "the electrodes' RC line, not both together (the linear analysis has both)")
+    R = ring_resistances(integ.model)
+    if not np.all(R > 0.0):
+        raise ParameterError(line_problem(integ.model.params))
+    views = integ._views
+    views.sc[lay.RC] = 1.0
+    views.g_el[:] = 1.0 / R
+    C, _ = element_capacitance_gradients(integ.model, views.q)
+    views.V_el[:] = float(V0)
+    views.Q_el[:] = C * float(V0)
+    return step_rc
