@@ -499,9 +499,12 @@ class ConedeaSlave(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         try:
-            problem = self._step_problem(current_time, step_size)
-            if problem is not None:
-                return self.refuse(f"{self.instance_name}: doStep refused: {problem}")
+            # the usual call passes this one test; any other goes through _step_problem's checks
+            if not (self._mode == "step" and 0.0 < step_size < math.inf and -math.inf < current_time < math.inf
+                    and abs(current_time - self._t_next) <= 1e-3 * step_size + 1e-12 * abs(current_time)):
+                problem = self._step_problem(current_time, step_size)
+                if problem is not None:
+                    return self.refuse(f"{self.instance_name}: doStep refused: {problem}")
             if self.failed is not None:
                 return self.refuse_step()
             if self.step(current_time, step_size):

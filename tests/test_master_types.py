@@ -205,3 +205,17 @@ def test_one_batched_get_and_set_per_component_and_type(fmus):
                                                           "fmi2SetString"]
         ints = run._by_name["snk"].channels["Integer"]
         assert (ints.n_in, ints.n_out) == (3, 4)  # n, e, m set; n_sum, b_count, e_echo, m_echo got
+
+
+def test_a_typed_system_packs_into_an_ssp_and_runs_the_same(fmus, tmp_path):
+    from conedea.cosim.ssp import pack_ssp, read_ssp
+
+    system = typed_system(fmus, terminate_at=30)
+    again = read_ssp(pack_ssp(system, tmp_path / "typed.ssp"), tmp_path / "unpacked")  # schema-validated
+    assert again.connections == system.connections
+    assert again.components[0].start_values == {"terminate_at": 30}
+    a = CoSimulation(system).run(0.05, H, record=RECORD)
+    b = CoSimulation(again).run(0.05, H, record=RECORD)
+    assert a.size == b.size == 30
+    for name in a.dtype.names:
+        assert list(a[name]) == list(b[name])

@@ -5,6 +5,7 @@ Python getter or setter, as pythonfmu does), beside the fused block stepped in-p
 (not collected by pytest).
 
     PYTHONPATH=fmu_src:system python tests/benchmarks/bench_play.py [--seconds 0.5] [--runs 5] [--elements 5]
+        [--rtol 1e-5]
 
 Each run plays the same WAV (a full-scale 1 kHz sine at 48 kHz, ``--seconds`` long) through
 ``conedea play`` (in this process, its ``--json`` result) once per configuration, the configurations
@@ -15,7 +16,8 @@ step (wall, and the process's CPU time, ``stepping_cpu_s``, which other processe
 to), and of the ratio fast / per-variable of the real-time factor within each run; the load average
 before and after.
 The in-process line: ``conedea_plant.fused.FusedSpeaker`` (the fused FMU's compiled step) driven with
-the same voltage at play's settings (rtol 1e-5, sqrt mapping about 1.5 kV, 600 V at full scale).
+the same voltage at play's settings (sqrt mapping about 1.5 kV, 600 V at full scale, ``--rtol``:
+play's default 1e-5, or what is given, which play then gets too).
 """
 
 from __future__ import annotations
@@ -52,10 +54,11 @@ def write_wav(path: Path, seconds: float) -> np.ndarray:
     return s
 
 
-def play(wav: Path, out: Path, fmus: str, fast: bool, elements: int) -> dict:
+def play(wav: Path, out: Path, fmus: str, fast: bool, elements: int, rtol: float) -> dict:
     from conedea.cli.app import main
 
-    argv = ["play", str(wav), str(out), "--elements", str(elements), "--json"] + (["--separate"] if fmus == "separate" else [])
+    argv = ["play", str(wav), str(out), "--elements", str(elements), "--rtol", repr(rtol), "--json"]
+    argv += ["--separate"] if fmus == "separate" else []
     old = os.environ.get("CONEDEA_FMU_FAST")
     os.environ["CONEDEA_FMU_FAST"] = "1" if fast else "0"  # read at each FMU's instantiation
     buf = io.StringIO()
@@ -72,7 +75,7 @@ def play(wav: Path, out: Path, fmus: str, fast: bool, elements: int) -> dict:
     return json.loads(buf.getvalue())
 
 
-def in_process(elements: int, samples: int, signal: np.ndarray) -> float:
+def in_process(elements: int, samples: int, signal: np.ndarray, rtol: float) -> tuple[float, float]:
     """Wall and CPU time per step [us] of the fused block in-process (play's settings)."""
     from conedea_plant import ConeDEA, default_parameters
     from conedea_plant.fused import FusedSpeaker
@@ -83,7 +86,7 @@ def in_process(elements: int, samples: int, signal: np.ndarray) -> float:
     model = ConeDEA(p)
     volts = np.sqrt(V0 ** 2 + VA ** 2 + 2 * V0 * VA * signal)  # the sqrt mapping
     eq = equilibrium(model, float(volts[0]))
-    speaker = FusedSpeaker(DeaIntegrator(model, eq.q, rtol=1e-5, h_max=1e-3, method="esdirk3"),
+    speaker = FusedSpeaker(DeaIntegrator(model, eq.q, rtol=rtol, h_max=1e-3, method="esdirk3"),
                            p.h_r, p.rho0, p.c0, False, p.r_i, V=float(volts[0]))
     h = 1.0 / RATE
     t0, c0 = time.perf_counter(), time.process_time()
@@ -97,28 +100,29 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=0.5)
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--elements", type=int, default=5)
+    ap.add_argument("--rtol", type=float, default=1e-5, help="the integrator's tolerance (play's default 1e-5)")
     args = ap.parse_args()
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         wav = Path(tmp) / "sine.wav"
         signal = write_wav(wav, args.seconds)
-        play(wav, Path(tmp) / "warm.wav", "separate", True, args.elements)  # builds the FMUs, compiles
-        play(wav, Path(tmp) / "warm.wav", "fused", True, args.elements)
+        play(wav, Path(tmp) / "warm.wav", "separate", True, args.elements, args.rtol)  # builds the FMUs, compiles
+        play(wav, Path(tmp) / "warm.wav", "fused", True, args.elements, args.rtol)
         rtf = {c: [] for c in CONFIGS}
         us = {c: [] for c in CONFIGS}
         cpu = {c: [] for c in CONFIGS}
         inproc = []
         for _ in range(args.runs):
             for fmus, fast in CONFIGS:
-                res = play(wav, Path(tmp) / "out.wav", fmus, fast, args.elements)
+                res = play(wav, Path(tmp) / "out.wav", fmus, fast, args.elements, args.rtol)
                 rtf[fmus, fast].append(res["real_time_factor"])
                 us[fmus, fast].append(res["stepping_s"] / res["samples"] * 1e6)
                 cpu[fmus, fast].append(res["stepping_cpu_s"] / res["samples"] * 1e6)
-            inproc.append(in_process(args.elements, signal.size, signal))
+            inproc.append(in_process(args.elements, signal.size, signal, args.rtol))
     load_after = os.getloadavg()
     med = statistics.median
-    print(f"conedea play at {RATE} Hz, n = {args.elements}, {args.seconds:g} s of a 1 kHz sine (sqrt drive, "
-          f"1.5 kV, 600 V), medians of {args.runs} runs; load average {load_before[0]:.2f} before, "
+    print(f"conedea play at {RATE} Hz, n = {args.elements}, rtol {args.rtol:g}, {args.seconds:g} s of a 1 kHz "
+          f"sine (sqrt drive, 1.5 kV, 600 V), medians of {args.runs} runs; load average {load_before[0]:.2f} before, "
           f"{load_after[0]:.2f} after; {os.cpu_count()} CPUs")
     print(f"{'':34s} {'real-time factor':>17s} {'us/step':>9s} {'CPU us/step':>12s} {'fast / per-variable':>20s}")
     for fmus, fast in CONFIGS:

@@ -13,8 +13,9 @@ Parameters travel as start values named like the parameter set's entries (docs/m
 takes every entry but ``n`` (fixed at build time), the radiator ``h_r``, ``rho0``, ``c0`` and ``r_i``.
 
 FMUs are found in ``$CONEDEA_FMU_DIR/n{N}`` or else built on first use into a cache folder keyed by
-the number of elements and the core's content hash (a build takes seconds, in a subprocess so that
-the building does not import the slave modules into this process).
+the number of elements and the content hash of the core, the slave scripts and the FMI front (a
+build takes seconds, in a subprocess so that the building does not import the slave modules into
+this process).
 """
 
 from __future__ import annotations
@@ -51,10 +52,23 @@ class FmuUnavailable(ConedeaError, RuntimeError):
 def _core_hash() -> str:
     sys.path.insert(0, str(fmu_build.FMU_SRC))
     try:
-        from conedea_fmu_common import core_hash
+        from conedea_fmu_core import core_hash
     finally:
         sys.path.remove(str(fmu_build.FMU_SRC))
     return core_hash(fmu_build.CORE_DIR)
+
+
+def _build_hash() -> str:
+    """The key of a cached build: the core's hash and the slave scripts' and the FMI front's sources
+    (a changed slave or front is built again, not taken from the cache)."""
+    import hashlib
+
+    from conedea.cosim.fmu_binary import FRONT_SOURCE
+
+    digest = hashlib.sha256(_core_hash().encode())
+    for path in sorted(fmu_build.FMU_SRC.glob("*.py")) + [FRONT_SOURCE]:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 def _build_config(fmu: Path) -> dict:
@@ -69,7 +83,7 @@ def fmu_directory(elements: int) -> Path:
         folder = Path(base) / f"n{elements}"
     else:
         cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "conedea" / "fmu"
-        folder = cache / f"n{elements}-{_core_hash()[:12]}"
+        folder = cache / f"n{elements}-{_build_hash()[:12]}"
     wanted = [folder / f"{m}.fmu" for m in FMU_MODELS]
     if all(p.is_file() for p in wanted) and _build_config(folder / f"{DEA}.fmu")["elements"] == elements:
         return folder

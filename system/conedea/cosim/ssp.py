@@ -2,7 +2,8 @@
 pack it with its FMUs into an ``.ssp`` archive, and read one back.
 
 The SSD holds the components (in the master's Gauss-Seidel order), their connectors (every input and
-output, and the parameters bound), the connections, and the parameter values bound inline
+output, and the parameters bound; an enumeration connector names a definition in the SSD's
+``ssd:Enumerations``, one per FMU enumeration type used), the connections, and the parameter values bound inline
 (``ssd:ParameterBinding`` / ``ssv:ParameterSet``), so that another SSP tool opens the same system with
 the same parameters. Reading uses fmpy's SSD reader, which validates against the SSP 1.0 schema;
 unlike fmpy's ``simulate_ssp``, our master applies the bindings.
@@ -52,6 +53,32 @@ def _value_text(kind: str, value: Any) -> str:
     return str(value)
 
 
+class _Enumerations:
+    """The SSD's enumeration definitions (``ssd:Enumerations``), one per FMU enumeration type a
+    connector has: named like the FMU's type, or ``component.type`` when two components' types of
+    that name differ."""
+
+    def __init__(self):
+        self.defs: dict[str, tuple] = {}
+
+    def name(self, comp: str, var) -> str:
+        declared = var.declaredType
+        items = tuple((item.name, int(item.value)) for item in declared.items)
+        for candidate in (declared.name, f"{comp}.{declared.name}"):
+            if self.defs.setdefault(candidate, items) == items:
+                return candidate
+        raise SspError(f"'{comp}.{var.name}': two enumerations named {comp}.{declared.name} differ")
+
+    def write(self, root: ET.Element) -> None:
+        if not self.defs:
+            return
+        enums = ET.SubElement(root, _q("ssd", "Enumerations"))
+        for name, items in self.defs.items():
+            enum = ET.SubElement(enums, _q("ssc", "Enumeration"), {"name": name})
+            for item, value in items:
+                ET.SubElement(enum, _q("ssc", "Item"), {"name": item, "value": str(value)})
+
+
 def ssd_xml(system: SystemSpec, sources: dict[str, str], stop_time: float | None = None) -> str:
     """The SSD text of ``system``; ``sources`` maps component names to their path in the archive."""
     descriptions = check_system(system)
@@ -59,6 +86,7 @@ def ssd_xml(system: SystemSpec, sources: dict[str, str], stop_time: float | None
     root = ET.Element(_q("ssd", "SystemStructureDescription"), {"version": "1.0", "name": system.name})
     sys_el = ET.SubElement(root, _q("ssd", "System"), {"name": system.name})
     elements = ET.SubElement(sys_el, _q("ssd", "Elements"))
+    enumerations = _Enumerations()
     for comp in system.components:
         variables = {v.name: v for v in descriptions[comp.name].modelVariables}
         el = ET.SubElement(elements, _q("ssd", "Component"),
@@ -72,7 +100,8 @@ def ssd_xml(system: SystemSpec, sources: dict[str, str], stop_time: float | None
             if (v.causality == "output" or (v.causality == "input" and (comp.name, v.name) in connected)
                     or (v.causality == "parameter" and v.name in comp.start_values)):
                 c = ET.SubElement(connectors, _q("ssd", "Connector"), {"name": v.name, "kind": v.causality})
-                ET.SubElement(c, _q("ssc", v.type))
+                kind = {"name": enumerations.name(comp.name, v)} if v.type == "Enumeration" else {}
+                ET.SubElement(c, _q("ssc", v.type), kind)  # an enumeration names its SSD definition
         if comp.start_values:
             bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
             binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
@@ -97,6 +126,7 @@ def ssd_xml(system: SystemSpec, sources: dict[str, str], stop_time: float | None
         ET.SubElement(connections, _q("ssd", "Connection"), {
             "startElement": conn.source[0], "startConnector": conn.source[1],
             "endElement": conn.target[0], "endConnector": conn.target[1]})
+    enumerations.write(root)
     if stop_time is not None:
         ET.SubElement(root, _q("ssd", "DefaultExperiment"), {"startTime": "0.0", "stopTime": repr(float(stop_time))})
     ET.indent(root)
