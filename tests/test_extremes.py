@@ -357,6 +357,7 @@ def test_radiator_step_longer_than_the_sound_delay_is_a_clear_failure(fmus, tabl
     folder = next(iter(fmus.values())).parent
     near = table1.replace(h_r=0.01)  # the shortest delay is about h_r/c0 = 29 us
     system = speaker_system(near, "sine", {"V0": V0, "Va": 200.0, "f": 400.0}, fmu_dir=folder)
+    assert not system.termination  # a discard is a failure even from a slave that reports fmi2Terminated
     with pytest.raises(CoSimulationError) as err:
         CoSimulation(system).run(1e-3, 1e-4, record=[("radiator", "p")], output=tmp_path / "r.csv")
     exc = err.value

@@ -5,8 +5,10 @@ import pytest
 from fmpy.util import read_csv
 from pythonfmu import FmuBuilder
 
-from conedea.cosim.master import (ComponentSpec, Connection, CoSimulation, SystemDescriptionError, SystemSpec,
-                                  check_system)
+import dataclasses
+
+from conedea.cosim.master import (ComponentSpec, Connection, CoSimulation, CoSimulationError, SystemDescriptionError,
+                                  SystemSpec, check_system)
 
 from fmus.test_blocks_src import INTEGRATOR, SOURCE
 
@@ -104,6 +106,21 @@ def test_a_pythonfmu_slave_that_returns_false_ends_the_run_and_keeps_the_results
     # the step refused is the one that crosses x_max: x_{k+1} = x_k + k h y_{k+1} > 0.1
     h, k = 1e-3, res.size
     assert res["int.x"][-1] + 3.0 * h * 2.0 * np.sin(2 * np.pi * 5.0 * k * h) > 0.1
+
+
+def test_a_system_that_never_ends_on_purpose_fails_on_a_request_to_terminate(blocks, tmp_path):
+    """``SystemSpec.termination = False`` (conedea's speaker): the same refused step is a failure that
+    names the component and keeps the rows so far, not a clean end."""
+    out = tmp_path / "run.csv"
+    system = dataclasses.replace(chain(blocks, x_max=0.1), termination=False)
+    with pytest.raises(CoSimulationError) as err:
+        CoSimulation(system).run(1.0, 1e-3, record=[("int", "x")], output=out, chunk=16)
+    exc = err.value
+    assert exc.component == "int" and exc.status == 2 and "fmi2DoStep" in str(exc)
+    assert 0.0 < exc.time < 0.1
+    on_disk = read_csv(str(out))
+    assert on_disk.size == exc.result.size and on_disk.size > 10
+    assert np.all(on_disk["int.x"] <= 0.1)
 
 
 def test_bad_run_settings(blocks):

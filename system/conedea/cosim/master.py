@@ -101,6 +101,10 @@ class SystemSpec:
     name: str
     components: tuple[ComponentSpec, ...]  # also the Gauss-Seidel order
     connections: tuple[Connection, ...] = ()
+    #: a component may end the run early by asking to terminate (fmi2Discard with fmi2Terminated);
+    #: False for systems whose components never end on purpose (conedea's speaker), where such a
+    #: request can only be a failure (pythonfmu without conedea's FMI front reports it after any discard)
+    termination: bool = True
 
 
 def check_system(system: SystemSpec, record: Iterable[tuple[str, str]] = (),
@@ -481,7 +485,8 @@ class Session:
                                 _check(comp, status, name, t)
                     status = do_step(t, h, 1)
                     if status > 1:
-                        asked, when = comp.asks_to_terminate() if status == 2 else (False, None)
+                        asked, when = (comp.asks_to_terminate() if status == 2 and self.system.termination
+                                       else (False, None))
                         if asked:
                             self._terminated(comp, t, when)
                             ended = True

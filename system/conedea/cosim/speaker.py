@@ -142,7 +142,7 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
                       ComponentSpec("speaker", folder / f"{SPEAKER}.fmu",
                                     {**dea_start, "disc_radiation": bool(disc_radiation)}))
         return SystemSpec(f"cone_dea_speaker_fused_n{params.n}", components,
-                          (Connection(("driver", "V"), ("speaker", "V")),))
+                          (Connection(("driver", "V"), ("speaker", "V")),), termination=False)
     components = [
         ComponentSpec("driver", folder / f"{model}.fmu", dict(driver_settings)),
         ComponentSpec("dea", folder / f"{DEA}.fmu", dea_start),
@@ -160,4 +160,4 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
                 connections.append(Connection(("dea", f"{name}[{k}]"), ("radiator", f"{name}[{k}]")))
         connections += [Connection(("dea", "z_disc"), ("radiator", "z_disc")),
                         Connection(("dea", "v_disc"), ("radiator", "v_disc"))]
-    return SystemSpec(f"cone_dea_speaker_n{params.n}", tuple(components), tuple(connections))
+    return SystemSpec(f"cone_dea_speaker_n{params.n}", tuple(components), tuple(connections), termination=False)
