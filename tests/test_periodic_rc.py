@@ -31,9 +31,9 @@ def test_line_steady_state_is_an_orbit_of_the_voltage_form():
     swing = np.ptp(E(np.linspace(0, T, 64)) @ sol.coefficients[:, N - 1])
     for j, t in enumerate((T / 3, T)):
         x = state(t)
-        assert abs(run.y[N - 1, j] - x[N - 1]) < 1e-4 * swing  # the disc, measured
-        # the element voltages (their swing ~ 2 VA): the series' truncation at 12 harmonics
-        assert np.max(np.abs(run.y[2 * N:, j] - x[2 * N:])) < 1e-4 * VA
+        # the disc and the element voltages (measured 1.1e-11, 3.5e-11 of the swing; 6.6e-12, 1.5e-13 of VA)
+        assert abs(run.y[N - 1, j] - x[N - 1]) < 1e-8 * swing
+        assert np.max(np.abs(run.y[2 * N:, j] - x[2 * N:])) < 1e-8 * VA
     # the inner element lags behind the contact: the line is at work
     assert abs(sol.element_voltages[1, -1] - sol.element_voltages[1, 0]) > 0.01 * VA
 
