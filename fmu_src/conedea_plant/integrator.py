@@ -148,6 +148,13 @@ def state_views(fb, ib):
 
 
 @njit(inline="always")
+def state_segment(fb, ib, k):
+    """The float segment ``k`` of :data:`conedea_plant.layout.STATE` alone (a view; cheaper than
+    :func:`state_views`, which makes all of them: ~1.2 us a call in compiled code)."""
+    return fb[ib[lay.FLOAT_OFFSETS + k]:ib[lay.FLOAT_OFFSETS + k + 1]]
+
+
+@njit(inline="always")
 def plant_constants(st):
     """The arguments of :func:`conedea_plant.dynamics.force` after ``(q, v, V, F)``, from the state."""
     sc = st.sc
@@ -419,11 +426,11 @@ def step(fb, ib, dt, V, F):
 def update_outputs(fb, ib, V, dt):
     """The output segment ``y`` of the packed state at its current state (``plant_outputs``), the
     charge at ``V`` and the mean current over the last ``dt`` (:func:`charge_outputs`)."""
-    st = state_views(fb, ib)
-    sc = st.sc
-    plant_outputs(st.q, st.v, st.a, st.n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig, st.Omega, st.cap,
-                  sc[lay.LAMBDA_P], st.y)
-    charge_outputs(st.y, st.n, V, dt)
+    sc, y, n = state_segment(fb, ib, lay.SSCALARS), state_segment(fb, ib, lay.SY), ib[0]
+    plant_outputs(state_segment(fb, ib, lay.SQ), state_segment(fb, ib, lay.SV), state_segment(fb, ib, lay.SA), n,
+                  sc[lay.R_O], sc[lay.R_I], state_segment(fb, ib, lay.SH), state_segment(fb, ib, lay.SSIG),
+                  state_segment(fb, ib, lay.SOMEGA), state_segment(fb, ib, lay.SCAP), sc[lay.LAMBDA_P], y)
+    charge_outputs(y, n, V, dt)
 
 
 # ----------------------------------------------------------------------------- Python wrapper
@@ -525,7 +532,7 @@ class DeaIntegrator:
         sc[lay.R_O:lay.EPS_T0 + 1] = (pp.r_o, pp.r_i, pp.lambda_p, pp.C10, pp.C20, pp.C30, pp.k_e, pp.l_e,
                                       pp.eta, pp.B_zn, pp.epsilon / pp.t0**2)
         sc[lay.CHECK_TENSION] = 1.0 if check_tension else 0.0
-        st = state_views(self.fb, self.ib)
+        st = state_views.py_func(self.fb, self.ib)  # plain NumPy: compiling it costs seconds a process
         st.q[:] = np.asarray(q0, dtype=float)
         st.v[:] = 0.0 if v0 is None else np.asarray(v0, dtype=float)
         st.mass_ab[:] = model.mass.ab

@@ -204,8 +204,8 @@ class ConeDEA:
         (incompressible: the thickness is ``t0 / (lambda_1 lambda_2)``); breakdown where it reaches
         the dielectric strength ``E_b``."""
         lam1, lam2 = self.stretches(q)
-        return elements.electric_field(np.asarray(V, dtype=float) if np.ndim(V) else float(V), lam1, lam2,
-                                       self.params.t0)
+        return elements.electric_field.py_func(np.asarray(V, dtype=float) if np.ndim(V) else float(V), lam1, lam2,
+                                               self.params.t0)  # NumPy (inline only: it has no cache)
 
     def element_stresses(self, q: np.ndarray, V: float) -> tuple[np.ndarray, np.ndarray]:
         """True (Cauchy) meridian and circumferential stresses [Pa] incl. the Maxwell stress.

@@ -102,7 +102,7 @@ class PeriodicSolution:
         r, z = model.nodes_many(Q)
         lam1 = p.lambda_p * np.hypot(np.diff(r, axis=1), np.diff(z, axis=1)) / model.H
         lam2 = p.lambda_p * (r[:, :-1] + r[:, 1:]) / model.Sig
-        E = electric_field(V, lam1, lam2, p.t0)  # (samples, n)
+        E = electric_field.py_func(V, lam1, lam2, p.t0)  # (samples, n); NumPy (inline only: it has no cache)
         j, k = np.unravel_index(int(np.argmax(E)), E.shape)
         return float(E[j, k]), int(k) + 1, float(t[j])
 

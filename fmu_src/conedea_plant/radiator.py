@@ -194,7 +194,7 @@ def retarded_pressure(times: np.ndarray, normal_acceleration: np.ndarray, area: 
     for k in range(n):
         for dist in elements.distances(rm[:, k], zm[:, k], h_r):
             p += _interpolate(t_eval, times + dist / c0,
-                             elements.point_source_gain(rho0, S[:, k], dist) * a[:, k], cubic)
+                             elements.point_source_gain.py_func(rho0, S[:, k], dist) * a[:, k], cubic)
     if disc_velocity is not None:
         u = np.asarray(disc_velocity, dtype=float)
         zd = np.broadcast_to(np.asarray(z_disc, dtype=float), (m,))
