@@ -95,20 +95,14 @@ def declare_air_loading(slave: ConedeaSlave) -> None:
 def declare_receptor_angle(slave: ConedeaSlave) -> None:
     """The parameter ``theta`` [deg] of a radiator: the receptor's angle from the axis (0, on the axis,
     by default; issue 15 directivity)."""
-    slave.parameter("theta", 0.0, "receptor angle from the axis, 0 <= theta <= 90 (0: on the axis at h_r; "
-                    "off the axis without disc radiation)", "deg")
+    slave.parameter("theta", 0.0, "receptor angle from the axis, 0 <= theta <= 90 (0: on the axis at h_r)", "deg")
 
 
-def receptor_angle_problems(slave: ConedeaSlave, off_axis: bool = True) -> list[str]:
-    """Bounds of ``theta``; ``off_axis`` False: a block that computes the on-axis pressure only."""
+def receptor_angle_problems(slave: ConedeaSlave) -> list[str]:
+    """Bounds of ``theta``."""
     theta = float(slave.theta)
     if not (math.isfinite(theta) and 0.0 <= theta <= 90.0):
         return [f"theta = {theta:g} deg violates 0 <= theta <= 90"]
-    if theta != 0.0 and not off_axis:
-        return [f"theta = {theta:g} deg: this FMU computes the on-axis pressure only (theta = 0); "
-                "the radiator FMU has the receptor angle"]
-    if theta != 0.0 and slave.disc_radiation:
-        return [f"theta = {theta:g} deg with disc_radiation: the disc's radiation is on the axis only"]
     return []
 
 

@@ -1,5 +1,5 @@
-"""FMU slave: the on-axis pressure of the cone DEA (Eqs. 11-14) from the element motion, with exact
-retarded times from a history buffer (:mod:`conedea_plant.streaming`).
+"""FMU slave: the pressure of the cone DEA (Eqs. 11-14) at h_r on the axis or at the angle theta from it,
+from the element motion, with exact retarded times from a history buffer (:mod:`conedea_plant.streaming`).
 
 Inputs: per element the normal acceleration ``a_n[k]``, area ``S[k]`` and mid-point ``r_mid[k]``,
 ``z_mid[k]`` (the DEA FMU's outputs of the same names), and the disc's ``z_disc``, ``v_disc``.
@@ -19,14 +19,15 @@ from conedea_fmu_plant import (PRESSURE, RADIATOR_PARAMETERS, declare_disc_radia
 
 class ConeDEARadiator(ConedeaSlave):
     """Cone DEA loudspeaker: radiated pressure at h_r on the axis, or at the angle theta [deg] from it,
-    with retarded times (conedea, Eqs. 11-14; off the axis each element's ring by azimuth sources)."""
+    with retarded times (conedea, Eqs. 11-14; off the axis each element's ring by azimuth sources and the
+    disc by its edge wave)."""
 
     p = PRESSURE  # the pressure output, the slot of self._p
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         n = self.n_elements = int(self.config["elements"])
-        self.description = (f"Cone DEA loudspeaker, on-axis radiated pressure of {n} membrane elements "
+        self.description = (f"Cone DEA loudspeaker, radiated pressure of {n} membrane elements "
                             f"(n = {n}; pair with the DEA dynamics FMU of the same build)")
         self.constant_elements(n)
         self._specs = declare_plant_parameters(self, RADIATOR_PARAMETERS)

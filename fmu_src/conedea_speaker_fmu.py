@@ -1,6 +1,6 @@
 """FMU slave: the whole cone DEA loudspeaker in one block, the electro-elastic dynamics (Eq. 10) and the
-on-axis pressure with retarded times (Eqs. 11-14), stepped by one compiled call
-(:class:`conedea_plant.fused.FusedSpeaker`).
+pressure with retarded times (Eqs. 11-14; at h_r on the axis or at the angle theta from it), stepped by one
+compiled call (:class:`conedea_plant.fused.FusedSpeaker`).
 
 Inputs ``V`` [V], ``F_ext`` [N]; parameters: those of the DEA dynamics FMU and of the radiator FMU
 (the same declarations, ``air_loading`` included); outputs: the DEA's (disc and node motion, per-element radiator quantities,
@@ -27,12 +27,12 @@ class ConeDEASpeaker(ConedeaSlave):
         super().__init__(**kwargs)
         n = self.n_elements = int(self.config["elements"])
         self.description = (f"Cone DEA loudspeaker, nonlinear electro-elastic dynamics with {n} membrane "
-                            f"elements and the on-axis radiated pressure in one block (n = {n})")
+                            f"elements and the radiated pressure in one block (n = {n})")
         self.constant_elements(n)
         self._specs = declare_plant_parameters(self)
         self._radiator_specs = [s for s in self._specs if s.name in RADIATOR_PARAMETERS]
         declare_disc_radiation(self)
-        declare_receptor_angle(self)  # the radiator FMU's parameter; here only theta = 0
+        declare_receptor_angle(self)
         declare_integrator_parameters(self)
         declare_plant_inputs(self)
         declare_plant_outputs(self, n)
@@ -51,14 +51,15 @@ class ConeDEASpeaker(ConedeaSlave):
 
     def compute_initial_outputs(self):
         self._speaker = None
-        problems = radiator_problems(self, self._radiator_specs) + receptor_angle_problems(self, off_axis=False)
+        problems = radiator_problems(self, self._radiator_specs) + receptor_angle_problems(self)
         if problems:
             raise submodule(self.core, "parameters").ParameterError("; ".join(problems))
         self._model, integ = plant_setup(self, self._specs, self.n_elements)
         fused = submodule(self.core, "fused")
         self._integrator = submodule(self.core, "integrator")
         self._speaker = fused.FusedSpeaker(integ, float(self.h_r), float(self.rho0), float(self.c0),
-                                           bool(self.disc_radiation), float(self.r_i), V=float(self.V))
+                                           bool(self.disc_radiation), float(self.r_i), V=float(self.V),
+                                           theta=math.radians(float(self.theta)))
         self._y = self._speaker.outputs  # a view: the output getters read the block's own array
         self._rc = integ.rc
         self._V_el = self._speaker.element_voltages if self._rc else element_voltages(self, integ)

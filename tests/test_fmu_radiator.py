@@ -1,4 +1,5 @@
-"""The radiator FMU alone: a flat rigid annulus and a rigid disc against their exact on-axis pressure."""
+"""The radiator FMU alone: a flat rigid annulus and a rigid disc against their exact on-axis pressure, and
+off the axis against the frequency-domain directivity."""
 
 from __future__ import annotations
 
@@ -139,11 +140,30 @@ def test_off_axis_receptor_reproduces_the_frequency_domain_directivity(fmus):
     assert np.max(np.abs(p[late] - expected[late])) <= 1e-4 * np.max(np.abs(expected))
 
 
+@pytest.mark.parametrize("theta", [30.0, 60.0, 90.0])
+def test_off_axis_disc_reproduces_the_frequency_domain_piston(fmus, theta):
+    """The rigid disc alone at theta (its edge-wave sources, retarded): a tone of its velocity against
+    rho0 (j w u) int_disc G dS of conedea_plant.directivity (the exact piston integral, which the
+    tests of test_directivity.py check against the area integral and 2 J1(x)/x)."""
+    from conedea_plant.directivity import disc_kernel_at
+
+    f, ramp = 2000.0, 2e-3
+    u = lambda t: (np.sin(np.pi * min(t, ramp) / (2 * ramp)) ** 2) * np.cos(2 * np.pi * f * t)
+    s = Slave(fmus["ConeDEARadiator"], {"theta": theta, "disc_radiation": True, "r_i": R_I})
+    t, p = run(s, 480, lambda t: 0.0, v_disc=lambda t: -float(u(t)))  # towards the listener: v_disc = -u
+    s.close()
+    w = 2 * np.pi * f
+    K = disc_kernel_at([w], 0.0, R_I, H_R, np.radians(theta), C0, n_phi=12)[0]
+    expected = np.real(RHO0 * 1j * w * K * np.exp(1j * w * t))
+    late = t > H_R / C0 + ramp + 2e-4
+    # 4-point Lagrange at 48 kHz, ~0.02 (w h)^4 = 1.4e-5 of each of the 26 sources, whose weights
+    # (the edge wave's) sum to zero: relative to the disc's pressure larger by 1 / ((pi/4) k r_i sin theta)
+    assert np.max(np.abs(p[late] - expected[late])) <= 1e-3 * np.max(np.abs(expected))
+
+
 def test_receptor_angle_bounds(fmus):
-    for start, text in (({"theta": 95.0}, "theta = 95 deg violates"),
-                        ({"theta": 30.0, "disc_radiation": True}, "on the axis only")):
-        s = Slave(fmus["ConeDEARadiator"], start)
-        assert any(text in m for m in s.messages)
-        with pytest.raises(FMICallException):
-            s.step(H48)
-        s.close()
+    s = Slave(fmus["ConeDEARadiator"], {"theta": 95.0})
+    assert any("theta = 95 deg violates" in m for m in s.messages)
+    with pytest.raises(FMICallException):
+        s.step(H48)
+    s.close()

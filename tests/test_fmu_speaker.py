@@ -23,13 +23,17 @@ def fmu_dir(fmus):
     return next(iter(fmus.values())).parent
 
 
-@pytest.mark.parametrize("disc_radiation", [False, True])
-def test_fused_chain_equals_the_separate_chain(table1, fmu_dir, disc_radiation):
-    # 400 steps (8.3 ms): the sound has arrived after ~140 steps; a 600 V drive at 1 kHz
+@pytest.mark.parametrize("disc_radiation, theta", [(False, 0.0), (True, 0.0), (True, 50.0), (False, 90.0)])
+def test_fused_chain_equals_the_separate_chain(table1, fmu_dir, disc_radiation, theta):
+    # 400 steps (8.3 ms): the sound has arrived after ~140 steps; a 600 V drive at 1 kHz; on the axis
+    # and at the receptor angle theta [deg] (the radiator's and the speaker's parameter)
     steps = 400
     dea_out = ["z_disc", "v_disc", "a_n[1]", "a_n[5]", "r[2]", "vz[3]", "C", "Q", "i"]
-    sep = speaker_system(table1, "sine", DRIVE, Options(disc_radiation=disc_radiation), fmu_dir=fmu_dir)
-    fused = speaker_system(table1, "sine", DRIVE, Options(disc_radiation=disc_radiation, fmus="fused"), fmu_dir=fmu_dir)
+    options = Options(disc_radiation=disc_radiation, theta=theta)
+    sep = speaker_system(table1, "sine", DRIVE, options, fmu_dir=fmu_dir)
+    fused = speaker_system(table1, "sine", DRIVE, options.replace(fmus="fused"), fmu_dir=fmu_dir)
+    if theta:
+        assert sep.components[0].start_values["theta"] == theta == fused.components[1].start_values["theta"]
     assert [c.name for c in sep.components] == ["radiator", "driver", "dea"]
     assert [c.name for c in fused.components] == ["driver", "speaker"]
     a = CoSimulation(sep).run(steps * H48, H48, record=[("radiator", "p")] + [("dea", v) for v in dea_out])

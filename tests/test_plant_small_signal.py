@@ -66,3 +66,42 @@ def test_small_signal_pressure_matches_linear_response(lin, f, air):
     # cancel and the lag is small. Measured lag / (w H): 0.08 (400 Hz), 0.89 (1 kHz), 0.97 (3 kHz).
     lag = -np.angle(p_sim / p_lin)
     assert -0.05 * w * H <= lag <= 1.1 * w * H
+
+
+def _fused_steady_spl(lin, f, theta):
+    """SPL [dB] of the fused block's (DEA and radiator at theta [rad], the disc radiating) sine steady state."""
+    from conedea_plant.fused import FusedSpeaker
+
+    model, w = lin.model, 2 * np.pi * f
+    p = model.params
+    it = DeaIntegrator(model, lin.equilibrium.q, rtol=1e-6, method="esdirk3")
+    speaker = FusedSpeaker(it, p.h_r, p.rho0, p.c0, disc=True, disc_radius=p.r_i, V=V0, theta=theta)
+    T = 0.15  # the pumping mode's transient decayed (as above)
+    steps = int(round(T / H))
+    t_out, pk = (np.arange(1, steps + 1) * H), np.empty(steps)
+    for k in range(steps):
+        assert speaker.step(k * H, H, drives.sine(k * H, V0, VA, f))[0] is None
+        pk[k] = speaker.p
+    last = t_out > T - 20 / f
+    X = np.column_stack([np.sin(w * t_out[last]), np.cos(w * t_out[last]), np.ones(last.sum())])
+    a, b, _ = np.linalg.lstsq(X, pk[last], rcond=None)[0]
+    return 20 * np.log10(abs(a + 1j * b) / np.sqrt(2) / 20e-6)
+
+
+@pytest.mark.parametrize("f", [1000.0, 3000.0])
+def test_small_signal_pressure_off_axis_matches_the_directivity(lin, f):
+    """The fused block at theta = 0, 30, 60, 90 deg in its sine steady state against the SPL of
+    ``conedea directivity`` (linear analysis, frequency domain) at the same frequency."""
+    from conedea.analysis.directivity import directivity
+    from conedea.analysis.linear import LinearPlant
+
+    angles = [0.0, 30.0, 60.0, 90.0]
+    ref = directivity(LinearPlant.at_bias(lin.model, V0), [f], angles, VA, disc=True, index_points=0).spl_db[0]
+    diff = np.array([_fused_steady_spl(lin, f, np.radians(a)) for a in angles]) - ref
+    # on the axis the amplitude agrees within 1 % (0.09 dB; the nonlinearity at Va/V0 = 1/300 and the
+    # input hold, above): 0.1 dB. Off the axis the retarded times' 4-point Lagrange interpolation of
+    # more sources (the rings' azimuths, the disc's edge wave, whose weights cancel) adds at most
+    # ~0.02 (w H)^4 = 5e-4 of a source at 3 kHz: the difference at theta stays that on the axis
+    # within 0.015 dB (measured 0.008 dB, tests/benchmarks/directivity_time_domain.py).
+    assert np.max(np.abs(diff)) < 0.1
+    assert np.max(np.abs(diff[1:] - diff[0])) < 0.015

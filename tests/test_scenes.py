@@ -77,6 +77,22 @@ def test_a_time_domain_scene_writes_data_plots_and_sound(tmp_path, fmu_env):
     assert (tmp_path / "timeseries.png").exists()
 
 
+def test_a_scene_takes_the_receptor_angle_for_its_pressure_and_the_linear_paths_refuse_it(tmp_path, fmu_env):
+    scene = scene_from_mapping({**BASE, "results": {"want": ["pressure"]}, "simulation": {"duration": 0.005},
+                                "options": {"theta": 60.0, "disc_radiation": True}})
+    run_scene(scene, tmp_path / "angle")
+    run_scene(scene_from_mapping({**BASE, "results": {"want": ["pressure"]}, "simulation": {"duration": 0.005},
+                                  "options": {"disc_radiation": True}}), tmp_path / "axis")
+    _, p60 = wavfile.read(tmp_path / "angle" / "pressure.wav")
+    _, p0 = wavfile.read(tmp_path / "axis" / "pressure.wav")
+    assert np.max(np.abs(p60)) > 0.01 and np.max(np.abs(p60 - p0)) > 1e-3 * np.max(np.abs(p0))
+    for want in (["spl"], ["thd"]):
+        with pytest.raises(SceneError, match="theta = 60.0 is not available"):
+            scene_from_mapping({**BASE, "results": {"want": want}, "options": {"theta": 60.0}})
+    with pytest.raises(SceneError, match="theta = 95.0 violates 0 <= theta <= 90"):
+        scene_from_mapping({**BASE, "results": {"want": ["pressure"]}, "options": {"theta": 95.0}})
+
+
 def test_play_writes_a_wav_of_the_right_length_and_rate(tmp_path, fmu_env, capsys):
     rate = 16000
     t = np.arange(int(0.02 * rate)) / rate
@@ -97,6 +113,8 @@ def test_play_writes_a_wav_of_the_right_length_and_rate(tmp_path, fmu_env, capsy
     _, pa = wavfile.read(tmp_path / "pa.wav")
     assert "pascal" in read_info_comment(tmp_path / "pa.wav")
     np.testing.assert_allclose(pa, p * res["pascal_per_full_scale"], rtol=1e-6, atol=1e-9)
+    code = main(["play", str(src), str(tmp_path / "side.wav"), "--theta", "90", "--json"])  # beside the speaker
+    assert code == 0 and json.loads(capsys.readouterr().out)["peak_pa"] != res["peak_pa"]
     code = main(["play", str(src), str(tmp_path / "norm.wav"), "--normalise", "--json"])
     res = json.loads(capsys.readouterr().out)
     _, q = wavfile.read(tmp_path / "norm.wav")

@@ -255,6 +255,39 @@ def ring_source_list(a, S, rm, zm, h_r, sin_theta, cos_theta, rho0, n_phi, dist,
             weight[i + 1] = point_source_gain(rho0, S[k] / n_phi, d2) * a[k]
 
 
+@njit(cache=True)
+def disc_edge_sources(z_disc, h_r, sin_theta, cos_theta, r_disc, n_rim, dist, gain):
+    """The rigid disc's radiation at the angle theta (:mod:`conedea_plant.directivity`, the edge-wave
+    form): per side (direct disc at ``z_disc``, then the image at ``-z_disc``) ``1 + n_rim`` sources,
+    their distances [m] and dimensionless gains ``g``, with ``int_disc e^{-jkd}/(4 pi d) dS =
+    (1/2jk) sum g e^{-jk dist}`` and the time-domain pressure ``(rho0 c0 / 2) sum g u(t - dist/c0)``
+    for the disc's normal velocity ``u``. ``dist``, ``gain``: (2 (1 + n_rim),), written in place."""
+    x = h_r * sin_theta
+    ratio = x / r_disc
+    inside = ratio <= 1.0  # the receptor's foot on the disc: the direct wave arrives
+    rr = ratio if inside else 1.0 / ratio
+    sign = 1.0 if inside else -1.0
+    for j in range(n_rim):
+        beta = (j + 0.5) * math.pi / n_rim
+        c = math.cos(beta)
+        # the Poisson kernel's Fourier sum 1 + 2 sum_m (-rr)^m cos(m beta), m < n_rim (Chebyshev recurrence)
+        total, power, cos_prev, cos_m = 1.0, 1.0, 1.0, c
+        for _ in range(1, n_rim):
+            power *= -rr
+            total += 2.0 * power * cos_m
+            cos_prev, cos_m = cos_m, 2.0 * c * cos_m - cos_prev
+        w = 0.5 * (1.0 + sign * total) / n_rim
+        for side in range(2):
+            dz = h_r * cos_theta + z_disc if side == 0 else h_r * cos_theta - z_disc
+            i = side * (n_rim + 1)
+            # the direct wave; without it (gain 0) at the rim's mean distance, not at |dz| (which can be
+            # shorter than any step: the receptor in the disc's plane)
+            dist[i] = abs(dz) if inside else math.sqrt(dz * dz + x * x + r_disc * r_disc)
+            gain[i] = 1.0 if inside else 0.0
+            dist[i + 1 + j] = math.sqrt(dz * dz + x * x + r_disc * r_disc + 2.0 * r_disc * x * c)
+            gain[i + 1 + j] = -w
+
+
 def longest_sound_delay(r_o: float, h_r: float, l_e: float, c0: float) -> float:
     """A bound [s] on the delay of every source (Eq. 14): from the farthest point the membrane can
     reach, ``r <= r_o`` and ``|z| <= |l_e| + r_o``, to the receptor or its image."""

@@ -1,4 +1,5 @@
-r"""The DEA dynamics (Eq. 10) and the on-axis radiator (Eqs. 11-14) stepped together by one compiled call.
+r"""The DEA dynamics (Eq. 10) and the radiator (Eqs. 11-14, on the axis or at an angle) stepped together by one
+compiled call.
 
 :class:`FusedSpeaker` does per communication interval ``[t_k, t_k + dt]`` exactly what the separate
 chain does with the radiator stepped before the DEA (``conedea.speaker``'s Gauss-Seidel order):
@@ -28,19 +29,22 @@ import numpy as np
 from numba import njit
 
 from . import layout as lay
-from .integrator import OK, DeaIntegrator, state_views, status_text, step, update_outputs
+from .integrator import OK, DeaIntegrator, state_segment, state_views, status_text, step, update_outputs
 from .rc_line import step_rc, update_outputs_rc
-from .streaming import NOT_AFTER_LAST, OK as RAD_OK, make_room, push_and_evaluate, source_samples
+from .streaming import NOT_AFTER_LAST, OK as RAD_OK, make_room, push_and_evaluate, sample_sources, source_count
 
 #: the radiator's fixed-size state: float segments (size as a function of the number of sources ns)
 RADIATOR = (lay.Segment("dist", lambda ns: ns, "m", "distance of every source of the last sample"),
             lay.Segment("weight", lambda ns: ns, "Pa", "its contribution"),
-            lay.Segment("scalars", lambda ns: 4, "-", "h_r [m], rho0 [kg/m3], c0 [m/s], disc radius [m]"))
+            lay.Segment("scalars", lambda ns: 6, "-", "h_r [m], rho0 [kg/m3], c0 [m/s], disc radius [m], "
+                        "sin and cos of the receptor angle"))
 #: and integer segments: the cursors of every source, and their copy before the step (roll-back)
-RADIATOR_INT = (lay.Segment("flags", lambda ns: 1, "1", "1: the disc radiates"),
+RADIATOR_INT = (lay.Segment("flags", lambda ns: 3, "1", "1: the disc radiates; 1: off the axis; azimuth sources n_phi"),
                 lay.Segment("cursor", lambda ns: ns, "1", "last sample of each source heard"),
                 lay.Segment("cursor_saved", lambda ns: ns, "1", "the cursors before the step"))
-_H_R, _RHO0, _C0, _R_DISC = range(4)
+_H_R, _RHO0, _C0, _R_DISC, _SIN, _COS = range(6)
+_DISC, _OFF_AXIS, _N_PHI = range(3)
+_NSC, _NFLAGS = 6, 3
 
 
 def _packed(segments, ns, dtype):
@@ -53,18 +57,19 @@ def speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
     """One communication interval (see the module docstring); returns ``(part, code, info, p)``:
     ``part`` 0 = done, 1 = the radiator failed with ``code``, 2 = the DEA failed with ``code``
     (``info``: the element that folded or lost tension); ``p`` the pressure at ``t + dt`` [Pa]."""
-    ns = (rfb.shape[0] - 4) // 2
-    dist, weight, sc = rfb[0:ns], rfb[ns:2 * ns], rfb[2 * ns:2 * ns + 4]
-    cursor, saved = rib[1:1 + ns], rib[1 + ns:1 + 2 * ns]
-    views = state_views(fb, ib)
-    y = views.y
+    ns = (rfb.shape[0] - _NSC) // 2
+    dist, weight, sc = rfb[0:ns], rfb[ns:2 * ns], rfb[2 * ns:2 * ns + _NSC]
+    cursor, saved = rib[_NFLAGS:_NFLAGS + ns], rib[_NFLAGS + ns:_NFLAGS + 2 * ns]
+    # the segments needed here alone (the state's other views are made by the integrator's step)
+    y = state_segment(fb, ib, lay.SY)
     n = ib[0]
     o_area, o_rmid = lay.y_offset(lay.S, n), lay.y_offset(lay.R_MID, n)
     o_zmid, o_edges = lay.y_offset(lay.Z_MID, n), lay.y_offset(lay.R, n)
     z_disc, v_disc = y[lay.y_offset(lay.Z, n) + n], y[lay.y_offset(lay.VZ, n) + n]
     # 1. the radiator: the sample of the state at t, heard at t + dt
-    source_samples(y[0:o_area], y[o_area:o_rmid], y[o_rmid:o_zmid], y[o_zmid:o_edges], z_disc, v_disc,
-                   sc[_H_R], sc[_RHO0], sc[_C0], rib[0] != 0, sc[_R_DISC], dist, weight)
+    sample_sources(y[0:o_area], y[o_area:o_rmid], y[o_rmid:o_zmid], y[o_zmid:o_edges], z_disc, v_disc,
+                   sc[_H_R], sc[_RHO0], sc[_C0], rib[_DISC] != 0, sc[_R_DISC], rib[_OFF_AXIS] != 0, sc[_SIN],
+                   sc[_COS], rib[_N_PHI], dist, weight)
     for i in range(ns):
         saved[i] = cursor[i]
     status, p = push_and_evaluate(arrival, value, count, cursor, t, dist, weight, sc[_C0], t + dt)
@@ -74,7 +79,7 @@ def speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
         return 1, status, 0, 0.0
     # 2. the DEA: the integrator's committed step (nothing changes if it fails); with the
     # electrodes' RC line (R_sq > 0) its step, V then the amplifier's open-circuit voltage
-    rc = views.sc[lay.RC] != 0.0
+    rc = state_segment(fb, ib, lay.SSCALARS)[lay.RC] != 0.0
     if rc:
         status, info = step_rc(fb, ib, dt, V, F)
     else:
@@ -93,8 +98,9 @@ def speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
 
 class FusedSpeaker:
     """The DEA of ``integrator`` (a copy of its current state) and a radiator (``h_r`` [m], ``rho0``
-    [kg/m^3], ``c0`` [m/s], the disc's radiation ``disc`` with its radius ``disc_radius`` [m]) as
-    one block; ``V`` [V] is the voltage at the start (for the charge ``Q``).
+    [kg/m^3], ``c0`` [m/s], the disc's radiation ``disc`` with its radius ``disc_radius`` [m], the
+    receptor angle ``theta`` [rad] with ``n_phi`` azimuth sources off the axis, as the streaming
+    radiator's) as one block; ``V`` [V] is the voltage at the start (for the charge ``Q``).
 
     ``outputs`` is a view of the outputs at the current state (:data:`conedea_plant.layout.OUTPUTS`,
     ``Q`` [C] and the mean current ``i`` [A] of the last interval included); ``p`` the pressure [Pa]
@@ -102,18 +108,26 @@ class FusedSpeaker:
     """
 
     def __init__(self, integrator: DeaIntegrator, h_r: float, rho0: float, c0: float,
-                 disc: bool = False, disc_radius: float = 0.0, V: float = 0.0, capacity: int = 256):
+                 disc: bool = False, disc_radius: float = 0.0, V: float = 0.0, capacity: int = 256,
+                 theta: float = 0.0, n_phi: int = 12):
         n = integrator.model.n
-        ns = 2 * n + (4 if disc else 0)
+        theta = float(theta)
+        if not (np.isfinite(theta) and 0.0 <= theta <= 0.5 * np.pi):
+            raise ValueError(f"receptor angle theta = {theta} rad violates 0 <= theta <= pi/2")
+        off_axis = theta != 0.0
+        n_phi = int(n_phi) if off_axis else 1
+        if off_axis and disc and not (np.isfinite(disc_radius) and disc_radius > 0.0):
+            raise ValueError(f"disc radius = {disc_radius} m must be > 0 for the disc's radiation off the axis")
+        ns = source_count(n, disc, off_axis, n_phi)
         self.n, self.n_sources = n, ns
         self.fb, self.ib = integrator.fb.copy(), integrator.ib.copy()
         self.rfb = _packed(RADIATOR, ns, float)
         self.rib = _packed(RADIATOR_INT, ns, np.int64)
-        self.rfb[2 * ns:] = (h_r, rho0, c0, disc_radius)
-        self.rib[0] = 1 if disc else 0
-        self._cursor = self.rib[1:1 + ns]
+        self.rfb[2 * ns:] = (h_r, rho0, c0, disc_radius, np.sin(theta), np.cos(theta))
+        self.rib[:_NFLAGS] = (1 if disc else 0, 1 if off_axis else 0, n_phi)
+        self._cursor = self.rib[_NFLAGS:_NFLAGS + ns]
         self._cursor[:] = -1
-        views = state_views(self.fb, self.ib)
+        views = state_views.py_func(self.fb, self.ib)  # plain NumPy (compiled, it costs seconds a process)
         self.outputs = views.y
         self._stress = views.stress
         self._q, self._v = views.q, views.v

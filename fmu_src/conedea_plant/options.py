@@ -131,6 +131,9 @@ OPTIONS: Mapping[str, Option] = _table(
            values=("retarded", "far-field", "none")),
     Option("disc_radiation", False, "include the rigid disc's own radiation (Eq. 11 sums over the membrane only)",
            kind=bool),
+    Option("theta", 0.0, "receptor angle from the axis at the distance h_r, for the co-simulation's pressure (the "
+           "radiator and speaker FMUs; the linear analysis at angles is conedea directivity)",
+           kind=float, low=0.0, high=90.0, unit="deg"),
     Option("air_loading", False, "couple the air's radiation impedance into the motion (the Rayleigh kernel on the "
            "membrane and disc): Z(w) in the frequency domain, its added mass in the time domain (the paper: off)",
            kind=bool),

@@ -21,7 +21,11 @@ arrival cannot be computed (the communication step exceeds the shortest delay): 
 
 Off the axis (receptor angle ``theta``, :mod:`conedea_plant.directivity`): each element's ring is
 ``n_phi`` azimuth sources per side at ``d_k(phi)`` with weight ``rho0 S_k a_k / (n_phi 4 pi d)``
-(:func:`conedea_plant.elements.ring_source_list`); the disc's radiation is on the axis only.
+(:func:`conedea_plant.elements.ring_source_list`); the disc, if it radiates, per side its direct
+wave (if the receptor's foot is on the disc) and ``n_phi`` edge-wave sources on its rim, weights
+``(rho0 c0 / 2) g u`` (:func:`conedea_plant.elements.disc_edge_sources`, the exact piston integral
+that the frequency-domain directivity uses; on the axis it is the piston pair above).
+:func:`sample_sources` chooses the list; the streaming radiator and the fused block both call it.
 """
 
 from __future__ import annotations
@@ -29,15 +33,34 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .elements import ring_source_list, source_list
+from .elements import disc_edge_sources, ring_source_list, source_list
 
 OK, BEYOND_HISTORY, NOT_FINITE, NOT_AFTER_LAST = 0, 1, 2, 3
 
 
-#: one sample of every source: distances and contributions (Eqs. 11-14), written once
-source_samples = source_list
-#: off the axis: each element's ring as azimuth sources (conedea_plant.directivity)
-ring_source_samples = ring_source_list
+def source_count(n: int, disc: bool, off_axis: bool, n_phi: int) -> int:
+    """The number of sources of one sample: ``n`` elements (and the disc) on or off the axis."""
+    if not off_axis:
+        return 2 * n + (4 if disc else 0)
+    return 2 * n * n_phi + (2 * (n_phi + 1) if disc else 0)
+
+
+@njit(cache=True)
+def sample_sources(a, S, rm, zm, z_disc, v_disc, h_r, rho0, c0, disc, r_disc, off_axis, sin_theta, cos_theta,
+                   n_phi, dist, weight):
+    """Distances [m] and contributions [Pa] of one sample of every source (:func:`source_count` of
+    them): on the axis the list of Eqs. 11-14 (:func:`conedea_plant.elements.source_list`), off it
+    the elements' azimuth sources and the disc's edge-wave sources (module docstring)."""
+    if not off_axis:
+        source_list(a, S, rm, zm, z_disc, v_disc, h_r, rho0, c0, disc, r_disc, dist, weight)
+        return
+    ring_source_list(a, S, rm, zm, h_r, sin_theta, cos_theta, rho0, n_phi, dist, weight)
+    if disc:
+        m = 2 * a.shape[0] * n_phi
+        disc_edge_sources(z_disc, h_r, sin_theta, cos_theta, r_disc, n_phi, dist[m:], weight[m:])
+        u = 0.5 * rho0 * c0 * -v_disc  # the disc's normal velocity towards the listener is -zdot_n
+        for i in range(m, m + 2 * (n_phi + 1)):
+            weight[i] *= u
 
 
 @njit(cache=True)
@@ -118,15 +141,16 @@ class StreamingRadiator:
         self.disc_radius = float(disc_radius)
         #: receptor angle from the axis [rad]: 0 on the axis (one source per element and side), else
         #: ``n_phi`` azimuth sources per element and side (12: below 1e-11 up to k rm = 3.3, 3 kHz
-        #: at 90 deg for Table 1; tests/test_directivity.py)
+        #: at 90 deg for Table 1; tests/test_directivity.py) and as many on the disc's rim
         self.theta = float(theta)
         if not (np.isfinite(self.theta) and 0.0 <= self.theta <= 0.5 * np.pi):
             raise ValueError(f"receptor angle theta = {self.theta} rad violates 0 <= theta <= pi/2")
-        if self.theta != 0.0 and self.disc:
-            raise ValueError("the disc's radiation off the axis is not available in the time domain "
-                             "(theta = 0 with disc_radiation, or theta != 0 without)")
-        self.n_phi = int(n_phi) if self.theta != 0.0 else 1
-        self.n_sources = 2 * self.n * self.n_phi + (4 if self.disc else 0)
+        self.off_axis = self.theta != 0.0
+        if self.off_axis and self.disc and not (np.isfinite(self.disc_radius) and self.disc_radius > 0.0):
+            raise ValueError(f"disc radius = {self.disc_radius} m must be > 0 for the disc's radiation off the axis")
+        self.n_phi = int(n_phi) if self.off_axis else 1
+        self._sin, self._cos = np.sin(self.theta), np.cos(self.theta)
+        self.n_sources = source_count(self.n, self.disc, self.off_axis, self.n_phi)
         self.arrival = np.zeros((capacity, self.n_sources))
         self.value = np.zeros((capacity, self.n_sources))
         self.count = 0
@@ -149,13 +173,14 @@ class StreamingRadiator:
             return NOT_AFTER_LAST, 0.0
         if self.count >= self.arrival.shape[0]:
             self._make_room()
-        if self.theta == 0.0:
-            source_samples(a, S, r_mid, z_mid, z_disc, v_disc, self.h_r, self.rho0, self.c0, self.disc,
-                           self.disc_radius, self._dist, self._weight)
+        if not self.off_axis:  # the list of Eqs. 11-14 directly (the cheapest call)
+            source_list(a, S, r_mid, z_mid, z_disc, v_disc, self.h_r, self.rho0, self.c0, self.disc,
+                        self.disc_radius, self._dist, self._weight)
         else:
-            ring_source_samples(np.asarray(a, dtype=float), np.asarray(S, dtype=float), np.asarray(r_mid, dtype=float),
-                                np.asarray(z_mid, dtype=float), self.h_r, np.sin(self.theta),
-                                np.cos(self.theta), self.rho0, self.n_phi, self._dist, self._weight)
+            sample_sources(np.asarray(a, dtype=float), np.asarray(S, dtype=float), np.asarray(r_mid, dtype=float),
+                           np.asarray(z_mid, dtype=float), float(z_disc), float(v_disc), self.h_r, self.rho0,
+                           self.c0, self.disc, self.disc_radius, True, self._sin, self._cos, self.n_phi,
+                           self._dist, self._weight)
         status, p = push_and_evaluate(self.arrival, self.value, self.count, self.cursor, t_sample,
                                       self._dist, self._weight, self.c0, t_eval)
         if status == OK:

@@ -191,6 +191,7 @@ THD_PATHS: dict[tuple[str, str], Callable[..., ThdPoint]] = {
 def thd_path(options: Options) -> Callable[..., ThdPoint]:
     """The function of :data:`THD_PATHS` the fidelity ``options`` choose, or one line saying why none."""
     options.require("radiator", ("retarded",), "a THD point (the periodic solver and the radiator FMU)")
+    options.require("theta", (0.0,), "a THD point (the pressure on the axis)")
     key = (options.steady_state, options.dynamics)
     if key not in THD_PATHS:
         raise OptionError(f"dynamics = {options.dynamics!r} is not available with steady_state = "

@@ -657,9 +657,9 @@ def bode_data(plant: LinearPlant, output: str, frequency_hz, disc: bool = False,
 
 # ---------------------------------------------------------------------------- fidelity options
 def pressure_arguments(options) -> dict:
-    """The keyword arguments (``disc``, ``method``, ``level``) of this module's pressure functions
-    from the fidelity options (:mod:`conedea_plant.options`); the radiator level ``none`` is refused."""
+    """This module's pressure keywords (``disc``, ``method``, ``level``) from the options; ``none``, theta refused."""
     level = options.require("radiator", ("retarded", "far-field"), "the linear analysis's pressure")
+    options.require("theta", (0.0,), "the linear analysis's pressure (on the axis; conedea directivity gives angles)")
     return {"disc": options.disc_radiation, "method": options.solver, "level": level}
 
 

@@ -111,7 +111,8 @@ def _play_text(res) -> str:
 
 
 @command("play", "play a WAV file through the co-simulated speaker into a WAV of the predicted pressure",
-         _play_args, _play_text, options={"disc_radiation": None, "air_loading": None, "integrator": None, "rtol": 1e-5, "h_max": None,
+         _play_args, _play_text, options={"disc_radiation": None, "air_loading": None, "theta": None,
+                                          "integrator": None, "rtol": 1e-5, "h_max": None,
                                           "fmus": "fused"})
 def run_play(args, params):
     import numpy as np

@@ -114,7 +114,8 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
                    options: Options = DEFAULT, fmu_dir: Path | None = None) -> SystemSpec:
     """The system driver -> DEA (-> radiator) for the speaker ``params``, as the fidelity ``options``
     choose (:mod:`conedea_plant.options`): ``radiator`` ``"retarded"`` (the radiator FMU) or
-    ``"none"`` (the DEA alone), ``disc_radiation``, ``integrator``, ``rtol`` and ``h_max`` of the
+    ``"none"`` (the DEA alone), ``disc_radiation``, the receptor angle ``theta`` [deg] (the
+    radiator's or speaker's parameter of that name), ``integrator``, ``rtol`` and ``h_max`` of the
     DEA (defaults :data:`DEFAULTS`), ``air_loading`` (the DEA's added mass, its FMU parameter),
     ``elements`` (applied to ``params``).
 
@@ -129,6 +130,7 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
     fused = options.fmus == "fused"
     params = options.apply(params)
     disc_radiation = options.disc_radiation
+    angle = {"theta": float(options.theta)} if options.theta != 0.0 else {}  # 0: the FMUs' default
     folder = Path(fmu_dir) if fmu_dir is not None else fmu_directory(params.n)
     values = {k: float(v) for k, v in params.as_dict().items() if k != "n" and SPEC_BY_NAME[k].fmu}
     # the fidelity parameters the plant FMUs model: breakdown, the electrodes' RC line (the driver's V
@@ -140,7 +142,7 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
         # one block: the driver first, so that V(t_{k+1}) drives [t_k, t_{k+1}] as in the separate chain
         components = (ComponentSpec("driver", folder / f"{model}.fmu", dict(driver_settings)),
                       ComponentSpec("speaker", folder / f"{SPEAKER}.fmu",
-                                    {**dea_start, "disc_radiation": bool(disc_radiation)}))
+                                    {**dea_start, "disc_radiation": bool(disc_radiation), **angle}))
         return SystemSpec(f"cone_dea_speaker_fused_n{params.n}", components,
                           (Connection(("driver", "V"), ("speaker", "V")),), termination=False)
     components = [
@@ -154,7 +156,7 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
         # nothing by it, since its pressure at t_{k+1} needs inputs from a sound delay earlier.
         components.insert(0, ComponentSpec("radiator", folder / f"{RADIATOR}.fmu",
                                            {"h_r": params.h_r, "rho0": params.rho0, "c0": params.c0,
-                                            "r_i": params.r_i, "disc_radiation": bool(disc_radiation)}))
+                                            "r_i": params.r_i, "disc_radiation": bool(disc_radiation), **angle}))
         for name in ELEMENT_SIGNALS:
             for k in range(1, params.n + 1):
                 connections.append(Connection(("dea", f"{name}[{k}]"), ("radiator", f"{name}[{k}]")))
