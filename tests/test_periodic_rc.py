@@ -54,3 +54,29 @@ def test_thd_periodic_and_cosim_agree_with_the_line(fmus):
     b = thd_cosim(params, V0, 600.0, F, fmu_dir=fmu_dir)
     assert b.thd == pytest.approx(a.thd, rel=3e-3)  # measured 7e-4 (R = 0: 1.4e-3)
     assert b.harmonics_pa[0] == pytest.approx(a.harmonics_pa[0], rel=3e-3)  # measured 1.1e-3 (R = 0: 3.7e-3)
+
+
+def test_banded_newton_step_equals_the_dense_one(rng):
+    from conedea_plant.electrodes import element_capacitance_gradients
+    from conedea_plant.periodic import _derivative_matrix
+    from conedea_plant.periodic_rc import LineCollocation
+    from conedea_plant.statics import equilibrium, reference_force
+
+    model = ConeDEA(default_parameters().replace(n=6, R_sq=1e5, R_s=500.0))
+    H, m, N, n = 5, 20, model.N, model.n
+    omega = 2 * np.pi * F
+    t = np.arange(m) / (m * F)
+    E0, D = basis(t, H, omega), _derivative_matrix(H, omega)
+    P = np.linalg.solve(E0.T @ E0, E0.T)
+    q0 = equilibrium(model, V0).q
+    args = (model, E0, E0 @ D, P, D, 0.0, omega, V0, reference_force(model),
+            float(element_capacitance_gradients(model, q0)[0].sum()))
+    banded, dense = LineCollocation(*args, "banded"), LineCollocation(*args, "dense")
+    X = np.zeros((2 * H + 1, N + n))
+    X[0, :N], X[0, N:] = q0, V0
+    X[1:] = rng.normal(size=(2 * H, N + n)) * np.concatenate([np.full(N, 1e-5), np.full(n, 30.0)])
+    volts = V0 + VA * np.sin(omega * t)
+    R = dense.residual(X, volts)
+    a, b = banded.newton_step(X, volts, R), dense.newton_step(X, volts, R)
+    scale = np.abs(b).max(axis=0)  # per coordinate and element voltage
+    assert np.max(np.abs(a - b) / scale) < 1e-9  # measured 2.6e-13

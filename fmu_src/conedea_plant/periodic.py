@@ -27,7 +27,8 @@ evaluated from the Fourier series on a fine grid of samples; its harmonics then 
 
 With the electrodes' RC line (``R_sq > 0``) the element voltages' harmonics are unknowns too and
 the voltage is the amplifier's open-circuit one (:mod:`conedea_plant.periodic_rc`; the homotopy then
-runs linearly in the voltage, the line being linear in it; dense Newton matrix).
+runs linearly in the voltage, the line being linear in it; banded Newton matrix of block bandwidth 4, or
+dense).
 
 Cost: a Newton step costs ``m`` compiled force-Jacobian evaluations and a banded LU of size
 ``(2H+1) N`` with ``4(2H+1) - 1`` diagonals either side (the harmonics of one coordinate side by side,
@@ -188,7 +189,8 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
         if air_loading:
             raise PeriodicError("air_loading with R_sq, R_s > 0: the periodic solver has the air load or the "
                                 "electrodes' RC line, not both together (the linear analysis has both)")
-        return _line_steady_state(model, voltage, frequency, H, m, force, tol, max_iter, C[0], V, scale)
+        return _line_steady_state(model, voltage, frequency, H, m, force, tol, max_iter, C[0], V, scale,
+                                  linear_solver)
     air = None
     if air_loading:
         from .air_loading import air_load
@@ -227,7 +229,7 @@ def _continuation(colloc, C, volts_at, scale: float, tol: float, max_iter: int, 
     return result
 
 
-def _line_steady_state(model, voltage, frequency, H, m, force, tol, max_iter, q0, V, scale):
+def _line_steady_state(model, voltage, frequency, H, m, force, tol, max_iter, q0, V, scale, linear_solver):
     """The balance with the electrodes' RC line (:mod:`conedea_plant.periodic_rc`): the element
     voltages' harmonics solved with the motion's, along the homotopy ``(1 - s) V_c + s V_a(t)`` from
     the static state at the constant ``V_c = sqrt(mean V_a^2)``."""
@@ -244,7 +246,7 @@ def _line_steady_state(model, voltage, frequency, H, m, force, tol, max_iter, q0
     P = np.linalg.solve(E0.T @ E0, E0.T)
     Vc = float(np.sqrt(np.mean(V**2)))
     colloc = LineCollocation(model, E0, E0 @ D, P, D, force, omega, Vc, scale,
-                             float(element_capacitance_gradients(model, q0)[0].sum()))
+                             float(element_capacitance_gradients(model, q0)[0].sum()), linear_solver)
     X = np.zeros((2 * H + 1, model.N + model.n))
     X[0, :model.N], X[0, model.N:] = q0, Vc
     X, res, it = _continuation(colloc, X, lambda s: (1 - s) * Vc + s * V, scale, tol, max_iter, H, frequency)

@@ -11,7 +11,8 @@ the ``m`` times ``t_j`` and projected by ``P``:
 (``L_g`` symmetric; ``P E = I`` turns the ladder's currents ``g_1 V_a e_1 - L_g U`` into ``C_U L_g``).
 The charge ``C_k(q(t)) U_k(t)`` mixes the harmonics (the capacitance moves with the membrane), so the
 voltages' harmonics are solved with the motion's, not eliminated per harmonic. Newton's matrix
-(dense, the O(n^3 H^3) reference solve of :mod:`conedea_plant.periodic_newton`):
+(banded: each element's voltages beside its outer edge's coordinates, block bandwidth 4, O(n H^3)
+per step as in :mod:`conedea_plant.periodic_newton`; or dense, the O(n^3 H^3) reference):
 
     dR_m/dC   = M (x) D^2 - sum_j P_:j (A_j E_j: + B_j E1_j:)       (A, B: df/dq at fixed U, df/dv)
     dR_m/dC_U = - sum_j P_:j G_j E_j:,            G_j[i, k] = U_jk grad C_k(q_j)_i
@@ -26,6 +27,7 @@ homotopy of :func:`conedea_plant.periodic.periodic_steady_state` on the amplifie
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg.lapack as lapack
 from numba import njit
 
 from .dynamics import force as element_force, geometry_code
@@ -33,7 +35,9 @@ from .electrodes import ring_resistances
 from .elements import element_stretches, true_stresses
 from .kernels import assemble_energy, assemble_viscous
 from .model import ConeDEA
-from .rc_line import element_capacitance_gradient
+from .options import OptionError
+from .periodic_newton import _BLAS, LINEAR_SOLVERS
+from .rc_line import element_capacitance_gradient, position
 
 
 @njit(cache=True)
@@ -64,6 +68,17 @@ def _collocate_rc(Q, Qd, U, F, want_jac, n, r_o, r_i, H, Sig, Omega, cap, lam_p,
     return -1
 
 
+@njit(cache=True)
+def _scatter(rows, cols, blocks, K, kl, out):
+    """Add the K x K ``blocks`` at the block positions ``(rows, cols)`` into the LAPACK band storage
+    ``out`` of ``dgbsv`` (``out[2 kl + row - col, col]``)."""
+    for b in range(rows.shape[0]):
+        r0, c0 = rows[b] * K, cols[b] * K
+        for i in range(K):
+            for j in range(K):
+                out[2 * kl + r0 + i - c0 - j, c0 + j] += blocks[b, i, j]
+
+
 def _dense(ab: np.ndarray) -> np.ndarray:
     """(m, 7, N) band storage -> (m, N, N) dense."""
     m, _, N = ab.shape
@@ -79,7 +94,10 @@ class LineCollocation:
     ``volts``: the amplifier's open-circuit voltage at the collocation times."""
 
     def __init__(self, model: ConeDEA, E0, E1, P, D, force: float, omega: float, V_ref: float,
-                 F_ref: float, C0: float):
+                 F_ref: float, C0: float, linear_solver: str = "banded"):
+        if linear_solver not in LINEAR_SOLVERS:
+            raise OptionError(f"unknown linear solver '{linear_solver}' (choose {', '.join(LINEAR_SOLVERS)})")
+        self.linear_solver = linear_solver
         p = model.params
         self.model, self.E0, self.E1, self.P, self.D, self.force = model, E0, E1, P, D, float(force)
         self.D2, self.DP = D @ D, D @ P
@@ -94,7 +112,13 @@ class LineCollocation:
                 L[k - 1, k - 1] += self.g[k]
         self.L = L
         self.scale_e = F_ref / (omega * C0 * max(V_ref, 1.0))
-        self._M = model.mass.toarray()
+        self._M, self._Mab = model.mass.toarray(), model.mass.ab
+        m, K = E0.shape
+        DP = self.DP
+        # G[t, a, b] = P[a, t] E[t, b] (G01 also with E1 for t >= m), (D P)[a, t] E[t, b]: the blocks' bases
+        self._G0 = np.einsum("at,tb->tab", P, E0).reshape(m, K * K)
+        self._G01 = np.concatenate([self._G0, np.einsum("at,tb->tab", P, E1).reshape(m, K * K)])
+        self._G2 = np.einsum("at,tb->tab", DP, E0).reshape(m, K * K)
         self._consts = (n, p.r_o, p.r_i, model.H, model.Sig, model.Omega, model.cap, p.lambda_p, p.C10,
                         p.C20, p.C30, p.k_e, p.l_e, p.eta, p.B_zn, model.dof)
 
@@ -140,6 +164,9 @@ class LineCollocation:
         if ev is None:
             return None
         _, Cs, G, U, A, B = ev
+        if self.linear_solver == "banded":
+            with _BLAS.limit(limits=1, user_api="blas"):
+                return self._banded_solve(Cs, G, U, A, B, R)
         K, N, n = X.shape[0], self.model.N, self.model.n
         P, E0, E1, DP, s = self.P, self.E0, self.E1, self.DP, self.scale_e
         Gd = self._couplings(Cs, G, U)
@@ -156,6 +183,51 @@ class LineCollocation:
             return np.linalg.solve(J.reshape(size, size), R.ravel()).reshape(K, N + n)
         except np.linalg.LinAlgError:
             return None
+
+    def _banded_solve(self, Cs, G, U, A, B, R):
+        """The Newton step by a banded LU: unknowns node-major in the order of
+        :meth:`~conedea_plant.electrodes.ElectrodeLine.order` (``x[p K + a]``, ``p`` the position of a
+        coordinate or of an element's voltage, bandwidth 4), so ``kl = ku = 5 K - 1``; the K x K blocks
+        are sums over the collocation times of the coefficients times ``P_:t E_t:``, ``P_:t E1_t:``
+        and ``(D P)_:t E_t:`` (one matrix product per kind)."""
+        K, N, n, m = R.shape[0], self.model.N, self.model.n, self.E0.shape[0]
+        s, dof = self.scale_e, self.model.dof
+        pos = np.concatenate([[position(j) for j in range(N)], 3 * np.arange(n)]).astype(np.int64)
+        X = (np.concatenate([A, B]).reshape(2 * m, 7 * N).T @ self._G01).reshape(7, N, K, K)
+        c = (U[:, :, None] * G).reshape(m, 4 * n)  # U_k grad C_k on element k's local coordinates
+        Y = (c.T @ self._G0).reshape(n, 4, K, K)
+        Z = (c.T @ self._G2).reshape(n, 4, K, K)
+        Wc = (Cs.T @ self._G2).reshape(n, K, K)
+        rows, cols, blocks = [], [], []
+        for r in range(7):  # the mechanics: M D^2 - sum (A G0 + B G1), where structurally non-zero
+            for j in range(max(0, 3 - r), min(N, N + 3 - r)):
+                i = j + r - 3
+                if abs(pos[i] - pos[j]) <= 4:
+                    rows.append(pos[i]), cols.append(pos[j]), blocks.append(self._Mab[r, j] * self.D2 - X[r, j])
+        eye = np.eye(K)
+        for k in range(n):
+            pv = 3 * k
+            for l_ in range(4):
+                if dof[k, l_] >= 0:
+                    pd = pos[dof[k, l_]]
+                    rows.extend((pd, pv)), cols.extend((pv, pd)), blocks.extend((-Y[k, l_], s * Z[k, l_]))
+            rows.append(pv), cols.append(pv), blocks.append(s * (Wc[k] + self.L[k, k] * eye))
+            if k + 1 < n:
+                rows.extend((pv, pv + 3)), cols.extend((pv + 3, pv)), blocks.extend([s * self.L[k, k + 1] * eye] * 2)
+        kl = 5 * K - 1
+        size = K * (N + n)
+        ab = np.zeros((3 * kl + 1, size), order="F")
+        _scatter(np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64), np.array(blocks), K, kl, ab)
+        rhs = np.empty(size)
+        for j in range(N + n):
+            rhs[pos[j] * K:(pos[j] + 1) * K] = R[:, j]
+        _, _, x, info = lapack.dgbsv(kl, kl, ab, rhs, overwrite_ab=1, overwrite_b=1)
+        if info != 0:
+            return None
+        out = np.empty_like(R)
+        for j in range(N + n):
+            out[:, j] = x[pos[j] * K:(pos[j] + 1) * K]
+        return out
 
     def least_stress(self, Q, U):
         """(stress, element, direction, row) of the least true stress over the states ``Q`` at the

@@ -10,8 +10,7 @@ measured side by side; medians over ``--runs`` runs of ``--steps`` steps (proces
 Newton iterations and factorisations per step.
 
 ``--thd``: the CPU time of one THD point by the periodic solver (1500 V, 600 V, 400 Hz; 16
-harmonics) with and without the line, at the ``--thd-n`` sizes (the line's balance is solved densely:
-O(n^3 H^3); without it banded).
+harmonics) with and without the line, at the ``--thd-n`` sizes (both banded, O(n H^3) per Newton step).
 
 Also printed: ``R_sq = 0`` gives the paper's step (``DeaIntegrator._step is integrator.step``) and the
 disc's position after 200 steps in hexadecimal, to compare bit for bit with an older checkout.
