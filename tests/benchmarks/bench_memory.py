@@ -41,7 +41,7 @@ def main(durations: list[float]) -> None:
         folder = Path(tmp)
         print("peak resident memory [MB] of each run (its own process)")
         first = None
-        for seconds in durations:
+        for k, seconds in enumerate([0.1] + list(durations)):  # first a warm-up (builds the FMUs), not shown
             n = int(seconds * RATE)
             wavfile.write(folder / "in.wav", RATE, (0.3 * np.sin(2 * np.pi * 440 * np.arange(n) / RATE) * 32767)
                           .astype(np.int16))
@@ -52,6 +52,8 @@ def main(durations: list[float]) -> None:
                 f'[results]\nwant = ["disc_motion", "pressure"]\n[simulation]\nduration = {seconds}\n'
                 f"sample_rate = {RATE}.0\n")
             sim = peak_mb(["simulate", "scene.toml", "--out", "out"], folder)
+            if k == 0:
+                continue
             first = first or (play, play_plot, sim)
             print(f"{seconds:8.1f} s of sound ({n:8d} steps): play {play:6.1f} MB ({play - first[0]:+5.1f}), "
                   f"play --plot {play_plot:6.1f} MB ({play_plot - first[1]:+5.1f}), "
