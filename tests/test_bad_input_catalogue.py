@@ -748,3 +748,95 @@ for argv in json.loads(sys.argv[1]):
     done.append([code, out.getvalue(), err.getvalue()])
 print(json.dumps(done))
 """
+
+
+# ------------------------------------------- issue 13, the second pass: full disk, locks, SIGINT
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 300 kB tmpfs with about 60 kB free (root only: the mount is the test's own, undone after)."""
+    import os
+    import subprocess
+
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", str(mnt)],
+                                           capture_output=True).returncode != 0:
+        pytest.skip("a small tmpfs needs root and permission to mount (a full disk cannot be made otherwise)")
+    try:
+        (mnt / "filler").write_bytes(b"\0" * 240_000)
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+def test_a_full_disk_reports_its_first_failure_and_keeps_what_fits(capsys, full_disk, fmu_env):
+    """simulate onto a full disk: one line naming the file that did not fit (the CSV, not the
+    scene.json written after it), no temporary file left, scene.json lists only files really written;
+    play over a good WAV on a full disk keeps the good WAV."""
+    scene = full_disk.parent / "scene.toml"
+    scene.write_text(DRIVER + '[results]\nwant = ["disc_motion", "pressure"]\n[simulation]\nduration = 0.5\n'
+                     "sample_rate = 8000.0\n")
+    folder = full_disk / "scene"
+    code, out, err = run(capsys, "simulate", scene, "--out", folder)
+    assert_one_line_error(code, out, err, f"cannot write the time series {folder}/timeseries.csv: No space left on device")
+    names = {p.name for p in folder.iterdir()}
+    assert not any(".tmp" in n for n in names), names
+    summary = json.loads((folder / "scene.json").read_text()) if "scene.json" in names else None
+    if summary is not None:  # it fitted: it lists no file that is not there
+        assert set(summary["files"]) <= names and "timeseries.csv" not in summary["files"]
+        assert "No space left on device" in summary["error"]
+
+    src = full_disk.parent / "in.wav"
+    wavfile.write(src, 8000, (0.3 * np.sin(np.arange(16000) / 3.0) * 32767).astype(np.int16))
+    (full_disk / "filler").unlink()
+    good = full_disk / "good.wav"
+    assert run(capsys, "play", src, good)[0] == 0
+    before = good.read_bytes()
+    (full_disk / "filler").write_bytes(b"\0" * 150_000)
+    code, out, err = run(capsys, "play", src, good)
+    assert_one_line_error(code, out, err, f"{good}: No space left on device")
+    assert good.read_bytes() == before and not any(".tmp" in p.name for p in full_disk.iterdir())
+
+
+def test_a_second_simulate_or_paper_into_the_same_folder_is_refused_while_the_first_runs(capsys, tmp_path):
+    from conedea.io import locked
+
+    scene = tmp_path / "scene.toml"
+    scene.write_text(DRIVER + WANT)
+    folder = tmp_path / "out"
+    with locked(folder, ".scene.lock"):  # as a first simulate holds it
+        assert_one_line_error(*run(capsys, "simulate", scene, "--out", folder), f"another simulate is writing into {folder}")
+    with locked(folder, ".paper.lock"):
+        assert_one_line_error(*run(capsys, "paper", "--quick", "--out", folder), f"another paper is writing into {folder}")
+    assert sorted(p.name for p in folder.iterdir()) == [".paper.lock", ".scene.lock"]
+
+
+def test_sigint_during_paper_keeps_the_figures_done_with_a_report_marked_interrupted(capsys, tmp_path, monkeypatch):
+    from conedea.report import paper
+
+    def interrupted(ctx):
+        raise KeyboardInterrupt
+
+    interrupted.__name__ = "fig3"
+    monkeypatch.setattr(paper, "FIGURES", [paper.fig2, interrupted, paper.fig4])
+    code, out, err = run(capsys, "paper", "--quick", "--out", tmp_path)
+    assert code == 130 and err.strip().splitlines()[-1] == "conedea: interrupted"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["interrupted"] is True and [f["key"] for f in summary["figures"]] == ["fig2"]
+    assert all((tmp_path / f).stat().st_size > 0 for f in summary["figures"][0]["files"])
+    assert "Interrupted" in (tmp_path / "report.md").read_text()
+
+
+def test_play_of_silence_says_so_instead_of_an_spl_of_minus_500_db_and_noise_at_full_scale(capsys, tmp_path, fmu_env):
+    """A silent input: the pressure is numerical noise (1e-14 Pa); scaled to its peak, the file would
+    play the noise at full scale: a warning says so. A zero pressure has no SPL: null, not -506 dB."""
+    src = tmp_path / "silence.wav"
+    wavfile.write(src, 8000, np.zeros(800, dtype=np.int16))
+    code, out, err = run(capsys, "play", src, tmp_path / "out.wav", "--json")
+    assert code == 0 and "below the threshold of hearing" in err and "plays it at full scale" in err
+    assert len(err.strip().splitlines()) == 1
+    wavfile.write(src, 8000, np.zeros(1, dtype=np.int16))
+    code, out, err = run(capsys, "play", src, tmp_path / "one.wav", "--json")
+    assert code == 0 and json.loads(out)["spl_db"] is None and json.loads(out)["peak_pa"] == 0.0
+    code, out, err = run(capsys, "play", src, tmp_path / "one.wav")
+    assert code == 0 and "silent (the pressure is zero throughout)" in out and "-506" not in out

@@ -15,11 +15,31 @@ def test_off_a_terminal_progress_is_plain_lines_and_the_time_left_waits_for_data
     out = io.StringIO()
     with Progress("sweep", 4, stream=out, enabled=True, first=0.0, interval=0.0) as bar:
         bar.update(0)
+        bar.update(1)
+        time.sleep(0.01)
         bar.update(2)
     lines = out.getvalue().splitlines()
     assert lines[0] == "sweep: 0 % (0 s elapsed, estimating the time left)"
-    assert lines[1].startswith("sweep: 50 % (") and "s left)" in lines[1]
+    assert lines[1] == "sweep: 25 % (0 s elapsed, estimating the time left)"  # one point: no pace yet
+    assert lines[2].startswith("sweep: 50 % (") and "s left)" in lines[2]
     assert "\r" not in out.getvalue() and "nan" not in out.getvalue()
+
+
+def test_the_time_left_is_at_the_pace_of_the_work_not_of_the_start_up(monkeypatch):
+    """A sweep whose workers take 12 s to start and then do a point a second: 1 % of 400 points
+    done after 12 s is not 'about 1188 s left' but about 396 s (the pace since the first point)."""
+    import conedea.report.progress as progress
+
+    clock = [0.0]
+    monkeypatch.setattr(progress.time, "perf_counter", lambda: clock[0])
+    out = io.StringIO()
+    bar = progress.Progress("thd-sweep", 400, stream=out, enabled=True, first=0.0, interval=0.0)
+    bar.update(0)
+    clock[0] = 12.0
+    bar.update(4)
+    clock[0] = 16.0
+    bar.update(8)
+    assert out.getvalue().splitlines()[-1] == "thd-sweep: 2 % (16 s elapsed, about 392 s left)"
 
 
 def test_a_short_run_off_a_terminal_writes_nothing():

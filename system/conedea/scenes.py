@@ -70,7 +70,7 @@ from conedea_plant.options import option as option_spec
 from conedea_plant.parameters import apply_overrides
 
 from conedea.budget import MAX_STEPS, MAX_VALUES
-from conedea.io import dumps, ensure_folder, write_text
+from conedea.io import dumps, ensure_folder, locked, write_text
 
 STATIC, LINEAR, PERIODIC, COSIM = "static analysis", "linear analysis", "periodic solver", "co-simulation"
 #: result -> the path that delivers it (and, for the co-simulation, whether the radiator is needed)
@@ -452,8 +452,13 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
 
     ``series``, if given, receives the time series drawn in ``timeseries.png`` (name -> (t, values)
     or its min-max envelope (t, low, high), :class:`conedea.report.envelope.Envelope`), for a
-    caller's own figure."""
+    caller's own figure. A second run into the same ``out`` while this one runs is refused (a lock)."""
     out = ensure_folder(out)
+    with locked(out, ".scene.lock", wait=False, what="another simulate"):
+        return _run_scene(scene, out, progress, fmu_dir, series)
+
+
+def _run_scene(scene: Scene, out: Path, progress, fmu_dir, series: dict | None) -> dict[str, Any]:
     summary: dict[str, Any] = {"scene": scene.source, "elements": scene.params.n, "plan": scene.plan(),
                                "options": scene.options.given(), "results": {}, "files": [],
                                "accuracy": scene.accuracy}
@@ -475,7 +480,11 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
         summary["interrupted"] = True
         raise
     finally:
-        write_text(out / "scene.json", dumps(summary, indent=1))
+        try:
+            write_text(out / "scene.json", dumps(summary, indent=1))
+        except ConedeaError:
+            if "error" not in summary and "interrupted" not in summary:
+                raise  # else the run's own failure is the one reported (a full disk fails scene.json too)
     return summary
 
 
@@ -486,14 +495,12 @@ def _cosim_options(scene: Scene) -> Options:
 
 def _run_cosim(run: _Run, wanted: list[str]) -> None:
     """The co-simulation of the time-series results; what it computed goes into the summary however it ends."""
-    from conedea.report import plots
     from conedea.report.audio import PressureWavWriter
     from conedea.report.envelope import Envelope
-    from conedea.report.plots import save
     from conedea.cosim.master import CoSimulation
     from conedea.cosim.speaker import speaker_system
 
-    scene, keep, progress = run.scene, run.keep, run.progress
+    scene, progress = run.scene, run.progress
     p = scene.params
     kind, start = driver_start_values(scene.driver)
     if kind == "wav":
@@ -528,24 +535,58 @@ def _run_cosim(run: _Run, wanted: list[str]) -> None:
         wav = PressureWavWriter(run.out / "pressure.wav", rate)
         column = names.index("radiator.p")
         sinks.append(lambda rows: wav.write(rows[:, column]))
-    found: dict[str, Any] = {}
+    previous = _identity(csv)  # a timeseries.csv of an earlier run is not this run's
+    failed = True
     try:
         CoSimulation(system).run(float(scene.simulation["duration"]), h, record=record,
                                  scheme=options.scheme, output=csv, keep=False, sinks=sinks,
                                  progress=(lambda frac: progress("co-simulation", frac)) if progress else None)
+        failed = False
     finally:  # however the run ended, what it computed is kept: the CSV, the figure and the sound so far
-        if csv.is_file() and plot_rows.rows:
-            keep(csv)
-            found["timeseries"] = {"file": csv.name, "rows": plot_rows.rows, "step_s": h, "columns": names}
-            shown = ["driver.V", "radiator.p", "dea.z_disc", "dea.v_disc", "dea.i", "dea.C"]
-            shown += [n for n in names if n.startswith(("dea.z[", "dea.r["))]
-            run.series.update(plot_rows.series(shown))
-            keep(save(plots.timeseries(run.series, f"{kind} drive, n = {p.n}"), run.out / "timeseries.png"))
-        if wav is not None and wav.frames:
-            written = wav.close()
-            keep(written.path)
-            found["pressure"] = {"wav": written.path.name, "peak_pa": written.peak_pa, "samples": written.samples,
-                                 "pascal_per_full_scale": written.pascal_per_full_scale}
-        elif wav is not None:
+        fresh = _identity(csv) not in (None, previous)
+        _keep_cosim(run, plot_rows if fresh and plot_rows.rows else None, wav, f"{kind} drive, n = {p.n}", h,
+                    raise_errors=not failed)
+
+
+def _identity(path: Path) -> tuple[int, int] | None:
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns
+
+
+def _keep_cosim(run: _Run, rows, wav, title: str, h: float, raise_errors: bool) -> None:
+    """The figure of the streamed ``rows`` (a min-max envelope; None: no CSV was written) and the
+    WAV into ``run``'s summary, whichever of them can be written; the temporary samples are removed
+    whatever happens. The first failure is raised only if the run itself did not fail (``raise_errors``):
+    else the run's own error is the one reported (a full disk fails them all)."""
+    from conedea.report import plots
+    from conedea.report.plots import save
+
+    found: dict[str, Any] = {}
+    problems: list[ConedeaError] = []
+    if rows is not None:
+        run.keep(run.out / "timeseries.csv")
+        found["timeseries"] = {"file": "timeseries.csv", "rows": rows.rows, "step_s": h, "columns": rows.names}
+        shown = ["driver.V", "radiator.p", "dea.z_disc", "dea.v_disc", "dea.i", "dea.C"]
+        shown += [n for n in rows.names if n.startswith(("dea.z[", "dea.r["))]
+        run.series.update(rows.series(shown))
+        try:
+            run.keep(save(plots.timeseries(run.series, title), run.out / "timeseries.png"))
+        except ConedeaError as exc:
+            problems.append(exc)
+    if wav is not None:
+        try:
+            if wav.frames:
+                written = wav.close()
+                run.keep(written.path)
+                found["pressure"] = {"wav": written.path.name, "peak_pa": written.peak_pa, "samples": written.samples,
+                                     "pascal_per_full_scale": written.pascal_per_full_scale}
+        except ConedeaError as exc:
+            problems.append(exc)
+        finally:
             wav.discard()
-        run.summary["results"].update(found)
+    run.summary["results"].update(found)
+    if problems and raise_errors:
+        raise problems[0]

@@ -104,8 +104,10 @@ def _play_args(p: argparse.ArgumentParser) -> None:
 def _play_text(res) -> str:
     scale = (f"full scale = {res['pascal_per_full_scale']:.6g} Pa" if res["pascal_per_full_scale"]
              else "float samples in Pa")
+    level = (f"SPL {res['spl_db']:.1f} dB over the file" if res["spl_db"] is not None
+             else "silent (the pressure is zero throughout)")
     return (f"{res['output']}: {res['samples']} samples at {res['sample_rate_hz']} Hz ({res['duration_s']:.3f} s), "
-            f"{res['format']}, peak {res['peak_pa']:.4g} Pa, {scale}; SPL {res['spl_db']:.1f} dB over the file\n"
+            f"{res['format']}, peak {res['peak_pa']:.4g} Pa, {scale}; {level}\n"
             f"{res['fmus']} FMUs: real-time factor {res['real_time_factor']:.3g} "
             f"({res['stepping_s']:.3g} s of stepping for {res['duration_s']:.3g} s of audio)")
 
@@ -137,16 +139,16 @@ def run_play(args, params):
     # checked before the co-simulation (which is not to be thrown away)
     drive = Wav.from_keys({"bias": args.bias, "amplitude": args.amplitude, "mapping": args.drive,
                            "file": str(Path(args.input).resolve())})
-    signal = drive.signal
+    rate, samples = drive.signal.sample_rate, drive.signal.samples.size
+    name, values = drive.name, drive.values()
+    del drive  # its samples: the driver FMU holds its own copy, this one would only add to the memory
     for problem in input_wav_warnings(args.input):
         warnings.warn(ConedeaWarning(problem), stacklevel=2)
     check_writable(args.output)
-    rate = signal.sample_rate
-    samples = signal.samples.size
     check_budget("play: samples", samples, MAX_STEPS)
     sample_format, scale = ("pcm16", "peak") if args.normalise else (args.sample_format, args.scale)
     # the fused speaker FMU: the same pressure as the separate DEA and radiator, twice as fast
-    system = speaker_system(params, drive.name, drive.values(), options)
+    system = speaker_system(params, name, values, options)
     recorded = ("speaker" if options.fmus == "fused" else "radiator", "p")
     record = [recorded, ("driver", "V")] if args.plot else [recorded]
     writer = PressureWavWriter(args.output, rate, sample_format, scale)
@@ -173,7 +175,7 @@ def run_play(args, params):
     summary = {"output": str(written.path), "samples": written.samples, "sample_rate_hz": written.sample_rate,
                "duration_s": samples / rate, "peak_pa": written.peak_pa, "format": sample_format, "scale": scale,
                "pascal_per_full_scale": written.pascal_per_full_scale,
-               "spl_db": float(spl_of_rms(max(rms, 1e-30))), "drive": args.drive, "bias_V": args.bias,
+               "spl_db": float(spl_of_rms(rms)) if rms > 0 else None, "drive": args.drive, "bias_V": args.bias,
                "amplitude_V": args.amplitude, "elements": params.n, "fmus": options.fmus,
                # stepping wall time (the communication steps, not the start-up) over the audio's duration
                "stepping_s": sim.stepping_seconds, "real_time_factor": sim.stepping_seconds / (samples / rate),

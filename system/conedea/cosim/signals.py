@@ -246,7 +246,8 @@ def _quote(text: str) -> str:
 class CsvStream:
     """Rows appended to a CSV file (fmpy's CSV layout: a header of names, ``time`` first), written
     beside it and moved into place when the run ends, however it ends: a file that is there is
-    never damaged, and the rows computed before a failure or an interrupt are kept.
+    never damaged, and the rows computed before a failure or an interrupt are kept. A write that
+    failed (a full disk) may have left a row cut short: that file is dropped, not published.
 
     Reals are written with 17 significant digits (they read back bit for bit), Integers and
     enumerations as integers, Booleans as 0/1 (so that ``fmpy.util.read_csv`` reads every numeric
@@ -262,6 +263,7 @@ class CsvStream:
         self.fmt = "%.17g" if all(t == "Real" for t in types) else ["%.17g" if t == "Real" else "%d" for t in types]
         self.types = types if "String" in types else None
         self.booleans = [j for j, t in enumerate(types) if t == "Boolean"]
+        self.failed = False
 
     def write(self, rows: np.ndarray, strings: np.ndarray | None = None) -> None:
         if self.booleans:  # any non-zero fmi2Boolean is true: written as 1
@@ -283,7 +285,11 @@ class CsvStream:
                 lines.append(",".join(fields) + "\n")
             self.file.write("".join(lines))
         except OSError as exc:
+            self.failed = True
             raise output_error(self.path, exc, "the time series") from None
 
     def close(self) -> None:
-        self.sink.commit()
+        if self.failed:
+            self.sink.discard()
+        else:
+            self.sink.commit()

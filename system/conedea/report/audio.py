@@ -90,6 +90,8 @@ SAMPLE_FORMATS = ("float", "pcm16")
 #: the scales: ``peak`` (the peak is full scale; the pascal per full scale in the metadata) or
 #: ``pascal`` (float samples in pascal; a player clips them beyond +-1 Pa)
 SCALES = ("peak", "pascal")
+#: 20 uPa, the reference of SPL: a file whose peak is below it holds no audible sound
+HEARING_THRESHOLD_PA = 20e-6
 
 
 def _header(rate: int, sample_format: str, frames: int) -> tuple[bytes, int]:
@@ -174,6 +176,11 @@ class PressureWavWriter:
                     f"{self.path}: the pressure peaks at {self.peak:.4g} Pa, beyond the +-1 full scale of a "
                     "float WAV: players clip it (the default scale 'peak' does not)"), stacklevel=3)
         else:
+            if 0 < self.peak < HEARING_THRESHOLD_PA:
+                warnings.warn(ConedeaWarning(
+                    f"{self.path}: the pressure peaks at {self.peak:.3g} Pa ({20 * np.log10(self.peak / 20e-6):.0f} dB "
+                    "SPL, below the threshold of hearing; for a silent input, numerical noise): scaled to its peak, "
+                    "the file plays it at full scale"), stacklevel=3)
             comment = (f"conedea on-axis sound pressure; full scale "
                        f"({'32767' if self.sample_format == 'pcm16' else '1.0'}) = {full_scale:.9g} Pa")
         fmt, data_bytes = _header(self.rate, self.sample_format, self.frames)

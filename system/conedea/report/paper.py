@@ -26,7 +26,7 @@ from conedea_plant.linear import linearize, modes
 from conedea_plant.options import Options
 from conedea_plant.statics import equilibrium, force_displacement
 
-from conedea.io import atomic_open, atomic_path, dumps, ensure_folder, write_text
+from conedea.io import atomic_open, atomic_path, dumps, ensure_folder, locked, write_text
 from conedea.report import plots
 from conedea.report import plots_linear
 from conedea.report import converged as conv
@@ -512,29 +512,48 @@ FIGURES: list[Callable[[Context], Figure]] = [fig2, fig3, fig4, fig5, fig6, fig7
 
 def run_paper(params: Parameters, out: str | Path = "results", quick: bool = False, workers: int | None = None,
               progress: bool = True, only: list[str] | None = None) -> dict[str, Any]:
+    """Every figure into ``out`` with the report. SIGINT stops after the figures done, whose report
+    and summary (marked ``interrupted``) are written before it ends the command; a second paper
+    into the same ``out`` while this one runs is refused (a lock)."""
     out = ensure_folder(out)
-    ctx = Context(params, out, quick, workers, progress)
-    _write_json(out / "parameters.json", params.as_dict())
-    start = time.perf_counter()
-    figures = []
-    for make in FIGURES:
-        if only and make.__name__ not in only:
-            continue
-        t = time.perf_counter()
+    with locked(out, ".paper.lock", wait=False, what="another paper"):
+        ctx = Context(params, out, quick, workers, progress)
+        _write_json(out / "parameters.json", params.as_dict())
+        start = time.perf_counter()
+        figures: list[Figure] = []
         try:
-            with Heartbeat(f"paper: {make.__name__}", enabled=progress):
-                fig = make(ctx)
-        except Exception as exc:  # a failed figure is reported, the others are kept
-            fig = Figure(make.__name__, f"{make.__name__}: failed", error=f"{type(exc).__name__}: {exc}")
-            write_text(out / f"{make.__name__}_error.txt", traceback.format_exc())
-        fig.seconds = time.perf_counter() - t
-        figures.append(fig)
-    total = time.perf_counter() - start
+            for make in FIGURES:
+                if not only or make.__name__ in only:
+                    figures.append(_one_figure(make, ctx))
+        except KeyboardInterrupt:
+            _report(figures, ctx, time.perf_counter() - start, interrupted=True)
+            raise
+        return _report(figures, ctx, time.perf_counter() - start)
+
+
+def _one_figure(make: Callable[[Context], Figure], ctx: Context) -> Figure:
+    t = time.perf_counter()
+    try:
+        with Heartbeat(f"paper: {make.__name__}", enabled=ctx.progress):
+            fig = make(ctx)
+    except Exception as exc:  # a failed figure is reported, the others are kept
+        fig = Figure(make.__name__, f"{make.__name__}: failed", error=f"{type(exc).__name__}: {exc}")
+        write_text(ctx.out / f"{make.__name__}_error.txt", traceback.format_exc())
+    fig.seconds = time.perf_counter() - t
+    return fig
+
+
+def _report(figures: list[Figure], ctx: Context, total: float, interrupted: bool = False) -> dict[str, Any]:
+    out = ctx.out
     md = _markdown(figures, ctx, total)
+    if interrupted:
+        md += "\n\n**Interrupted** (SIGINT): only the figures above were computed.\n"
     write_text(out / "report.md", md)
     write_text(out / "report.html", _html(md, out))
-    summary = {"out": str(out), "seconds": total, "quick": quick, "figures": [
+    summary = {"out": str(out), "seconds": total, "quick": ctx.quick, "figures": [
         {"key": f.key, "title": f.title, "files": f.files, "error": f.error, "seconds": f.seconds,
          "statements": [s.__dict__ for s in f.statements], "notes": f.notes} for f in figures]}
+    if interrupted:
+        summary["interrupted"] = True
     _write_json(out / "summary.json", summary)
     return summary

@@ -16,10 +16,15 @@ import threading
 import time
 
 
-def _left(elapsed: float, frac: float) -> str:
-    if frac <= 0.0 or elapsed <= 0.0:
+def _left(since: float, frac: float, frac_mark: float) -> str:
+    """The time left at the rate since the first progress (``frac_mark`` done ``since`` seconds
+    ago): the start-up before the first piece of work (imports, compiling, starting workers) is not
+    taken for the pace of the work."""
+    if frac >= 1.0:
+        return "done"
+    if frac <= frac_mark or since <= 0.0:
         return "estimating the time left"
-    return f"about {elapsed * (1.0 - frac) / frac:.0f} s left" if frac < 1.0 else "done"
+    return f"about {since * (1.0 - frac) / (frac - frac_mark):.0f} s left"
 
 
 class Progress:
@@ -40,6 +45,7 @@ class Progress:
         self.next_line = self.start + first
         self.done = 0.0
         self.drawn = False
+        self.mark: tuple[float, float] | None = None  # (time, fraction) of the first progress
 
     def _frac(self, done: float) -> float:
         return 0.0 if self.total <= 0 else min(1.0, max(0.0, done / self.total))
@@ -50,19 +56,22 @@ class Progress:
             return
         now = time.perf_counter()
         frac, elapsed = self._frac(done), now - self.start
+        if self.mark is None and frac > 0.0:
+            self.mark = (now, frac)
+        left = "estimating the time left" if self.mark is None else _left(now - self.mark[0], frac, self.mark[1])
         if self.tty:
             if not force and now - self.last < 0.1:
                 return
             self.last = now
             filled = int(round(frac * self.width))
             self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] "
-                              f"{100 * frac:5.1f} %  {elapsed:6.1f} s elapsed, {_left(elapsed, frac)} ")
+                              f"{100 * frac:5.1f} %  {elapsed:6.1f} s elapsed, {left} ")
             self.drawn = True
         else:
             if now < self.next_line and not (force and self.drawn):
                 return
             self.next_line = now + self.interval
-            self.stream.write(f"{self.label}: {100 * frac:.0f} % ({elapsed:.0f} s elapsed, {_left(elapsed, frac)})\n")
+            self.stream.write(f"{self.label}: {100 * frac:.0f} % ({elapsed:.0f} s elapsed, {left})\n")
             self.drawn = True
         self.stream.flush()
 
