@@ -105,3 +105,13 @@ def test_fused_equals_the_separate_chain(fmus):
         np.testing.assert_array_equal(a[f"dea.{v}"], b[f"speaker.{v}"])
     # the line at work: the inner element lags the outer one
     assert np.max(np.abs(a["dea.V_el[1]"] - a["dea.V_el[5]"])) > 1.0
+
+
+def test_air_loading_with_the_line_is_refused(slave_factory, fmus):
+    s = slave_factory(fmus["ConeDEADynamics"], {"V": 1500.0, "R_sq": 1e5, "air_loading": True})
+    assert any("not both" in m for m in s.messages), s.messages
+    from conedea_plant.options import OptionError
+
+    with pytest.raises(OptionError, match="not both"):
+        speaker_system(default_parameters().replace(R_sq=1e5), "sine", {"V0": 1500.0, "Va": 100.0, "f": 400.0},
+                       Options(air_loading=True), fmu_dir=next(iter(fmus.values())).parent)

@@ -30,6 +30,7 @@ from typing import Any
 
 from conedea_plant import ConedeaError, Parameters
 from conedea_plant.drives import drive_class
+from conedea_plant.electrodes import has_resistance
 from conedea_plant.integrator import METHOD_CODES
 from conedea_plant.options import DEFAULT, OptionError, Options
 from conedea_plant.parameters import SPEC_BY_NAME
@@ -129,6 +130,9 @@ def speaker_system(params: Parameters, driver: str, driver_settings: dict[str, A
     radiator = options.radiator == "retarded"
     fused = options.fmus == "fused"
     params = options.apply(params)
+    if options.air_loading and has_resistance(params):
+        raise OptionError("air_loading with R_sq, R_s > 0: the time domain has the air's added mass or the "
+                          "electrodes' RC line, not both together (the linear analysis has both)")
     disc_radiation = options.disc_radiation
     angle = {"theta": float(options.theta)} if options.theta != 0.0 else {}  # 0: the FMUs' default
     folder = Path(fmu_dir) if fmu_dir is not None else fmu_directory(params.n)
