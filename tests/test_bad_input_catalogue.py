@@ -49,6 +49,14 @@ def fmu_env(fmus):
 
 # ------------------------------------------------------------------------------ command line
 CLI = [
+    # issue 13, second pass: frequencies whose periods leave floating point; negative numbers in
+    # exponent form are values, not options
+    (["thd", "--frequency", "1e-308"], "thd: argument --frequency: 1e-308 Hz is outside 0.001 to 1e+08 Hz"),
+    (["thd", "--frequency", "1e308"], "1e+308 Hz is outside 0.001 to 1e+08 Hz"),
+    (["directivity", "--frequency", "1e308"], "directivity: argument --frequency: 1e+308 Hz is outside"),
+    (["thd-sweep", "--fmin", "1e308", "--fmax", "1e308", "--points", "1"], "argument --fmin: 1e+308 Hz is outside"),
+    (["imd", "--f1", "1e-9"], "imd: argument --f1: 1e-09 Hz is outside"),
+    (["static", "--voltage", "-5e3"], "no stable equilibrium beyond V = -4115.7"),
     (["static", "--voltage", "nan"], "is not finite"),
     (["static", "--voltage", "abc"], "'abc' is not a number"),
     (["static", "--voltage", "9000"], "no stable equilibrium beyond V = 4115.7"),
@@ -244,6 +252,10 @@ def test_the_good_parameter_file_is_table1(tmp_path, table1):
 DRIVER = '[driver]\nkind = "sine"\nbias = 1500.0\namplitude = 600.0\nfrequency = 400.0\n'
 WANT = '[results]\nwant = ["spl"]\n'
 SCENES = [
+    (DRIVER.replace("frequency = 400.0", "frequency = 1e308") + '[results]\nwant = ["thd"]\n',
+     "[driver] frequency = 1e+308 Hz is outside 0.001 to 1e+08 Hz"),
+    (DRIVER + '[results]\nwant = ["spl"]\n[spl]\npoints = 99999999999999999999\n',
+     "[spl] points = 99999999999999999999 exceeds the budget of 100000"),
     ("this = [not toml", "is not valid TOML"),
     (WANT, "[driver] kind = None is not one of sine, sqrt, sweep, wav, predistorted"),
     ("driver = 3\n" + WANT, "'driver' must be a table"),

@@ -19,6 +19,13 @@ MAX_STEPS = 100_000_000
 MAX_VALUES = 250_000_000
 
 
+#: the band of drive and analysis frequencies [Hz]: beyond it the periods, the harmonics' time
+#: steps or the sampled times leave floating point (a period of 1e308 s, 1e-308 s); the model's
+#: resolved band (a few kHz at n = 5, docs/accuracy.md) lies well inside and is warned about apart
+MIN_FREQUENCY_HZ = 1e-3
+MAX_FREQUENCY_HZ = 1e8
+
+
 class BudgetError(ConedeaError, ValueError):
     """A request for more work than a command does in one run."""
 

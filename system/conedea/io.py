@@ -204,6 +204,16 @@ def same_file(a: str | Path, b: str | Path) -> bool:
         return Path(a).resolve() == Path(b).resolve()
 
 
+def file_identity(path: str | Path) -> tuple[int, int] | None:
+    """(inode, modification time) of ``path``, None if there is none: a file published by a rename
+    since (:class:`AtomicFile`) has another."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns
+
+
 def check_not_input(output: str | Path, *inputs: str | Path) -> None:
     """Refuse to write ``output`` over one of the ``inputs``."""
     for source in inputs:

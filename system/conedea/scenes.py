@@ -69,8 +69,8 @@ from conedea_plant.options import DEFAULT, OptionError, Options
 from conedea_plant.options import option as option_spec
 from conedea_plant.parameters import apply_overrides
 
-from conedea.budget import MAX_STEPS, MAX_VALUES
-from conedea.io import dumps, ensure_folder, locked, write_text
+from conedea.budget import MAX_FREQUENCY_HZ, MAX_POINTS, MAX_STEPS, MAX_VALUES, MIN_FREQUENCY_HZ
+from conedea.io import dumps, ensure_folder, file_identity, locked, write_text
 
 STATIC, LINEAR, PERIODIC, COSIM = "static analysis", "linear analysis", "periodic solver", "co-simulation"
 #: result -> the path that delivers it (and, for the co-simulation, whether the radiator is needed)
@@ -156,6 +156,13 @@ def _number(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
+def _band_problems(table: str, values: dict[str, Any], keys) -> list[str]:
+    """Positive frequencies [Hz] of ``keys`` outside the band computed in floating point."""
+    return [f"{table} {k} = {values[k]:g} Hz is outside {MIN_FREQUENCY_HZ:g} to {MAX_FREQUENCY_HZ:g} Hz, the band "
+            "the model computes in floating point" for k in keys
+            if _number(values.get(k)) and (0 < values[k] < MIN_FREQUENCY_HZ or values[k] > MAX_FREQUENCY_HZ)]
+
+
 def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str = "the scene") -> Scene:
     problems: list[str] = []
     data = dict(data)
@@ -196,6 +203,9 @@ def scene_from_mapping(data: dict[str, Any], base: Path = Path("."), source: str
         problems.append(f"[spl] needs numbers 0 < fmin < fmax [Hz] (got fmin = {spl['fmin']!r}, fmax = {spl['fmax']!r})")
     if not (isinstance(spl["points"], int) and not isinstance(spl["points"], bool) and spl["points"] >= 1):
         problems.append(f"[spl] points = {spl['points']!r} must be an integer >= 1")
+    elif spl["points"] > MAX_POINTS:
+        problems.append(f"[spl] points = {spl['points']} exceeds the budget of {MAX_POINTS}")
+    problems += _band_problems("[spl]", spl, ("fmin", "fmax"))
     if "thd" in want and kind in drives.DRIVES and not drives.DRIVES[kind].tone:
         problems.append(f"result 'thd' needs a single-tone drive ({', '.join(drives.names('tone'))}; "
                         f"the scene has '{kind}')")
@@ -247,6 +257,7 @@ def _driver(table: Any, base: Path, problems: list[str]) -> tuple[dict[str, Any]
                 problems.append(f"unknown key '{key}' in [driver] of kind '{kind}'{_suggest(key, valid)}")
         known = {k: v for k, v in driver.items() if k in valid}
         problems += [f"[driver] {m}" for m in cls.problems(known, "key")]
+        problems += _band_problems("[driver]", known, ("frequency", "f1", "f2", "f_start", "f_stop"))
         for setting in cls.all_settings():
             if setting.bound == "file" and isinstance(driver.get(setting.key), str) and driver[setting.key].strip():
                 driver[setting.key] = str((base / driver[setting.key]).resolve())
@@ -535,7 +546,7 @@ def _run_cosim(run: _Run, wanted: list[str]) -> None:
         wav = PressureWavWriter(run.out / "pressure.wav", rate)
         column = names.index("radiator.p")
         sinks.append(lambda rows: wav.write(rows[:, column]))
-    previous = _identity(csv)  # a timeseries.csv of an earlier run is not this run's
+    previous = file_identity(csv)  # a timeseries.csv of an earlier run is not this run's
     failed = True
     try:
         CoSimulation(system).run(float(scene.simulation["duration"]), h, record=record,
@@ -543,17 +554,9 @@ def _run_cosim(run: _Run, wanted: list[str]) -> None:
                                  progress=(lambda frac: progress("co-simulation", frac)) if progress else None)
         failed = False
     finally:  # however the run ended, what it computed is kept: the CSV, the figure and the sound so far
-        fresh = _identity(csv) not in (None, previous)
+        fresh = file_identity(csv) not in (None, previous)
         _keep_cosim(run, plot_rows if fresh and plot_rows.rows else None, wav, f"{kind} drive, n = {p.n}", h,
                     raise_errors=not failed)
-
-
-def _identity(path: Path) -> tuple[int, int] | None:
-    try:
-        st = path.stat()
-    except OSError:
-        return None
-    return st.st_ino, st.st_mtime_ns
 
 
 def _keep_cosim(run: _Run, rows, wav, title: str, h: float, raise_errors: bool) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 
-from conedea.cli.common import command, finite_float
+from conedea.cli.common import command, finite_float, frequency_hz
 
 DEFAULT_ANGLES = "0,15,30,45,60,75,90"
 DEFAULT_FREQUENCIES = (400.0, 1000.0, 3000.0)
@@ -15,7 +15,7 @@ def _args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bias", type=finite_float, default=1500.0, help="bias voltage V0 [V] (default 1500)")
     p.add_argument("--amplitude", type=finite_float, default=200.0,
                    help="voltage amplitude Va [V] of V0 + Va sin(2 pi f t) (default 200)")
-    p.add_argument("--frequency", type=finite_float, action="append",
+    p.add_argument("--frequency", type=frequency_hz, action="append",
                    help="frequency [Hz] (repeatable; default 400, 1000, 3000)")
     p.add_argument("--angles", default=DEFAULT_ANGLES, metavar="A1,A2,...",
                    help=f"angles from the axis [deg], 0..90 (default {DEFAULT_ANGLES})")

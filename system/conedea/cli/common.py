@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -13,7 +14,7 @@ from conedea_plant import ConedeaError, Parameters, default_parameters, load_par
 from conedea_plant.options import OPTIONS, OptionError, Options, option
 from conedea_plant.parameters import apply_overrides
 
-from conedea.budget import MAX_POINTS
+from conedea.budget import MAX_FREQUENCY_HZ, MAX_POINTS, MIN_FREQUENCY_HZ
 
 
 class UsageError(ConedeaError, ValueError):
@@ -60,6 +61,12 @@ def command(name: str, help: str, add_arguments: Callable[[argparse.ArgumentPars
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # a negative number in exponent form (--voltage -5e3) is a value, not an option (argparse
+        # knows only -5 and -5.0)
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
     def error(self, message: str):  # one line, status 2, no usage dump; the command once
         where = self.prog.split(" ", 1)[1] if " " in self.prog else ""
         raise UsageError(f"{where}: {message}" if where else message)
@@ -90,6 +97,16 @@ def finite_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"{text} is not finite")
+    return value
+
+
+def frequency_hz(text: str) -> float:
+    """A frequency [Hz]: a finite number; a positive one within [MIN_FREQUENCY_HZ, MAX_FREQUENCY_HZ]
+    (zero and negative ones are left to the command, whose message names the quantity)."""
+    value = finite_float(text)
+    if 0 < value < MIN_FREQUENCY_HZ or value > MAX_FREQUENCY_HZ:
+        raise argparse.ArgumentTypeError(f"{value:g} Hz is outside {MIN_FREQUENCY_HZ:g} to {MAX_FREQUENCY_HZ:g} Hz, "
+                                          "the band the model computes in floating point")
     return value
 
 

@@ -5,14 +5,14 @@ from __future__ import annotations
 import argparse
 
 
-from conedea.cli.common import UsageError, command, finite_float, positive_int
+from conedea.cli.common import UsageError, command, finite_float, frequency_hz, positive_int
 
 
 def _band(p: argparse.ArgumentParser, points: int = 200) -> None:
-    p.add_argument("--frequency", type=finite_float, action="append", default=None, metavar="F",
+    p.add_argument("--frequency", type=frequency_hz, action="append", default=None, metavar="F",
                    help="a frequency [Hz] (repeatable; replaces the --fmin/--fmax/--points band)")
-    p.add_argument("--fmin", type=finite_float, default=20.0, help="lowest frequency [Hz] (default 20)")
-    p.add_argument("--fmax", type=finite_float, default=3000.0, help="highest frequency [Hz] (default 3000)")
+    p.add_argument("--fmin", type=frequency_hz, default=20.0, help="lowest frequency [Hz] (default 20)")
+    p.add_argument("--fmax", type=frequency_hz, default=3000.0, help="highest frequency [Hz] (default 3000)")
     p.add_argument("--points", type=positive_int, default=points, help=f"log-spaced frequencies (default {points})")
 
 
@@ -177,8 +177,8 @@ def _design_args(p):
                    help="flattest SPL (std of the dB curve), highest mean SPL, or lowest mean THD over the band")
     p.add_argument("--vary", required=True, help="comma-separated parameters to optimise")
     p.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI", help="bounds, SI (default p0/5 .. 5 p0)")
-    p.add_argument("--fmin", type=finite_float, default=100.0, help="lowest frequency of the band [Hz] (default 100)")
-    p.add_argument("--fmax", type=finite_float, default=3000.0, help="highest frequency of the band [Hz] (default 3000)")
+    p.add_argument("--fmin", type=frequency_hz, default=100.0, help="lowest frequency of the band [Hz] (default 100)")
+    p.add_argument("--fmax", type=frequency_hz, default=3000.0, help="highest frequency of the band [Hz] (default 3000)")
     p.add_argument("--points", type=positive_int, default=60, help="log-spaced SPL frequencies (default 60)")
     p.add_argument("--iterations", type=positive_int, default=30, help="optimiser iterations at most (default 30)")
     p.add_argument("--out", default=None, metavar="DESIGN.toml", help="write the optimised parameter set here")

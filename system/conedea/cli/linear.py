@@ -11,7 +11,7 @@ import argparse
 
 
 from conedea.results import BodeResult, SplResult
-from conedea.cli.common import UsageError, command, finite_float, point_count
+from conedea.cli.common import UsageError, command, finite_float, frequency_hz, point_count
 
 #: the choices of --method and --output: the keys of conedea.analysis.linear's SOLVERS and BODE_OUTPUTS,
 #: named here so that help and a bad argument need not import the linear analysis (a test checks them)
@@ -22,8 +22,8 @@ GRID_DEFAULTS = {"fmin": 20.0, "fmax": 3000.0, "points": 400}
 
 
 def _frequency_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--fmin", type=finite_float, help=f"lowest frequency [Hz] (default {GRID_DEFAULTS['fmin']:g})")
-    p.add_argument("--fmax", type=finite_float, help=f"highest frequency [Hz] (default {GRID_DEFAULTS['fmax']:g})")
+    p.add_argument("--fmin", type=frequency_hz, help=f"lowest frequency [Hz] (default {GRID_DEFAULTS['fmin']:g})")
+    p.add_argument("--fmax", type=frequency_hz, help=f"highest frequency [Hz] (default {GRID_DEFAULTS['fmax']:g})")
     p.add_argument("--points", type=point_count, help=f"number of log-spaced frequencies (default {GRID_DEFAULTS['points']})")
     p.add_argument("--freqs", metavar="F1,F2,...", help="explicit frequencies [Hz] instead of a grid")
 

@@ -6,7 +6,7 @@ import argparse
 
 
 from conedea.results import ForceDisplacementResult, LimitsResult, ModesResult, StaticResult
-from conedea.cli.common import UsageError, command, finite_float, point_count, positive_int
+from conedea.cli.common import UsageError, command, finite_float, frequency_hz, point_count, positive_int
 
 
 def _static_args(p: argparse.ArgumentParser) -> None:
@@ -92,7 +92,7 @@ def _order(text: str) -> int:
 
 def _modes_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bias", type=finite_float, default=1500.0, help="bias voltage V0 [V] (default 1500, as spl, bode and thd)")
-    p.add_argument("--fmax", type=finite_float, default=None, help="report every mode below this frequency [Hz]")
+    p.add_argument("--fmax", type=frequency_hz, default=None, help="report every mode below this frequency [Hz]")
     p.add_argument("--count", type=positive_int, default=None,
                    help=f"report the lowest COUNT modes (default {DEFAULT_MODE_COUNT} without --fmax; "
                         "with --fmax: at most COUNT below it)")

@@ -7,7 +7,7 @@ from pathlib import Path
 
 
 from conedea.results import ThdResult, ThdSweepResult
-from conedea.cli.common import UsageError, command, finite_float, point_count, positive_int
+from conedea.cli.common import UsageError, command, finite_float, frequency_hz, point_count, positive_int
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -22,7 +22,7 @@ TONE_DRIVES = ("sine", "sqrt", "predistorted")
 
 def _thd_args(p: argparse.ArgumentParser) -> None:
     _common(p)
-    p.add_argument("--frequency", type=finite_float, default=400.0, help="drive frequency f [Hz] (default 400)")
+    p.add_argument("--frequency", type=frequency_hz, default=400.0, help="drive frequency f [Hz] (default 400)")
     p.add_argument("--drive", choices=TONE_DRIVES, default="sine", help="voltage waveform (default sine)")
     p.add_argument("--causes", action="store_true",
                    help="also split the THD into the quadratic-voltage and the mechanical part")
@@ -80,8 +80,8 @@ def run_thd(args, params):
 
 def _sweep_args(p: argparse.ArgumentParser) -> None:
     _common(p)
-    p.add_argument("--fmin", type=finite_float, default=100.0, help="lowest frequency [Hz]")
-    p.add_argument("--fmax", type=finite_float, default=3000.0, help="highest frequency [Hz]")
+    p.add_argument("--fmin", type=frequency_hz, default=100.0, help="lowest frequency [Hz]")
+    p.add_argument("--fmax", type=frequency_hz, default=3000.0, help="highest frequency [Hz]")
     p.add_argument("--points", type=point_count, default=60, help="frequencies, log-spaced (default 60)")
     p.add_argument("--drives", default="sine,sqrt", help="comma-separated drives (default sine,sqrt)")
     p.add_argument("--out", default="results/thd-sweep", help="folder of the resumable per-point results")
@@ -137,8 +137,8 @@ def _imd_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bias", type=finite_float, default=1500.0, help="bias V0 [V] (default 1500)")
     p.add_argument("--amplitude", type=finite_float, default=600.0,
                    help="amplitude Va = Va1 + Va2 [V], the peak excursion from the bias (default 600)")
-    p.add_argument("--f1", type=finite_float, default=250.0, help="low tone f1 [Hz], amplitude Va1 (default 250)")
-    p.add_argument("--f2", type=finite_float, default=2125.0, help="high tone f2 [Hz], amplitude Va2 (default 2125)")
+    p.add_argument("--f1", type=frequency_hz, default=250.0, help="low tone f1 [Hz], amplitude Va1 (default 250)")
+    p.add_argument("--f2", type=frequency_hz, default=2125.0, help="high tone f2 [Hz], amplitude Va2 (default 2125)")
     p.add_argument("--ratio", type=finite_float, default=4.0, help="amplitude ratio Va1 / Va2 (default 4, IEC 60268-5)")
     p.add_argument("--method", choices=["periodic", "cosim"], default="periodic",
                    help="periodic steady state by harmonic balance over the common period (default) or the FMU co-simulation")
