@@ -852,3 +852,27 @@ def test_play_of_silence_says_so_instead_of_an_spl_of_minus_500_db_and_noise_at_
     assert code == 0 and json.loads(out)["spl_db"] is None and json.loads(out)["peak_pa"] == 0.0
     code, out, err = run(capsys, "play", src, tmp_path / "one.wav")
     assert code == 0 and "silent (the pressure is zero throughout)" in out and "-506" not in out
+
+
+def test_a_figure_in_a_format_matplotlib_does_not_write_is_refused_before_the_work(capsys, tmp_path):
+    code, out, err = run(capsys, "static", "--plot", tmp_path / "x.xyz")
+    assert_one_line_error(code, out, err, f"cannot write the figure {tmp_path}/x.xyz: the format 'xyz' is not one of")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_simulate_refuses_an_out_where_it_would_write_over_its_scene_or_its_wav(capsys, tmp_path):
+    """scene.json over the scene file, pressure.wav over the driver's WAV: refused, both intact."""
+    folder = tmp_path / "out"
+    folder.mkdir()
+    wav = folder / "pressure.wav"
+    wavfile.write(wav, 8000, np.zeros(80, dtype=np.int16))
+    scene = folder / "scene.toml"
+    scene.write_text('[driver]\nkind = "wav"\nbias = 1500.0\namplitude = 600.0\nfile = "pressure.wav"\n'
+                     '[results]\nwant = ["pressure"]\n')
+    before = wav.read_bytes()
+    assert_one_line_error(*run(capsys, "simulate", scene, "--out", folder), "pressure.wav is the input")
+    named_json = folder / "scene.json"
+    named_json.write_text(DRIVER + WANT)
+    assert_one_line_error(*run(capsys, "simulate", named_json, "--out", tmp_path / "." / "out"), "scene.json is the input")
+    assert wav.read_bytes() == before and named_json.read_text() == DRIVER + WANT
+    assert sorted(p.name for p in folder.iterdir()) == ["pressure.wav", "scene.json", "scene.toml"]

@@ -221,6 +221,14 @@ def check_not_input(output: str | Path, *inputs: str | Path) -> None:
             raise OutputError(f"the output {output} is the input {source}: choose another output file")
 
 
+def check_outputs_not_inputs(outputs, inputs) -> None:
+    """:func:`check_not_input` for each of ``outputs``; entries of ``inputs`` that are no path
+    (None, a label such as "the scene") are skipped."""
+    paths = [p for p in inputs if isinstance(p, (str, Path)) and os.path.isfile(p)]
+    for output in outputs:
+        check_not_input(output, *paths)
+
+
 @contextlib.contextmanager
 def locked(folder: str | Path, name: str = ".conedea.lock", wait: bool = True,
            what: str = "another conedea run") -> Iterator[Path]:

@@ -70,7 +70,7 @@ from conedea_plant.options import option as option_spec
 from conedea_plant.parameters import apply_overrides
 
 from conedea.budget import MAX_FREQUENCY_HZ, MAX_POINTS, MAX_STEPS, MAX_VALUES, MIN_FREQUENCY_HZ
-from conedea.io import dumps, ensure_folder, file_identity, locked, write_text
+from conedea.io import check_outputs_not_inputs, dumps, ensure_folder, file_identity, locked, write_text
 
 STATIC, LINEAR, PERIODIC, COSIM = "static analysis", "linear analysis", "periodic solver", "co-simulation"
 #: result -> the path that delivers it (and, for the co-simulation, whether the radiator is needed)
@@ -463,10 +463,16 @@ def run_scene(scene: Scene, out: str | Path, progress: Callable[[str, float], No
 
     ``series``, if given, receives the time series drawn in ``timeseries.png`` (name -> (t, values)
     or its min-max envelope (t, low, high), :class:`conedea.report.envelope.Envelope`), for a
-    caller's own figure. A second run into the same ``out`` while this one runs is refused (a lock)."""
+    caller's own figure. A second run into the same ``out`` while this one runs is refused (a lock),
+    and so is an ``out`` where an output would replace an input (the scene file, the driver's WAV)."""
+    check_outputs_not_inputs([Path(out) / name for name in OUTPUT_FILES], [scene.source, scene.driver.get("file")])
     out = ensure_folder(out)
     with locked(out, ".scene.lock", wait=False, what="another simulate"):
         return _run_scene(scene, out, progress, fmu_dir, series)
+
+
+#: every file a scene run may write into its folder
+OUTPUT_FILES = ("scene.json", "timeseries.csv", "timeseries.png", "pressure.wav", "static_profiles.png", "spl.png")
 
 
 def _run_scene(scene: Scene, out: Path, progress, fmu_dir, series: dict | None) -> dict[str, Any]:
@@ -560,10 +566,9 @@ def _run_cosim(run: _Run, wanted: list[str]) -> None:
 
 
 def _keep_cosim(run: _Run, rows, wav, title: str, h: float, raise_errors: bool) -> None:
-    """The figure of the streamed ``rows`` (a min-max envelope; None: no CSV was written) and the
-    WAV into ``run``'s summary, whichever of them can be written; the temporary samples are removed
-    whatever happens. The first failure is raised only if the run itself did not fail (``raise_errors``):
-    else the run's own error is the one reported (a full disk fails them all)."""
+    """The figure of the streamed ``rows`` (a min-max envelope; None: no CSV written) and the WAV, each
+    that can be written, into the summary; the temporary samples removed whatever happens. The first
+    failure is raised only if the run did not fail (else the run's error is the one reported)."""
     from conedea.report import plots
     from conedea.report.plots import save
 

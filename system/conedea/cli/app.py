@@ -205,7 +205,10 @@ def main(argv: list[str] | None = None) -> int:
         args.options = command_options(cmd, args)
         params = speaker_parameters(args)
         if getattr(args, "plot", None):  # before the work: a figure that cannot be written is refused now
+            from conedea.report.plots import check_format
+
             check_writable(args.plot, "the figure")
+            check_format(args.plot)
         caught: list[warnings.WarningMessage] = []
         failed = True
         try:

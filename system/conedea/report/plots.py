@@ -19,6 +19,16 @@ import numpy as np  # noqa: E402
 from conedea.io import OutputError, atomic_path  # noqa: E402,F401  (OutputError: re-exported)
 
 
+def check_format(path: str | Path) -> None:
+    """Refuse, before any work, a figure path whose suffix no matplotlib writer knows (no suffix: PNG)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    suffix = Path(path).suffix[1:].lower()
+    known = FigureCanvasAgg.get_supported_filetypes()
+    if suffix and suffix not in known:
+        raise OutputError(f"cannot write the figure {path}: the format '{suffix}' is not one of {', '.join(sorted(known))}")
+
+
 def save(fig, path: str | Path) -> Path:
     """Write ``fig`` as PNG to ``path`` (atomically) and close it; a clear error if the path is not
     writable."""
