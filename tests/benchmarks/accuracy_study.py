@@ -370,13 +370,12 @@ def write_docs(result: dict, docs: Path) -> None:
         lines.append(f"- **{target:g} relative**: " + "; ".join(picks))
     lines += ["", "Time-domain results at a 48 kHz communication step carry an error of order w h/2 in phase (the "
               "held input, see tests/test_cosim.py); for distortion the periodic solver is both faster and more "
-              "accurate, and the co-simulation is for signals (audio, transients).", "",
-              "## Fidelity options beyond the paper", "",
-              "What air loading and the directivity cost and how far they move the results: "
-              "[options.md](options.md) (tests/benchmarks/bench_options.py). Air loading in the time domain "
-              "(the co-simulation, the FMUs) is its added-mass limit: its band of validity and its cost per step "
-              "(tests/benchmarks/bench_air_time.py) are in options.md, \"Air loading in the time domain\".", ""]
-    (docs / "accuracy.md").write_text("\n".join(lines))
+              "accurate, and the co-simulation is for signals (audio, transients).", ""]
+    # the options' cost and trade is tests/benchmarks/bench_options.py's (--write): kept as it is
+    path, marker = docs / "accuracy.md", "## Fidelity options beyond the paper"
+    old = path.read_text() if path.exists() else ""
+    section = old[old.index(marker):] if marker in old else f"{marker}\n\n(tests/benchmarks/bench_options.py --write)\n"
+    path.write_text("\n".join(lines) + "\n" + section)
 
 
 def main() -> None:
