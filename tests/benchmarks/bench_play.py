@@ -15,7 +15,8 @@ communication steps over the audio's duration; the start-up is not in it), of th
 step (wall, and the process's CPU time, ``stepping_cpu_s``, which other processes' load does not add
 to), and of the ratio fast / per-variable of the real-time factor within each run; the load average
 before and after.
-The in-process line: ``conedea_plant.fused.FusedSpeaker`` (the fused FMU's compiled step) driven with
+The in-process lines: the separate FMUs' work (``StreamingRadiator.push``, ``DeaIntegrator.step`` and
+its outputs) and ``conedea_plant.fused.FusedSpeaker`` (the fused FMU's compiled step), driven with
 the same voltage at play's settings (sqrt mapping about 1.5 kV, 600 V at full scale, ``--rtol``:
 play's default 1e-5, or what is given, which play then gets too).
 """
@@ -95,6 +96,37 @@ def in_process(elements: int, samples: int, signal: np.ndarray, rtol: float) -> 
     return ((time.perf_counter() - t0) / (samples - 1) * 1e6, (time.process_time() - c0) / (samples - 1) * 1e6)
 
 
+def in_process_separate(elements: int, samples: int, signal: np.ndarray, rtol: float) -> tuple[float, float]:
+    """The same for the separate chain's work in-process: the radiator takes the DEA's outputs at
+    ``t_k`` (``StreamingRadiator.push``), then the DEA steps (``DeaIntegrator.step``, its plant and
+    charge outputs), as the DEA and radiator FMUs do."""
+    from conedea_plant import ConeDEA, default_parameters
+    from conedea_plant.integrator import DeaIntegrator, charge_outputs
+    from conedea_plant.layout import fmu_outputs, output_size, radiator_inputs
+    from conedea_plant.statics import equilibrium
+    from conedea_plant.streaming import StreamingRadiator
+
+    p = default_parameters().replace(n=elements)
+    n, model = elements, ConeDEA(p)
+    volts = np.sqrt(V0 ** 2 + VA ** 2 + 2 * V0 * VA * signal)
+    integ = DeaIntegrator(model, equilibrium(model, float(volts[0])).q, rtol=rtol, h_max=1e-3, method="esdirk3")
+    rad = StreamingRadiator(n, p.h_r, p.rho0, p.c0, False, p.r_i)
+    y = np.zeros(output_size(n, charge=True))
+    where = {name: i for name, i, _ in fmu_outputs(n)}
+    take = np.array([where[name] for name, _ in radiator_inputs(n)])
+    integ.plant_outputs(y)
+    h = 1.0 / RATE
+    t0, c0 = time.perf_counter(), time.process_time()
+    for k in range(samples - 1):
+        u = y[take]
+        rad.push(k * h, (k + 1) * h, u[0:n], u[n:2 * n], u[2 * n:3 * n], u[3 * n:4 * n], u[4 * n], u[4 * n + 1])
+        V = float(volts[k + 1])
+        integ.step(h, V, 0.0)
+        integ.plant_outputs(y)
+        charge_outputs(y, n, V, h)
+    return ((time.perf_counter() - t0) / (samples - 1) * 1e6, (time.process_time() - c0) / (samples - 1) * 1e6)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=0.5)
@@ -111,7 +143,7 @@ def main() -> None:
         rtf = {c: [] for c in CONFIGS}
         us = {c: [] for c in CONFIGS}
         cpu = {c: [] for c in CONFIGS}
-        inproc = []
+        inproc, inproc_sep = [], []
         for _ in range(args.runs):
             for fmus, fast in CONFIGS:
                 res = play(wav, Path(tmp) / "out.wav", fmus, fast, args.elements, args.rtol)
@@ -119,6 +151,7 @@ def main() -> None:
                 us[fmus, fast].append(res["stepping_s"] / res["samples"] * 1e6)
                 cpu[fmus, fast].append(res["stepping_cpu_s"] / res["samples"] * 1e6)
             inproc.append(in_process(args.elements, signal.size, signal, args.rtol))
+            inproc_sep.append(in_process_separate(args.elements, signal.size, signal, args.rtol))
     load_after = os.getloadavg()
     med = statistics.median
     print(f"conedea play at {RATE} Hz, n = {args.elements}, rtol {args.rtol:g}, {args.seconds:g} s of a 1 kHz "
@@ -133,8 +166,9 @@ def main() -> None:
         label = f"{'--separate' if fmus == 'separate' else 'fused (default)'}, {'fast get/set' if fast else 'per-variable'}"
         print(f"{label:34s} {med(rtf[fmus, fast]):17.3f} {med(us[fmus, fast]):9.2f} {med(cpu[fmus, fast]):12.2f} "
               f"{ratio:>20s}")
-    print(f"{'fused block in-process (no FMI)':34s} {med(w for w, _ in inproc) * RATE / 1e6:17.3f} "
-          f"{med(w for w, _ in inproc):9.2f} {med(c for _, c in inproc):12.2f}")
+    for label, rows in (("separate work in-process (no FMI)", inproc_sep), ("fused block in-process (no FMI)", inproc)):
+        print(f"{label:34s} {med(w for w, _ in rows) * RATE / 1e6:17.3f} {med(w for w, _ in rows):9.2f} "
+              f"{med(c for _, c in rows):12.2f}")
 
 
 if __name__ == "__main__":
