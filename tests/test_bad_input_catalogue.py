@@ -876,3 +876,16 @@ def test_simulate_refuses_an_out_where_it_would_write_over_its_scene_or_its_wav(
     assert_one_line_error(*run(capsys, "simulate", named_json, "--out", tmp_path / "." / "out"), "scene.json is the input")
     assert wav.read_bytes() == before and named_json.read_text() == DRIVER + WANT
     assert sorted(p.name for p in folder.iterdir()) == ["pressure.wav", "scene.json", "scene.toml"]
+
+
+def test_play_at_a_rate_no_output_wav_can_hold_is_refused_before_simulating(capsys, tmp_path, monkeypatch, fmu_env):
+    """2 GHz: the float WAV's byte rate (4 x rate) overflows its 32-bit header field (a traceback
+    after the whole run before)."""
+    import conedea.cosim.master
+
+    monkeypatch.setattr(conedea.cosim.master.CoSimulation, "run", lambda *a, **k: pytest.fail("simulated in vain"))
+    src = tmp_path / "in.wav"
+    wavfile.write(src, 2_000_000_000, np.zeros(50, dtype=np.int16))
+    code, out, err = run(capsys, "play", src, tmp_path / "out.wav")
+    assert_one_line_error(code, out, err, "a WAV of 32-bit samples holds sample rates of 1 to 1073741823 Hz, not 2e+09 Hz")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.wav"]

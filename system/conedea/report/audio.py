@@ -136,6 +136,10 @@ class PressureWavWriter:
         if sample_format == "pcm16" and scale == "pascal":
             raise AudioError("16-bit PCM holds -1..1 of full scale: use it with the scale 'peak'")
         self.path, self.rate = Path(path), int(round(sample_rate))
+        width = 2 if sample_format == "pcm16" else 4
+        if not 1 <= self.rate <= 0xFFFFFFFF // width:  # the header's byte rate is a 32-bit count
+            raise AudioError(f"cannot write {self.path}: a WAV of {8 * width}-bit samples holds sample rates of 1 to "
+                             f"{0xFFFFFFFF // width} Hz, not {sample_rate:g} Hz")
         self.sample_format, self.scale = sample_format, scale
         self.raw = AtomicFile(self.path.with_name(self.path.name + ".samples"), "wb", "the samples of")
         self.frames, self.peak, self.finite = 0, 0.0, True
