@@ -889,3 +889,20 @@ def test_play_at_a_rate_no_output_wav_can_hold_is_refused_before_simulating(caps
     code, out, err = run(capsys, "play", src, tmp_path / "out.wav")
     assert_one_line_error(code, out, err, "a WAV of 32-bit samples holds sample rates of 1 to 1073741823 Hz, not 2e+09 Hz")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["in.wav"]
+
+
+def test_design_and_fit_check_their_parameter_file_before_the_optimisation(capsys, tmp_path, monkeypatch):
+    """--out over the --params file (or the measurement) or into a missing folder: refused before
+    the work, the input intact."""
+    import conedea.design.optimise
+
+    monkeypatch.setattr(conedea.design.optimise, "design", lambda *a, **k: pytest.fail("optimised in vain"))
+    params = tmp_path / "p.toml"
+    params.write_text("k_e = 80\n")
+    base = ["design", "--objective", "flat-spl", "--vary", "k_e"]
+    assert_one_line_error(*run(capsys, *base, "--params", params, "--out", params), "p.toml is the input")
+    assert_one_line_error(*run(capsys, *base, "--out", tmp_path / "no" / "d.toml"), "the folder")
+    measured = tmp_path / "m.csv"
+    measured.write_text("f,spl\n100,60\n")
+    assert_one_line_error(*run(capsys, "fit", measured, "--vary", "k_e", "--out", measured), "m.csv is the input")
+    assert params.read_text() == "k_e = 80\n" and measured.read_text() == "f,spl\n100,60\n"

@@ -88,6 +88,15 @@ def _write_parameters(params, path: str, header: str) -> None:
     write_text(path, parameters_toml(params, header), "the parameter file")
 
 
+def _check_out(args) -> None:
+    """Before the work: the parameter file ``--out`` can be written and is none of the inputs."""
+    if args.out:
+        from conedea.io import check_not_input, check_writable
+
+        check_not_input(args.out, *[p for p in (args.params, getattr(args, "file", None)) if p])
+        check_writable(args.out, "the parameter file")
+
+
 def _finish(result, args, params, header: str) -> dict:
     """The result as a dict; its parameter set written to ``--out`` and its figure to ``--plot`` if asked."""
     out = result.to_dict()
@@ -164,6 +173,7 @@ def run_fit(args, params):
     from conedea.design.fit import fit
     from conedea.design.measurement import read_measurement
 
+    _check_out(args)
     meas = read_measurement(args.file)
     res = fit(params, meas, _names(args.vary, "--vary"), args.kind, args.bias, args.amplitude, _bounds(args.bounds),
               args.starts, args.use_phase, args.seed)
@@ -201,6 +211,7 @@ def _design_text(res) -> str:
 def run_design(args, params):
     from conedea.design.optimise import design
 
+    _check_out(args)
     res = design(params, args.objective, _names(args.vary, "--vary"), args.fmin, args.fmax, args.bias, args.amplitude,
                  args.points, _bounds(args.bounds), args.iterations)
     return _finish(res, args, res.after, f"optimised by conedea design for {args.objective} over "
