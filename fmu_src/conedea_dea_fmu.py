@@ -56,7 +56,7 @@ class ConeDEADynamics(ConedeaSlave):
         self._model, integ = plant_setup(self, self._specs, self.n_elements)
         self._y[:] = 0.0
         self._integ = integ
-        self._rc, self._V_el = integ.rc, element_voltages(self, integ)
+        self._rc, self._V_el = integ.rc, element_voltages(integ, self.V)
         self._update_outputs(0.0, self.V)
         self._breakdown.start(self._model, integ.state.q, integ.state.V_el if self._rc else float(self.V))
 
@@ -72,6 +72,7 @@ class ConeDEADynamics(ConedeaSlave):
                                                                float(h))
         else:
             self._integrator.charge_outputs(self._y, self.n_elements, V, float(h))
+            self._V_el.fill(V)  # every element at V
 
     def step(self, current_time, step_size):
         if self.failed is not None or self._integ is None:

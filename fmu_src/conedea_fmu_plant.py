@@ -154,33 +154,22 @@ def declare_radiator_inputs(slave: ConedeaSlave, n: int) -> None:
 def declare_electrode_line(slave: ConedeaSlave, n: int) -> list:
     """The electrodes' RC line (issue 15 item 2, :mod:`conedea_plant.rc_line`): the parameters
     ``R_sq`` [ohm/sq] and ``R_s`` [ohm] (0: the paper's ideal source) and the outputs ``V_el[k]``
-    [V], the element voltages (``V`` at every element without the line), read from
-    ``slave._V_el`` (set at initialisation: a view of the state, or ``V``); returns the specs.
-    The mean power drawn over the last step is ``V i`` (``V`` held over the step)."""
+    [V], the element voltages (``V`` at every element without the line), slots of ``slave._V_el``
+    (set at initialisation by :func:`element_voltages`); returns the specs. The mean power drawn
+    over the last step is ``V i`` (``V`` held over the step)."""
     specs = declare_plant_parameters(slave, ("R_sq", "R_s"))
     slave._V_el = np.zeros(n)
     for k in range(n):
         slave.real_output(f"V_el[{k + 1}]", lambda k=k: float(slave._V_el[k]),
-                          f"voltage across element {k + 1} (with R_sq > 0 behind the electrodes' RC line) [V]")
+                          f"voltage across element {k + 1} (with R_sq > 0 behind the electrodes' RC line) [V]",
+                          slot=("_V_el", k))
     return specs
 
 
-def element_voltages(slave: ConedeaSlave, integ):
-    """What ``V_el`` reads: the integrator's element voltages (a view) with the RC line, else ``V``
-    at every element (a slave's attribute read when it is read)."""
-    if integ.rc:
-        return integ.state.V_el
-    return _SourceVoltage(slave)
-
-
-class _SourceVoltage:
-    """``V`` at every element (the paper's ideal source)."""
-
-    def __init__(self, slave):
-        self.slave = slave
-
-    def __getitem__(self, k):
-        return float(self.slave.V)
+def element_voltages(integ, V: float) -> np.ndarray:
+    """What ``V_el`` reads: the integrator's element voltages (a view of its state) with the RC line,
+    else an array of ``V`` (the slave fills it with ``V`` at every step)."""
+    return integ.state.V_el if integ.rc else np.full(integ.model.n, float(V))
 
 
 class BreakdownMonitor:

@@ -62,7 +62,7 @@ class ConeDEASpeaker(ConedeaSlave):
                                            theta=math.radians(float(self.theta)))
         self._y = self._speaker.outputs  # a view: the output getters read the block's own array
         self._rc = integ.rc
-        self._V_el = self._speaker.element_voltages if self._rc else element_voltages(self, integ)
+        self._V_el = self._speaker.element_voltages if self._rc else element_voltages(integ, self.V)
         self.p = 0.0
         self._breakdown.start(self._model, self._speaker.state_vector[: self._model.N], self._volts())
 
@@ -86,7 +86,11 @@ class ConeDEASpeaker(ConedeaSlave):
         if part is None:
             self.p = speaker.p
             self._t = current_time + step_size
-            self._breakdown.update(self._model, speaker.positions, self._volts(), current_time)  # update copies q
+            if self._rc:  # each element's voltage (update copies q and them)
+                self._breakdown.update(self._model, speaker.positions, self._V_el, current_time)
+            else:
+                self._V_el.fill(V)
+                self._breakdown.update(self._model, speaker.positions, V, current_time)
             return True
         if part == "radiator":
             return radiator_failure(self, code, current_time, step_size, speaker.last_time)

@@ -52,11 +52,10 @@ def _packed(segments, ns, dtype):
     return np.zeros(sum(seg.size(ns) for seg in segments), dtype=dtype)
 
 
-@njit(cache=True)
-def speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
-    """One communication interval (see the module docstring); returns ``(part, code, info, p)``:
-    ``part`` 0 = done, 1 = the radiator failed with ``code``, 2 = the DEA failed with ``code``
-    (``info``: the element that folded or lost tension); ``p`` the pressure at ``t + dt`` [Pa]."""
+@njit(inline="always")
+def _radiate(fb, ib, rfb, rib, arrival, value, count, t, dt):
+    """Step 1 (the module docstring): the sample of the state at ``t``, heard at ``t + dt``; returns
+    ``(status, p)``, the cursors saved for :func:`_restore_cursors` (and restored on failure)."""
     ns = (rfb.shape[0] - _NSC) // 2
     dist, weight, sc = rfb[0:ns], rfb[ns:2 * ns], rfb[2 * ns:2 * ns + _NSC]
     cursor, saved = rib[_NFLAGS:_NFLAGS + ns], rib[_NFLAGS + ns:_NFLAGS + 2 * ns]
@@ -66,7 +65,6 @@ def speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
     o_area, o_rmid = lay.y_offset(lay.S, n), lay.y_offset(lay.R_MID, n)
     o_zmid, o_edges = lay.y_offset(lay.Z_MID, n), lay.y_offset(lay.R, n)
     z_disc, v_disc = y[lay.y_offset(lay.Z, n) + n], y[lay.y_offset(lay.VZ, n) + n]
-    # 1. the radiator: the sample of the state at t, heard at t + dt
     sample_sources(y[0:o_area], y[o_area:o_rmid], y[o_rmid:o_zmid], y[o_zmid:o_edges], z_disc, v_disc,
                    sc[_H_R], sc[_RHO0], sc[_C0], rib[_DISC] != 0, sc[_R_DISC], rib[_OFF_AXIS] != 0, sc[_SIN],
                    sc[_COS], rib[_N_PHI], dist, weight)
@@ -74,25 +72,48 @@ def speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
         saved[i] = cursor[i]
     status, p = push_and_evaluate(arrival, value, count, cursor, t, dist, weight, sc[_C0], t + dt)
     if status != RAD_OK:
-        for i in range(ns):
-            cursor[i] = saved[i]
+        _restore_cursors(rfb, rib)
+    return status, p
+
+
+@njit(inline="always")
+def _restore_cursors(rfb, rib):
+    ns = (rfb.shape[0] - _NSC) // 2
+    for i in range(ns):
+        rib[_NFLAGS + i] = rib[_NFLAGS + ns + i]
+
+
+@njit(cache=True)
+def speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
+    """One communication interval (see the module docstring); returns ``(part, code, info, p)``:
+    ``part`` 0 = done, 1 = the radiator failed with ``code``, 2 = the DEA failed with ``code``
+    (``info``: the element that folded or lost tension); ``p`` the pressure at ``t + dt`` [Pa]."""
+    status, p = _radiate(fb, ib, rfb, rib, arrival, value, count, t, dt)
+    if status != RAD_OK:
         return 1, status, 0, 0.0
-    # 2. the DEA: the integrator's committed step (nothing changes if it fails); with the
-    # electrodes' RC line (R_sq > 0) its step, V then the amplifier's open-circuit voltage
-    rc = state_segment(fb, ib, lay.SSCALARS)[lay.RC] != 0.0
-    if rc:
-        status, info = step_rc(fb, ib, dt, V, F)
-    else:
-        status, info = step(fb, ib, dt, V, F)
+    # 2. the DEA: the integrator's committed step (nothing changes if it fails)
+    status, info = step(fb, ib, dt, V, F)
     if status != OK:
-        for i in range(ns):
-            cursor[i] = saved[i]
+        _restore_cursors(rfb, rib)
         return 2, status, info, 0.0
     # 3. the outputs of the new state, the charge and the mean current
-    if rc:
-        update_outputs_rc(fb, ib, dt)
-    else:
-        update_outputs(fb, ib, V, dt)
+    update_outputs(fb, ib, V, dt)
+    return 0, 0, 0, p
+
+
+@njit(cache=True)
+def speaker_step_rc(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
+    """:func:`speaker_step` with the electrodes' RC line (R_sq > 0, :mod:`conedea_plant.rc_line`):
+    its step (``V`` the amplifier's open-circuit voltage) and its charge. A kernel of its own: the
+    paper's block does not compile the line."""
+    status, p = _radiate(fb, ib, rfb, rib, arrival, value, count, t, dt)
+    if status != RAD_OK:
+        return 1, status, 0, 0.0
+    status, info = step_rc(fb, ib, dt, V, F)
+    if status != OK:
+        _restore_cursors(rfb, rib)
+        return 2, status, info, 0.0
+    update_outputs_rc(fb, ib, dt)
     return 0, 0, 0, p
 
 
@@ -139,6 +160,8 @@ class FusedSpeaker:
         self.count = 0
         self.last_time = -np.inf
         self.p = 0.0
+        #: the compiled interval: the paper's, or with the electrodes' RC line (R_sq > 0)
+        self._kernel = speaker_step_rc if integrator.rc else speaker_step
         if integrator.rc:
             update_outputs_rc(self.fb, self.ib, 0.0)
         else:
@@ -155,7 +178,7 @@ class FusedSpeaker:
         if self.count >= self.arrival.shape[0]:
             self.arrival, self.value, self.count = make_room(self.arrival, self.value, self.count,
                                                              self._cursor)
-        part, code, info, p = speaker_step(self.fb, self.ib, self.rfb, self.rib, self.arrival, self.value,
+        part, code, info, p = self._kernel(self.fb, self.ib, self.rfb, self.rib, self.arrival, self.value,
                                            self.count, t, dt, V, F)
         if part:
             return ("radiator" if part == 1 else "dea"), code, info
