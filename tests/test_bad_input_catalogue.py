@@ -906,3 +906,26 @@ def test_design_and_fit_check_their_parameter_file_before_the_optimisation(capsy
     measured.write_text("f,spl\n100,60\n")
     assert_one_line_error(*run(capsys, "fit", measured, "--vary", "k_e", "--out", measured), "m.csv is the input")
     assert params.read_text() == "k_e = 80\n" and measured.read_text() == "f,spl\n100,60\n"
+
+
+def test_sigint_during_thd_sweep_keeps_every_point_done_and_a_resume_computes_only_the_rest(capsys, tmp_path,
+                                                                                            monkeypatch):
+    from conedea.analysis import distortion
+
+    real, calls = distortion._point_task, []
+
+    def point(task):
+        calls.append(task[3])
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # Ctrl-C while the third point runs
+        return real(task)
+
+    monkeypatch.setattr(distortion, "_point_task", point)
+    argv = ["thd-sweep", "--points", "4", "--drives", "sine", "--workers", "1", "--out", tmp_path]
+    code, out, err = run(capsys, *argv)
+    assert code == 130 and err.strip().splitlines()[-1] == "conedea: interrupted"
+    kept = [json.loads(line) for line in (tmp_path / "points.jsonl").read_text().splitlines()]
+    assert [p["frequency_hz"] for p in kept] == calls[:2] and all(np.isfinite(p["thd"]) for p in kept)
+    calls.clear()
+    code, out, err = run(capsys, *argv, "--json")
+    assert code == 0 and len(calls) == 2 and len(json.loads(out)["curves"]["sine"]["thd"]) == 4
