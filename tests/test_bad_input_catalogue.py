@@ -929,3 +929,19 @@ def test_sigint_during_thd_sweep_keeps_every_point_done_and_a_resume_computes_on
     calls.clear()
     code, out, err = run(capsys, *argv, "--json")
     assert code == 0 and len(calls) == 2 and len(json.loads(out)["curves"]["sine"]["thd"]) == 4
+
+
+def test_a_study_resumes_over_a_line_that_is_not_utf8(capsys, tmp_path):
+    """A resumable samples.jsonl with a line of bytes that are not UTF-8 (a traceback before): that
+    line is dropped like a cut-short one, the others kept, the file repaired."""
+    argv = ["study", "--quantity", "z_disc", "--vary", "k_e=5%", "--samples", "2", "--workers", "1", "--out", tmp_path,
+            "--json"]
+    code, out, _ = run(capsys, *argv)
+    assert code == 0
+    first = json.loads(out)
+    samples = tmp_path / "samples.jsonl"
+    good = samples.read_bytes()
+    samples.write_bytes(good + b"\xff\xfe not a record\n")
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    assert json.loads(out)["samples"] == first["samples"] and samples.read_bytes() == good

@@ -182,7 +182,10 @@ def _resume(folder: Path, settings: dict) -> dict[int, dict[str, Any]]:
         write_text(settings_file, json.dumps(settings, indent=1))
     done: dict[int, dict[str, Any]] = {}
     if samples_file.exists():
-        text = samples_file.read_text(encoding="utf-8")
+        try:  # a line that is not UTF-8 is a bad line like any other: dropped, computed again
+            text = samples_file.read_bytes().decode("utf-8", errors="replace")
+        except OSError as exc:
+            raise output_error(samples_file, exc) from None
         lines = text.split("\n")
         good = []
         for line in lines:
