@@ -134,6 +134,9 @@ def test_floating_point_warnings_are_one_line_when_the_command_succeeds(capsys, 
 
     import conedea.cli.common as common
 
+    from conedea.cli.app import build_parser
+
+    build_parser(every=True)  # the CLI imports the commands' modules lazily
     cmd = common._COMMANDS["limits"]
 
     def noisy(args, params):

@@ -11,6 +11,15 @@ from conedea.cli import main
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
+def _command(name: str):
+    """The registered command ``name`` (its module imported: the CLI imports them lazily)."""
+    from conedea.cli.app import build_parser
+    from conedea.cli.common import _COMMANDS
+
+    build_parser(every=True)
+    return _COMMANDS[name]
+
+
 def _run(capsys, *argv):
     code = main([str(a) for a in argv])
     out, err = capsys.readouterr()
@@ -28,11 +37,10 @@ def test_limits_plot_is_the_branch_up_to_the_limit(capsys, tmp_path):
     assert {"limit_voltage_V", "tolerance_V", "reason", "z_disc_m", "max_field_V_per_m", "force_N"} <= set(res)
     assert not any(k.startswith("branch") for k in res)  # the figure's data stay out of the record
     # the figure's branch: the equilibrium of the statics solver at its voltages, ending at the limit
-    from conedea.cli.common import _COMMANDS
     import argparse
 
     args = argparse.Namespace(force=0.0, tolerance=0.5, plot="x.png")
-    result = _COMMANDS["limits"].run(args, default_parameters())
+    result = _command("limits").run(args, default_parameters())
     V, z = result.branch_voltage_V, result.branch_z_disc_m
     assert V[0] == 0.0 and V[-1] == pytest.approx(res["limit_voltage_V"]) and z[-1] == res["z_disc_m"]
     assert z[20] == pytest.approx(equilibrium(ConeDEA(default_parameters()), float(V[20])).z_disc, rel=1e-9)
@@ -45,7 +53,6 @@ def test_limits_plot_is_the_branch_up_to_the_limit(capsys, tmp_path):
 def test_single_axes_results_draw_onto_given_axes(capsys):
     import matplotlib.pyplot as plt
 
-    from conedea.cli.common import _COMMANDS
 
     fig, ax = plt.subplots()
     code, out, _ = _run(capsys, "static", "--voltage", "1000", "--json")
@@ -54,7 +61,7 @@ def test_single_axes_results_draw_onto_given_axes(capsys):
 
     from conedea_plant import default_parameters
 
-    res = _COMMANDS["static"].run(argparse.Namespace(voltage=1000.0, force=0.0, plot=None), default_parameters())
+    res = _command("static").run(argparse.Namespace(voltage=1000.0, force=0.0, plot=None), default_parameters())
     assert res.plot(ax=ax) is fig and len(ax.lines) == 5  # two profiles (membrane and disc each), z = 0
     plt.close(fig)
 
@@ -62,13 +69,12 @@ def test_single_axes_results_draw_onto_given_axes(capsys):
 def test_bode_magnitude_is_in_db(capsys, tmp_path):
     import argparse
 
-    from conedea.cli.common import _COMMANDS
     from conedea_plant import default_parameters
     from conedea_plant.options import Options
 
     args = argparse.Namespace(bias=1500.0, output="disc", fmin=None, fmax=None, points=20, freqs=None,
                               options=Options(), plot=None)
-    res = _COMMANDS["bode"].run(args, default_parameters())
+    res = _command("bode").run(args, default_parameters())
     fig = res.plot()
     ax = fig.axes[0]
     assert np.allclose(ax.lines[0].get_ydata(), 20 * np.log10(res.magnitude))
