@@ -62,7 +62,7 @@ def in_process_chain(params, steps):
         if k == 480:
             t0 = time.perf_counter()
         t = k * H
-        radiator.push(t, t + H, y[0:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:4 * n], y[e0 + n], y[e0 + 3 * (n + 1) + n])
+        radiator.push(t, t + H, y[0:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:4 * n], y[e0 + (n + 1) + n], y[e0 + 3 * (n + 1) + n])  # z_disc = z[n], v_disc = vz[n]
         it.step(H, drives.sine(t + H, V0, VA, F))
         it.plant_outputs(y)
     return time.perf_counter() - t0
