@@ -66,7 +66,7 @@ class ConeDEADynamics(ConedeaSlave):
                 or (v.causality == Fmi2Causality.parameter and v.name not in ("method", "rtol", "h_max"))]
 
     def _update_outputs(self, h: float, V: float) -> None:
-        self._integ.plant_outputs(self._y)
+        self._integ.plant_outputs(self._y, float(h))  # the mean acceleration over the step of h
         if self._rc:  # the charge of the RC line's state
             submodule(self.core, "rc_line").charge_outputs_rc(self._y, self.n_elements, self._integ.state.Q_el,
                                                                float(h))

@@ -37,12 +37,16 @@ def _small_signal_error(table1, fmu_dir, f, sample_rate, scheme="gauss-seidel"):
 
 @pytest.mark.parametrize("f", [300.0, 2000.0])
 def test_small_signal_cosimulation_matches_the_linear_response(table1, fmu_dir, f):
-    """At 48 kHz the amplitude agrees to 1 % and the phase to 0.1 rad; what remains is the
-    zero-order hold of the voltage over a communication step, an error of first order in the step:
-    at 192 kHz (a quarter of the step) the phase error is at least 3.5 times smaller and the
-    amplitude error at least 2.5 times (4 for an exact first order; measured 3.1 and 4.0 at 300 Hz)."""
+    """At 48 kHz the amplitude agrees to 0.3 % and the phase to 1 mrad. The voltage V(t_{k+1}) held
+    over [t_k, t_{k+1}] advances the motion by half a step, and the DEA's mean acceleration over the
+    step (its value at mid-step) is stamped with the step's end: the two half steps cancel, so what
+    remains is of second order in the step. At 192 kHz (a quarter of the step) the phase error is at
+    least 3.5 times smaller and the amplitude error at least 2.5 times; measured at 300 Hz: amplitude
+    -4.5e-4 -> -2.7e-5, phase -4.2e-5 -> -2.2e-6 rad; at 2 kHz -1.7e-3 -> -1.4e-4 and -2.3e-4 ->
+    -5.3e-5 rad. (With the end-of-step acceleration the DEA output before, the phase error was of
+    first order, ~ w h/2, and the amplitude at 100 Hz half the true one: tests/test_thd_reference.py.)"""
     amp48, ph48 = _small_signal_error(table1, fmu_dir, f, 48000.0)
-    assert abs(amp48) < 1e-2 and abs(ph48) < 0.1
+    assert abs(amp48) < 3e-3 and abs(ph48) < 1e-3
     amp192, ph192 = _small_signal_error(table1, fmu_dir, f, 192000.0)
     assert abs(amp192) < max(abs(amp48) / 2.5, 2e-4)  # 2e-4: the floor of the integrator at rtol 1e-8
     assert abs(ph192) < abs(ph48) / 3.5

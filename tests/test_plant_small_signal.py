@@ -30,8 +30,8 @@ def lin():
 @pytest.mark.parametrize("f", [400.0, 1000.0, 3000.0])
 def test_small_signal_pressure_matches_linear_response(lin, f, air):
     """With ``air``: the integrator's added mass (conedea_plant.air_time) against the linear analysis
-    with ``M + M_a(0)``, the same bounds (measured: amplitude 0.24 %, 0.83 %, 0.59 %; lag / (w H) 0.48,
-    0.87, 0.99 at 400 Hz, 1 kHz, 3 kHz). The exact comparison is in tests/test_air_time.py."""
+    with ``M + M_a(0)``, the same bounds (measured: amplitude 0.035 %, 0.075 %, 0.072 %; lag / (w H)
+    1.0012, 1.0002, 1.0008 at 400 Hz, 1 kHz, 3 kHz). The exact comparison is in tests/test_air_time.py."""
     model = lin.model
     n = model.n
     w = 2 * np.pi * f
@@ -57,15 +57,15 @@ def test_small_signal_pressure_matches_linear_response(lin, f, air):
     a, b, _ = np.linalg.lstsq(X, p[last], rcond=None)[0]
     p_sim = a + 1j * b  # p = Im(p_hat e^{jwt}) for the drive Va sin(wt)
     # amplitude: nonlinearity at Va/V0 = 1/300 and the hold's droop sinc(wH/2) (< 0.4 % at 3 kHz)
-    # keep it within 1 %; measured 0.05-0.8 %. A factor 2 (misprint 3) would fail by far.
-    assert abs(p_sim) == pytest.approx(abs(p_lin), rel=0.01)
-    # phase: the held input delays the motion by H/2, and the acceleration sampled at the end of a
-    # step carries the forcing of the input held over that step (a further H/2 for the part of the
-    # acceleration that follows the force at once). Above the first membrane mode (520 Hz) the
-    # motion is mass-controlled and the lag approaches one step, w H; below it the two parts nearly
-    # cancel and the lag is small. Measured lag / (w H): 0.08 (400 Hz), 0.89 (1 kHz), 0.97 (3 kHz).
+    # keep it within 0.5 %; measured 0.04 %, 0.04 %, 0.11 %. A factor 2 (misprint 3) would fail by far.
+    assert abs(p_sim) == pytest.approx(abs(p_lin), rel=0.005)
+    # phase: the input held at V(t_k) over [t_k, t_k + H] delays the motion by H/2; the DEA outputs
+    # the step's mean acceleration (conedea_plant.dynamics.output_acceleration), the motion's at the
+    # step's middle, which the radiator stamps with the step's end: a further H/2, one step in all at
+    # every frequency. Measured lag / (w H): 1.0013, 1.0002, 1.0008. (The end-of-step acceleration
+    # it output before lagged by 0.08, 0.89, 0.97 steps: its held-input sawtooth aliased.)
     lag = -np.angle(p_sim / p_lin)
-    assert -0.05 * w * H <= lag <= 1.1 * w * H
+    assert 0.95 * w * H <= lag <= 1.05 * w * H
 
 
 def _fused_steady_spl(lin, f, theta):

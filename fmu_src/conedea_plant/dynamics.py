@@ -153,3 +153,27 @@ def charge_outputs(y, n, V, dt):
     Q = y[lay.y_offset(lay.C, n)] * V
     y[lay.y_offset(lay.I, n)] = (Q - y[iQ]) / dt if dt > 0.0 else 0.0
     y[iQ] = Q
+
+
+@njit(cache=True)
+def output_acceleration(v, saved, a, dt):
+    """The acceleration the outputs carry after an interval of ``dt`` [s]: its mean
+    ``(v_{k+1} - v_k) / dt`` (``v_k`` from the roll-back copy ``saved`` that the integrator's ``step``
+    wrote at the interval's start), or the state's ``a`` if ``dt`` is 0 (at initialisation).
+
+    Not the end value ``a(t_{k+1}^-)``: under the held input the acceleration jumps by
+    ``M^-1 (df/dV) dV`` at every communication point (it follows the force at once), and its end value
+    is a sample of that sawtooth, which aliases onto the drive's frequency. Where the motion's own
+    acceleration is small against ``M^-1 (df/dV) dV`` (below the first membrane mode, where elastic and
+    electrostatic forces nearly balance) the aliased part is of the order of the signal: with end
+    values the radiated fundamental at 100 Hz (Table 1, n = 5, 48 kHz steps) came out 0.51-0.56 times
+    the true one (tests/test_thd_reference.py). The mean is the box-filtered sawtooth, ``a(t_k + dt/2)``
+    of the held-input motion to O(dt^2); that motion leads the true one by ``dt/2`` (it sees
+    ``V(t_{k+1})`` from ``t_k`` on), so the mean is the true acceleration at ``t_{k+1}`` (the time the
+    radiator stamps the sample with) to O(dt^2).
+    """
+    N = v.shape[0]
+    out = np.empty(N)
+    for j in range(N):
+        out[j] = (v[j] - saved[N + j]) / dt if dt > 0.0 else a[j]
+    return out

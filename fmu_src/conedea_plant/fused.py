@@ -10,7 +10,8 @@ chain does with the radiator stepped before the DEA (``conedea.speaker``'s Gauss
 2. the DEA integrator's committed step advances the state to ``t_k + dt`` at the inputs ``V``,
    ``F`` held over the interval, with its roll-back and its tension check
    (:func:`conedea_plant.integrator.step`, the one :class:`~conedea_plant.integrator.DeaIntegrator` uses);
-3. the outputs of the new state, the charge ``Q = C V`` and the mean current ``(Q_{k+1} - Q_k) / dt``
+3. the outputs of the new state (with the mean acceleration over the interval), the charge ``Q = C V``
+   and the mean current ``(Q_{k+1} - Q_k) / dt``
    (:func:`conedea_plant.integrator.update_outputs`).
 
 The same kernels on the same doubles: the results equal the separate chain's bit for bit (tested to

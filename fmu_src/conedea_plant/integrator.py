@@ -61,7 +61,7 @@ from . import layout as lay
 from .air_time import dense_lu_solve, dense_newton_matrix, factor_solve, load_dense_mass, mass_matvec
 from .banded import band_lu, band_lu_solve
 from .dynamics import (charge_outputs, element_outputs, force, geometry_code,  # noqa: F401
-                       least_stress, plant_outputs)  # (least_stress, geometry_code: re-exported)
+                       least_stress, output_acceleration, plant_outputs)  # (least_stress, geometry_code re-exported)
 from .electrodes import has_resistance
 from .elements import band_matvec_into, tension_message
 from .elements import least_stress as elements_least_stress
@@ -425,9 +425,11 @@ def step(fb, ib, dt, V, F):
 @njit(cache=True)
 def update_outputs(fb, ib, V, dt):
     """The output segment ``y`` of the packed state at its current state (``plant_outputs``), the
-    charge at ``V`` and the mean current over the last ``dt`` (:func:`charge_outputs`)."""
+    charge at ``V``, the mean acceleration and current over the last ``dt`` (:func:`charge_outputs`)."""
     sc, y, n = state_segment(fb, ib, lay.SSCALARS), state_segment(fb, ib, lay.SY), ib[0]
-    plant_outputs(state_segment(fb, ib, lay.SQ), state_segment(fb, ib, lay.SV), state_segment(fb, ib, lay.SA), n,
+    v = state_segment(fb, ib, lay.SV)
+    a = output_acceleration(v, state_segment(fb, ib, lay.SSAVED), state_segment(fb, ib, lay.SA), dt)
+    plant_outputs(state_segment(fb, ib, lay.SQ), v, a, n,
                   sc[lay.R_O], sc[lay.R_I], state_segment(fb, ib, lay.SH), state_segment(fb, ib, lay.SSIG),
                   state_segment(fb, ib, lay.SOMEGA), state_segment(fb, ib, lay.SCAP), sc[lay.LAMBDA_P], y)
     charge_outputs(y, n, V, dt)
@@ -547,6 +549,7 @@ class DeaIntegrator:
         self._stress = st.stress
         self._state = IntegratorState(self.fb, self.ib)
         self._step = step
+        self.last_dt = 0.0  #: the last committed interval [s] (0: none), for the outputs' mean acceleration
         if self.rc:  # the element voltages start at V0 [V] (the static equilibrium's): its step
             from .rc_line import start_line
 
@@ -582,22 +585,22 @@ class DeaIntegrator:
             raise IntegrationError(f"at t = {t + dt if status == LOST_TENSION else t:.9g} s, "
                                    f"V = {V:.6g} V, F_ext = {F:.6g} N: "
                                    + status_text(status, info, self._stress), status, int(info))
+        self.last_dt = float(dt)
 
-
-    def outputs(self) -> dict[str, np.ndarray]:
-        """Per-element radiator inputs and node motion at the current state (see :func:`element_outputs`)."""
+    def outputs(self, dt: float | None = None) -> dict[str, np.ndarray]:
+        """Per-element radiator inputs and node motion at the current state (:func:`plant_outputs`)."""
         n = self.model.n
         out = {k: np.empty(n) for k in ("normal_acceleration", "area", "r_mid", "z_mid")}
         nodes = {k: np.empty(n + 1) for k in ("r", "z", "vr", "vz")}
-        p = self.model.params
-        st = self._views
-        element_outputs(st.q, st.v, st.a, n, p.r_o, p.r_i, out["normal_acceleration"], out["area"],
+        p, st = self.model.params, self._views
+        a = output_acceleration(st.v, st.saved, st.a, float(self.last_dt if dt is None else dt))
+        element_outputs(st.q, st.v, a, n, p.r_o, p.r_i, out["normal_acceleration"], out["area"],
                         out["r_mid"], out["z_mid"], nodes["r"], nodes["z"], nodes["vr"], nodes["vz"])
         out.update(nodes)
         return out
 
-    def plant_outputs(self, y: np.ndarray) -> None:
-        """Fill ``y`` (length :func:`output_size`) with every output at the current state."""
-        c = self._consts
-        st = self._views
-        plant_outputs(st.q, st.v, st.a, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], y)
+    def plant_outputs(self, y: np.ndarray, dt: float | None = None) -> None:
+        """Fill ``y`` (:func:`output_size`); the mean acceleration over ``dt`` (default :attr:`last_dt`)."""
+        c, st = self._consts, self._views
+        a = output_acceleration(st.v, st.saved, st.a, float(self.last_dt if dt is None else dt))
+        plant_outputs(st.q, st.v, a, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], y)

@@ -52,7 +52,8 @@ class Field:
 _PER = {"element": (1, 0), "edge": (1, 1), "scalar": (0, 1)}
 
 OUTPUTS = (
-    Field("a_n", "element", "m/s2", "normal acceleration of element {i}, towards the listener"),
+    Field("a_n", "element", "m/s2", "normal acceleration of element {i}, towards the listener "
+          "(its mean over the last communication step)"),
     Field("S", "element", "m2", "lateral area of element {i}"),
     Field("r_mid", "element", "m", "mid-point radius of element {i}"),
     Field("z_mid", "element", "m", "mid-point axial position of element {i}"),

@@ -61,7 +61,7 @@ from numba import njit
 
 from . import layout as lay
 from .banded import band_lu_solve
-from .dynamics import force, geometry_code, plant_outputs
+from .dynamics import force, geometry_code, output_acceleration, plant_outputs
 from .elements import band_matvec_into, element_capacitance, element_stretches, true_stresses
 from .integrator import (FOLDED, NEWTON_FAILED, NEWTON_KAPPA, NEWTON_MAX, NOT_FINITE, OK, LOST_TENSION,
                          REUSE_THETA, MAX_STEPS_PER_INTERVAL, TOO_MANY_STEPS, ATOL_LENGTH_FRACTION,
@@ -528,8 +528,8 @@ def update_outputs_rc(fb, ib, dt):
     """:func:`conedea_plant.integrator.update_outputs` with the RC line's charge."""
     st = state_views(fb, ib)
     sc = st.sc
-    plant_outputs(st.q, st.v, st.a, st.n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig, st.Omega, st.cap,
-                  sc[lay.LAMBDA_P], st.y)
+    plant_outputs(st.q, st.v, output_acceleration(st.v, st.saved, st.a, dt), st.n, sc[lay.R_O], sc[lay.R_I],
+                  st.H, st.Sig, st.Omega, st.cap, sc[lay.LAMBDA_P], st.y)
     charge_outputs_rc(st.y, st.n, st.Q_el, dt)
 
 

@@ -368,14 +368,24 @@ def write_docs(result: dict, docs: Path) -> None:
         if c:
             picks.append(f"THD by co-simulation: {c['sample_rate'] / 1e3:g} kHz, {c['method']}, rtol {c['rtol']:.0e}")
         lines.append(f"- **{target:g} relative**: " + "; ".join(picks))
-    lines += ["", "Time-domain results at a 48 kHz communication step carry an error of order w h/2 in phase (the "
-              "held input, see tests/test_cosim.py); for distortion the periodic solver is both faster and more "
-              "accurate, and the co-simulation is for signals (audio, transients).", ""]
+    lines += ["", TIME_DOMAIN_NOTE, ""]
     # the options' cost and trade is tests/benchmarks/bench_options.py's (--write): kept as it is
     path, marker = docs / "accuracy.md", "## Fidelity options beyond the paper"
     old = path.read_text() if path.exists() else ""
     section = old[old.index(marker):] if marker in old else f"{marker}\n\n(tests/benchmarks/bench_options.py --write)\n"
     path.write_text("\n".join(lines) + "\n" + section)
+
+
+#: the closing note on the time domain (docs/accuracy.md)
+TIME_DOMAIN_NOTE = (
+    'Time-domain results at a 48 kHz communication step carry an error of second order in the step: the '
+    "voltage V(t_{k+1}) held over a step advances the motion by half a step, and the DEA's mean "
+    "acceleration over the step, which the radiator stamps with the step's end, takes it back "
+    '(tests/test_cosim.py: at 300 Hz amplitude 4.5e-4, phase 4e-5 rad). The DEA output the end-of-step '
+    'acceleration before 2026-12-19, whose held-input sawtooth aliased onto the drive: a phase error of '
+    'order w h/2 and at 100 Hz half the fundamental (tests/test_thd_reference.py, '
+    'tests/benchmarks/thd_methods_scan.py). For distortion the periodic solver is both faster and more '
+    'accurate, and the co-simulation is for signals (audio, transients).')
 
 
 def main() -> None:
