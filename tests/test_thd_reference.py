@@ -24,9 +24,13 @@ co-simulation at 48 kHz against the reference +3.5e-4 and -3.6e-4 in the fundame
 +1.5e-4 in the THD, -4.4e-4 and -2.1e-4 in the second harmonic (against the periodic solver over
 50-400 Hz: fundamental within 1.0e-3, THD within 7.7e-4; tests/benchmarks/thd_methods_scan.py).
 
-Tolerances: the co-simulation 2e-3 relative (the docs' budget at 48 kHz, docs/accuracy.md: 1.4e-3 in
-the THD, rounded up); the periodic solver 1e-6. Before the fix the co-simulation missed the
-fundamental by -49 % at 100 Hz and -0.38 % at 300 Hz (Va = 5 V), both outside.
+What remains at 100 Hz is the step's second-order error, not the steady-state detection: at 96 kHz
+the co-simulation is +8.2e-5 (fundamental) and -1.9e-4 (THD) off, 4.2-4.3 times less; a steady-state
+tolerance of 1e-6 instead of 1e-4 (23 periods instead of 17) changes the differences by < 1e-5.
+
+Tolerances: the co-simulation 2e-3 relative (what docs/accuracy.md allowed at 48 kHz before the fix,
+1.4e-3 in the THD at 400 Hz, rounded up); the periodic solver 1e-6. Before the fix the co-simulation
+missed the fundamental by -49 % at 100 Hz and -0.43 % at 300 Hz, both outside.
 """
 
 from __future__ import annotations

@@ -95,6 +95,31 @@ def spl_curve(n, level="retarded"):
     return spl(np.abs(np.einsum("fi,fi->f", P, dq)) * 200.0)
 
 
+def cosim_study(quick: bool, say) -> tuple[dict, list[dict]]:
+    """The co-simulation's THD at 400 Hz (n = 5) against the periodic solver's, over the communication
+    rate, the integrator and its tolerance: (the reference's entry, the rows)."""
+    p5 = BASE
+    ref5, ch = reference(lambda H: thd_periodic(p5, 1500, 600, 400.0, "sine", H).thd, 16, 24)
+    say(f"reference THD at 400 Hz of the n = 5 model (periodic, 24 harmonics) {ref5[0]:.6f}; from 16 harmonics it changes by {ch:.1e}")
+    rows = []
+    rates = [8000.0, 16000.0, 48000.0, 96000.0] + ([] if quick else [192000.0])
+    for rate in rates:
+        for method in ("trbdf2", "esdirk3"):
+            for rtol in ((1e-4, 1e-6) if quick else (1e-3, 1e-5, 1e-7)):
+                try:
+                    got, lo, med = timed(lambda: thd_cosim(p5, 1500, 600, 400.0, "sine", rtol=rtol, sample_rate=rate,
+                                                           method=method, tol=1e-6), 1 if quick else 2)
+                except ConedeaError as exc:
+                    say(f"co-simulation {rate / 1e3:5.0f} kHz {method}: {exc}")
+                    break
+                rows.append({"elements": 5, "sample_rate": rate, "method": method, "rtol": rtol,
+                             "error": float(abs(got.thd / ref5[0] - 1)), "seconds": med,
+                             "seconds_min": lo, "periods": got.settings["periods"]})
+                say(f"co-simulation {rate / 1e3:5.0f} kHz {method:8s} rtol {rtol:.0e}: THD error "
+                    f"{rows[-1]['error']:.2e} in {med:.2f} s")
+    return {"elements": 5, "harmonics": 24, "change": ch, "value": float(ref5[0])}, rows
+
+
 def study(repeats: int, quick: bool) -> dict:
     table: dict[str, list[dict]] = {}
     log, refs = [], {}
@@ -177,25 +202,7 @@ def study(repeats: int, quick: bool) -> dict:
 
     # ------------------------------------------------------------ time domain: integrator, step
     p5 = BASE
-    ref5, ch = reference(lambda H: thd_periodic(p5, 1500, 600, 400.0, "sine", H).thd, 16, 24)
-    refs["thd_cosim"] = {"elements": 5, "harmonics": 24, "change": ch, "value": float(ref5[0])}
-    say(f"reference THD at 400 Hz of the n = 5 model (periodic, 24 harmonics) {ref5[0]:.6f}; from 16 harmonics it changes by {ch:.1e}")
-    table["thd_cosim"] = []
-    rates = [8000.0, 16000.0, 48000.0, 96000.0] + ([] if quick else [192000.0])
-    for rate in rates:
-        for method in ("trbdf2", "esdirk3"):
-            for rtol in ((1e-4, 1e-6) if quick else (1e-3, 1e-5, 1e-7)):
-                try:
-                    got, lo, med = timed(lambda: thd_cosim(p5, 1500, 600, 400.0, "sine", rtol=rtol, sample_rate=rate,
-                                                           method=method, tol=1e-6), 1 if quick else 2)
-                except ConedeaError as exc:
-                    say(f"co-simulation {rate / 1e3:5.0f} kHz {method}: {exc}")
-                    break
-                table["thd_cosim"].append({"elements": 5, "sample_rate": rate, "method": method, "rtol": rtol,
-                                           "error": float(abs(got.thd / ref5[0] - 1)), "seconds": med,
-                                           "seconds_min": lo, "periods": got.settings["periods"]})
-                say(f"co-simulation {rate / 1e3:5.0f} kHz {method:8s} rtol {rtol:.0e}: THD error "
-                    f"{table['thd_cosim'][-1]['error']:.2e} in {med:.2f} s")
+    refs["thd_cosim"], table["thd_cosim"] = cosim_study(quick, say)
 
     # ------------------------------------------------------------ radiator level and linearity
     table["radiator"] = []
@@ -341,7 +348,9 @@ def write_docs(result: dict, docs: Path) -> None:
                           for m, b in best.items()) + ".", ""]
     lines += ["## Integrator, tolerance and communication step (co-simulation, n = 5, THD at 400 Hz)", "",
               "Error against the periodic solver on the same n = 5 model: what the time integration and the "
-              "held input cost. The run stops at a detected steady state, so the time includes the transient.", "",
+              "held input cost. The run stops at a detected steady state, so the time includes the transient."
+              + (f" Measured again on {result['cosim_generated']} (`--cosim-only`: the DEA's outputs carry the "
+                 "mean acceleration over each step since)." if result.get("cosim_generated") else ""), "",
               "![](accuracy_thd_cosim.png)", ""]
     lines += md_table(q["thd_cosim"], [("rate", lambda r: f"{r['sample_rate'] / 1e3:g} kHz"), ("method", lambda r: r["method"]),
                                        ("rtol", lambda r: f"{r['rtol']:.0e}"), ("relative error", _e("error")),
@@ -393,9 +402,19 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--docs-only", action="store_true", help="rebuild docs/accuracy.md and its plots from accuracy.json")
+    ap.add_argument("--cosim-only", action="store_true", help="measure the co-simulation's table again (the rest from accuracy.json)")
     args = ap.parse_args()
     if args.docs_only:
         write_docs(json.loads((ROOT / "system" / "conedea" / "data" / "accuracy.json").read_text()), ROOT / "docs")
+        return
+    if args.cosim_only:  # the co-simulation's table again, the rest as stored
+        path = ROOT / "system" / "conedea" / "data" / "accuracy.json"
+        result = json.loads(path.read_text())
+        result["references"]["convergence"]["thd_cosim"], result["quantities"]["thd_cosim"] = cosim_study(
+            bool(result.get("quick")), print)
+        result["cosim_generated"] = datetime.date.today().isoformat()
+        path.write_text(json.dumps(result, indent=1))
+        write_docs(result, ROOT / "docs")
         return
     result = study(args.repeats, args.quick)
     data = ROOT / "system" / "conedea" / "data"
