@@ -634,7 +634,7 @@ def test_sigint_ends_play_and_simulate_with_130_keeping_what_was_computed(capsys
     rows = np.loadtxt(folder / "timeseries.csv", delimiter=",", skiprows=1)
     assert rows.shape[0] == summary["results"]["timeseries"]["rows"] > 1
     assert wavfile.read(folder / "pressure.wav")[1].size == rows.shape[0]
-    assert sorted(q.name for q in folder.iterdir()) == sorted(summary["files"] + ["scene.json"])
+    assert sorted(q.name for q in folder.iterdir()) == sorted(summary["files"] + ["scene.json", ".scene.lock"])
 
 
 # -------------------------------------------------- outputs that cannot be written (also as root)
