@@ -948,3 +948,16 @@ def test_a_study_resumes_over_a_line_that_is_not_utf8(capsys, tmp_path):
     code, out, err = run(capsys, *argv)
     assert code == 0, err
     assert json.loads(out)["samples"] == first["samples"] and samples.read_bytes() == good
+
+
+def test_a_sweep_onto_a_full_disk_names_its_points_file_and_resumes_once_there_is_room(capsys, full_disk):
+    (full_disk / "filler").unlink()
+    (full_disk / "filler").write_bytes(b"\0" * 299_008)  # two 4 kB pages left: sweep.json and ~6 points
+    folder = full_disk / "sweep"
+    argv = ["thd-sweep", "--points", "5", "--workers", "1", "--out", folder]
+    code, out, err = run(capsys, *argv)
+    assert_one_line_error(code, out, err, f"cannot write the sweep's points {folder}/points.jsonl: No space left on device")
+    (full_disk / "filler").unlink()
+    code, out, err = run(capsys, *argv, "--json")
+    assert code == 0 and len(json.loads(out)["curves"]["sqrt"]["thd"]) == 5
+    assert len((folder / "points.jsonl").read_text().splitlines()) >= 10

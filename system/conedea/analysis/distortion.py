@@ -21,6 +21,7 @@ finishes (``points.jsonl`` beside the sweep's settings in ``sweep.json``) and re
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import multiprocessing
@@ -355,8 +356,13 @@ def _sweep_locked(params, bias, amplitude, frequencies, drives_wanted, out, harm
         raise output_error(points_file, exc, "the sweep's points") from None
     with sink:
         def keep(point):
-            sink.write(json.dumps(point) + "\n")
-            sink.flush()
+            try:
+                sink.write(json.dumps(point) + "\n")
+                sink.flush()
+            except OSError as exc:  # a full disk: a line cut short is repaired on resume
+                with contextlib.suppress(OSError):
+                    sink.close()  # its buffer cannot be written either: no second error on leaving
+                raise output_error(points_file, exc, "the sweep's points") from None
             if "error" not in point:
                 done[_key(point)] = point
             if progress:

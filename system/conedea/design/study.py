@@ -154,8 +154,13 @@ def run_study(params: Parameters, spec: QuantitySpec, tolerances: list[Tolerance
             i = todo[j]
             done[i] = result
             if sink:
-                sink.write(json.dumps({"index": i, **result}) + "\n")
-                sink.flush()
+                try:
+                    sink.write(json.dumps({"index": i, **result}) + "\n")
+                    sink.flush()
+                except OSError as exc:  # a full disk: a line cut short is repaired on resume
+                    with contextlib.suppress(OSError):
+                        sink.close()  # its buffer cannot be written either: no second error on leaving
+                    raise output_error(folder / "samples.jsonl", exc) from None
             if progress:
                 progress(len(done), samples)
 
