@@ -24,15 +24,17 @@ RATE = 8000
 #: runs conedea in this process and prints its own peak resident set [kB] last on stderr
 PROBE = ("import resource, runpy, sys\n"
          "sys.argv = ['conedea'] + sys.argv[1:]\n"
+         "code = 0\n"
          "try:\n    runpy.run_module('conedea', run_name='__main__')\nexcept SystemExit as e:\n    code = e.code\n"
-         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n")
+         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+         "sys.exit(code)\n")
 
 
 def peak_mb(argv: list[str], cwd: Path) -> float:
     run = subprocess.run([sys.executable, "-c", PROBE, *argv], cwd=cwd, capture_output=True, text=True)
     last = run.stderr.strip().splitlines()[-1]
-    if not last.isdigit():
-        raise SystemExit(run.stderr)
+    if not last.isdigit() or run.returncode != 0:  # a failed run's peak is no figure of the run
+        raise SystemExit(f"conedea {' '.join(argv)} failed (status {run.returncode}):\n{run.stderr}")
     return int(last) / 1024.0  # kB -> MB (Linux)
 
 
