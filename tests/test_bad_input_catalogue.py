@@ -961,3 +961,16 @@ def test_a_sweep_onto_a_full_disk_names_its_points_file_and_resumes_once_there_i
     code, out, err = run(capsys, *argv, "--json")
     assert code == 0 and len(json.loads(out)["curves"]["sqrt"]["thd"]) == 5
     assert len((folder / "points.jsonl").read_text().splitlines()) >= 10
+
+
+def test_play_filling_the_disk_while_it_runs_is_one_line_naming_its_output(capsys, full_disk, fmu_env):
+    """The samples stream to a temporary file beside OUT.wav; when the disk fills during the run,
+    the line names OUT.wav and the full disk (not 'component speaker could not be run' with the
+    FMU's log), and no temporary file is left."""
+    (full_disk / "filler").unlink()
+    (full_disk / "filler").write_bytes(b"\0" * 299_008)  # 8 kB left; the first block of samples is 16 kB
+    src = full_disk.parent / "in.wav"
+    wavfile.write(src, 8000, (0.3 * np.sin(np.arange(4800) / 3.0) * 32767).astype(np.int16))
+    code, out, err = run(capsys, "play", src, full_disk / "out.wav")
+    assert_one_line_error(code, out, err, f"cannot write {full_disk}/out.wav: No space left on device")
+    assert "component" not in err and sorted(p.name for p in full_disk.iterdir()) == ["filler"]

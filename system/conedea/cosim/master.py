@@ -53,6 +53,7 @@ from fmpy.fmi1 import FMICallException
 from conedea_plant import ConedeaError
 
 from conedea import interrupt
+from conedea.io import OutputError
 from conedea.cosim.signals import (STATUS, Component, CsvStream, connection_problem, copy_plan, start_value_problem,
                                    structured)
 
@@ -324,6 +325,8 @@ class Session:
         log = comp.log if comp else []
         if isinstance(exc, CoSimulationError):
             exc.result = self.result
+            return exc
+        if isinstance(exc, OutputError):  # the CSV or a sink could not write (a full disk): no component's failure
             return exc
         if isinstance(exc, FMICallException):
             label = STATUS[exc.status] if 0 <= exc.status < len(STATUS) else "?"
