@@ -21,7 +21,8 @@ Why packed states: numba's dispatcher unboxes every argument of a compiled call 
 nanoseconds each). The DEA's whole state is the integrator's packed pair ``fb``, ``ib``
 (:data:`conedea_plant.layout.STATE`), the radiator's fixed-size part another pair (:data:`RADIATOR`),
 its growing history two more arrays; :func:`speaker_step` calls the kernels on views of them,
-without dispatch.
+without dispatch. (It compiles the integrator's step into itself, and numba keys its on-disk cache on
+this file alone: after a change to :mod:`conedea_plant.integrator` alone, clear the cache.)
 """
 
 from __future__ import annotations

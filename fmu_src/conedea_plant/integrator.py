@@ -34,10 +34,11 @@ for Table 1) and that times ``2 pi * 1 kHz`` for velocities, so that ``rtol`` al
 (positions themselves are about 1000 times larger, so ``rtol |q|`` dominates there).
 New step ``h * min(2, max(0.2, 0.9 err^(-1/3)))`` (the estimate is O(h^3) for both tableaux),
 never larger than ``h_max`` nor past the end of the interval; a step within 1 % of the rest of the
-interval is stretched to land on it. Newton stops when the estimated distance to the solution,
-``theta/(1 - theta)`` times the last correction, is below ``NEWTON_KAPPA`` of the tolerance; the
-contraction ``theta`` is carried from stage to stage, so a converged-looking first correction is
-accepted without a second residual (Hairer & Wanner IV.8).
+interval is stretched to land on it, one above half the rest shortened to half of it (two equal steps
+sharing a Newton factor, not a step and a sliver that restarts the next interval small). Newton stops
+when the estimated distance to the solution, ``theta/(1 - theta)`` times the last correction, is below
+``NEWTON_KAPPA`` of the tolerance; the contraction ``theta`` is carried from stage to stage, so a
+converged-looking first correction is accepted without a second residual (Hairer & Wanner IV.8).
 
 A trial step is rejected (and halved) when Newton does not converge (rate >= 1 or more than
 ``NEWTON_MAX`` iterations), a value is not finite, or an element folds over (``r_k >= r_{k-1}``) or a
@@ -354,6 +355,8 @@ def advance(st, t_span, V, F):
         rest = t_span - t
         if h >= 0.99 * rest:
             h = rest
+        elif 2.0 * h > rest:
+            h = 0.5 * rest
         hg = h * g
         reused = jac_info[0] == 1.0 and jac_info[1] == hg and eta_newton <= REUSE_THETA / (1.0 - REUSE_THETA)
         ok = reused or newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton_ab, Md, Wd,
