@@ -161,3 +161,58 @@ def test_a_scene_with_the_two_tone_drive_runs(tmp_path, fmus):
     expected = V0 + 480.0 * np.sin(2 * np.pi * 250.0 * t) + 120.0 * np.sin(2 * np.pi * 2125.0 * t)
     assert np.max(np.abs(v - expected)) <= 1e-9 * V0
     assert np.ptp([float(r["dea.z_disc"]) for r in rows]) > 0
+
+
+@pytest.mark.parametrize("dtype, channels", [(np.int16, 1), (np.int16, 2), (np.uint8, 1), (np.int32, 2),
+                                             (np.float32, 1)])
+def test_a_wav_file_read_through_a_window_gives_the_whole_files_values(tmp_path, monkeypatch, dtype, channels):
+    """WavSignal (a window of frames moved along the file) against the file read whole by scipy and
+    normalised by hand: equal at every sample time, between samples, backwards and out of range."""
+    from conedea_plant.drives import wav
+
+    monkeypatch.setattr(wav, "WINDOW", 257)  # many windows for a small file
+    rng = np.random.default_rng(7)
+    frames = 3001
+    if dtype is np.float32:
+        x = rng.uniform(-1.0, 1.0, (frames, channels)).astype(dtype)
+        full = x.astype(float)
+    elif dtype is np.uint8:
+        x = rng.integers(0, 256, (frames, channels)).astype(dtype)
+        full = (x.astype(float) - 128.0) / 128.0
+    else:
+        info = np.iinfo(dtype)
+        x = rng.integers(info.min, info.max, (frames, channels), endpoint=True).astype(dtype)
+        full = x.astype(float) / float(2 ** (8 * np.dtype(dtype).itemsize - 1))
+    path = tmp_path / "x.wav"
+    wavfile.write(path, 8000, x[:, 0] if channels == 1 else x)
+    sig = drives.read_wav(path)
+    assert isinstance(sig, wav.WavSignal) and sig.size == frames
+    mono = full.mean(axis=1)
+    np.testing.assert_array_equal(sig.samples, mono)
+    whole = drives.AudioSignal(mono, 8000.0)  # the same signal held in memory
+    k = np.arange(frames)
+    tau = np.concatenate([k / 8000.0, rng.uniform(-1e-3, frames / 8000.0 + 1e-3, 500),
+                          (k[::-1][:400] + 0.25) / 8000.0])
+    np.testing.assert_array_equal([sig(t) for t in tau], [whole(t) for t in tau])
+    x_ = tau * 8000.0
+    j = np.clip(np.floor(x_).astype(int), 0, frames - 2)
+    w = x_ - j
+    want = np.where((x_ < 0) | (x_ > frames - 1), 0.0, (1.0 - w) * mono[j] + w * mono[np.minimum(j + 1, frames - 1)])
+    np.testing.assert_allclose([sig(t) for t in tau], want, rtol=0, atol=1e-12)
+
+
+def test_a_long_wav_file_is_read_in_memory_that_does_not_grow_with_it(tmp_path):
+    import tracemalloc
+
+    from conedea_plant.drives import wav
+
+    frames = 40 * wav.WINDOW  # 2.6 M frames: 5 MB of 16-bit PCM, 21 MB as floats
+    path = tmp_path / "long.wav"
+    wavfile.write(path, 48000, (np.sin(np.arange(frames) * 0.01) * 30000).astype(np.int16))
+    tracemalloc.start()
+    sig = drives.read_wav(path)
+    total = sum(sig(t) for t in np.arange(0, frames, 97) / 48000.0)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert np.isfinite(total)
+    assert peak < 8 * 4 * wav.WINDOW  # a few windows of floats, not the 21 MB of the whole file

@@ -1,6 +1,11 @@
 r"""An audio file (WAV: PCM 8, 16, 24 or 32 bit, or float, any sample rate, channels averaged),
 normalised to full scale, resampled to any time by linear interpolation between samples and mapped
 onto the voltage like Eq. 21 or Eq. 22 (setting ``mapping``); the bias ``V0`` alone outside it.
+
+Memory does not grow with the file: :class:`WavSignal` reads it through a window of
+:data:`WINDOW` frames, moved forward as the drive's time goes on (the checks of the whole file,
+peak and finiteness, read it in windows too). 24-bit PCM, which has no fixed-size NumPy type, is
+read whole into memory (:class:`AudioSignal`), as any signal given as an array.
 """
 
 from __future__ import annotations
@@ -14,22 +19,35 @@ import numpy as np
 from .base import MAPPING, SINE, SQUARE_ROOTED, Drive, DriveError, Setting, map_signal, square_root_problem
 
 
+#: frames of a WAV file held in memory at a time (:class:`WavSignal`)
+WINDOW = 1 << 16
+
+
+def _check_block(block: np.ndarray, first: int, source: str) -> float:
+    """The peak of a block of normalised samples (frames ``first..``), after checking them finite."""
+    if not np.all(np.isfinite(block)):
+        bad = int(np.flatnonzero(~np.isfinite(block))[0])
+        raise DriveError(f"{source}: sample {first + bad} is not finite ({block[bad]})")
+    return float(np.max(np.abs(block))) if block.size else 0.0
+
+
+def _check_peak(peak: float, source: str) -> None:
+    if peak > 1.0 + 1e-12:
+        raise DriveError(f"{source}: samples reach {peak:.6g}, beyond full scale 1 (the mapping needs |s| <= 1)")
+
+
 class AudioSignal:
-    """A normalised audio signal read from a WAV file: ``s(t)`` in [-1, 1], 0 outside the file."""
+    """A normalised audio signal held in memory: ``s(t)`` in [-1, 1], 0 outside the samples."""
 
     def __init__(self, samples: np.ndarray, sample_rate: float, source: str = "the signal"):
         samples = np.asarray(samples, dtype=float)
         if samples.ndim != 1 or samples.size == 0:
             raise DriveError(f"{source} has no samples")
-        if not np.all(np.isfinite(samples)):
-            bad = int(np.flatnonzero(~np.isfinite(samples))[0])
-            raise DriveError(f"{source}: sample {bad} is not finite ({samples[bad]})")
-        peak = float(np.max(np.abs(samples)))
-        if peak > 1.0 + 1e-12:
-            raise DriveError(f"{source}: samples reach {peak:.6g}, beyond full scale 1 (the mapping needs |s| <= 1)")
+        _check_peak(_check_block(samples, 0, source), source)
         if not (math.isfinite(sample_rate) and sample_rate > 0):
             raise DriveError(f"{source}: sample rate {sample_rate} Hz is not positive")
         self.samples = samples
+        self.size = samples.size
         self._last = samples.size - 1
         self.sample_rate = float(sample_rate)
         self.duration = samples.size / self.sample_rate
@@ -47,6 +65,80 @@ class AudioSignal:
         return (1.0 - w) * float(self.samples[j]) + w * float(self.samples[j + 1])
 
 
+def _normalised(data: np.ndarray) -> np.ndarray:
+    """PCM or float frames (one row per frame) as floats in [-1, 1], channels averaged."""
+    if np.issubdtype(data.dtype, np.integer):
+        if data.dtype == np.uint8:
+            data = (data.astype(float) - 128.0) / 128.0
+        else:
+            data = data.astype(float) / float(2 ** (8 * data.dtype.itemsize - 1))
+    else:
+        data = data.astype(float)
+    if data.ndim == 2:
+        data = data.mean(axis=1)
+    return data
+
+
+class WavSignal(AudioSignal):
+    """The normalised signal of a WAV file's data chunk (``frames`` frames of ``channels`` samples of
+    ``dtype`` from byte ``offset``), read through a window of :data:`WINDOW` frames: the same values
+    as :class:`AudioSignal` of the whole file, in memory that does not grow with it."""
+
+    def __init__(self, path: Path, offset: int, dtype: np.dtype, frames: int, channels: int,
+                 sample_rate: float, source: str):
+        if frames == 0:
+            raise DriveError(f"{source} has no samples")
+        if not (math.isfinite(sample_rate) and sample_rate > 0):
+            raise DriveError(f"{source}: sample rate {sample_rate} Hz is not positive")
+        self.path, self.offset, self.dtype, self.channels = path, int(offset), np.dtype(dtype), int(channels)
+        self.size = self.frames = int(frames)
+        self._last = self.frames - 1
+        self.sample_rate = float(sample_rate)
+        self.duration = self.frames / self.sample_rate
+        self.source = source
+        self._start, self._window = 0, np.empty(0)
+        peak = 0.0
+        for first in range(0, self.frames, WINDOW):
+            peak = max(peak, _check_block(self._read(first, WINDOW), first, source))
+        _check_peak(peak, source)
+
+    @property
+    def samples(self) -> np.ndarray:
+        """Every normalised sample, in memory (for small files and tests; the drive never needs it)."""
+        return self._read(0, self.frames)
+
+    def _read(self, first: int, count: int) -> np.ndarray:
+        count = max(0, min(count, self.frames - first))
+        frame = self.dtype.itemsize * self.channels
+        try:
+            raw = np.fromfile(self.path, self.dtype, count * self.channels, offset=self.offset + first * frame)
+        except OSError as exc:
+            raise DriveError(f"{self.source} could not be read: {exc}") from None
+        if raw.size != count * self.channels:
+            raise DriveError(f"{self.source} changed while it was read (frame {first + raw.size // self.channels} "
+                             f"of {self.frames} is missing)")
+        return _normalised(raw.reshape(count, self.channels) if self.channels > 1 else raw)
+
+    def __call__(self, tau: float) -> float:
+        x = tau * self.sample_rate
+        last = self._last
+        if x < 0.0 or x > last:
+            return 0.0
+        j = int(x)
+        if j >= last:
+            return self._at(last)
+        w = x - j
+        return (1.0 - w) * self._at(j) + w * self._at(j + 1)
+
+    def _at(self, j: int) -> float:
+        k = j - self._start
+        if not 0 <= k < self._window.size:
+            self._start = max(0, j - 1)  # one frame back: an interpolation reads j and j + 1
+            self._window = self._read(self._start, WINDOW)
+            k = j - self._start
+        return float(self._window[k])
+
+
 def read_wav(path: str | Path) -> AudioSignal:
     """Read a WAV file into a normalised :class:`AudioSignal`, with errors naming the file."""
     from scipy.io import wavfile
@@ -58,25 +150,23 @@ def read_wav(path: str | Path) -> AudioSignal:
         raise DriveError(f"audio file '{path}' is a folder, not a WAV file")
     if not path.is_file():
         raise DriveError(f"audio file '{path}' does not exist")
+    source = f"audio file '{path}'"
     try:
         with warnings.catch_warnings():  # scipy warns of chunks it skips; the samples are checked below
             warnings.simplefilter("ignore", wavfile.WavFileWarning)
-            rate, data = wavfile.read(str(path))
+            try:  # the data chunk's place and layout only (a memory map, dropped at once)
+                rate, mapped = wavfile.read(str(path), mmap=True)
+            except Exception:  # 24-bit PCM, or a data chunk cut short: read whole (what is there)
+                rate, mapped = wavfile.read(str(path))
     except Exception as exc:  # scipy raises ValueError or others for a bad RIFF/WAVE file
-        raise DriveError(f"audio file '{path}' is not a readable WAV file: {exc}") from None
-    data = np.asarray(data)
-    if data.size == 0:
-        raise DriveError(f"audio file '{path}' has no samples")
-    if np.issubdtype(data.dtype, np.integer):
-        if data.dtype == np.uint8:
-            data = (data.astype(float) - 128.0) / 128.0
-        else:
-            data = data.astype(float) / float(2 ** (8 * data.dtype.itemsize - 1))
-    else:
-        data = data.astype(float)
-    if data.ndim == 2:
-        data = data.mean(axis=1)
-    return AudioSignal(data, float(rate), source=f"audio file '{path}'")
+        raise DriveError(f"{source} is not a readable WAV file: {exc}") from None
+    if mapped.size == 0:
+        raise DriveError(f"{source} has no samples")
+    if not isinstance(mapped, np.memmap):
+        return AudioSignal(_normalised(np.asarray(mapped)), float(rate), source=source)
+    layout = (int(mapped.offset), mapped.dtype, int(mapped.shape[0]), int(mapped.shape[1]) if mapped.ndim == 2 else 1)
+    del mapped
+    return WavSignal(path, *layout, float(rate), source)
 
 
 def audio(t: float, signal: AudioSignal, V0: float, Va: float, t_start: float = 0.0,

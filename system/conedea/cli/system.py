@@ -139,7 +139,7 @@ def run_play(args, params):
     # checked before the co-simulation (which is not to be thrown away)
     drive = Wav.from_keys({"bias": args.bias, "amplitude": args.amplitude, "mapping": args.drive,
                            "file": str(Path(args.input).resolve())})
-    rate, samples = drive.signal.sample_rate, drive.signal.samples.size
+    rate, samples = drive.signal.sample_rate, drive.signal.size
     name, values = drive.name, drive.values()
     del drive  # its samples: the driver FMU holds its own copy, this one would only add to the memory
     for problem in input_wav_warnings(args.input):
