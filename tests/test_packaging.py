@@ -20,3 +20,22 @@ def test_every_subpackage_is_listed_in_pyproject():
                 continue  # a package of its own mapping (conedea_plant inside the slaves' folder)
             name = ".".join((top, *rel.parts))
             assert name in listed, f"{name} ({init.parent}) is not in pyproject's [tool.setuptools] packages"
+
+
+def test_no_module_over_600_lines_and_no_function_over_80():
+    """The project's size limits (docs/architecture.md, "Size limits"): a module that outgrows them is split."""
+    import ast
+
+    too_long = []
+    for folder in ("fmu_src", "system"):
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            source = path.read_text(encoding="utf-8")
+            lines = source.count("\n")
+            if lines > 600:
+                too_long.append(f"{path.relative_to(ROOT)}: {lines} lines")
+            for node in ast.walk(ast.parse(source)):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    length = node.end_lineno - node.lineno + 1
+                    if length > 80:
+                        too_long.append(f"{path.relative_to(ROOT)}: {node.name} has {length} lines")
+    assert not too_long, "; ".join(too_long)

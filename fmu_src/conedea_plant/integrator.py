@@ -52,7 +52,6 @@ The inputs ``V`` and ``F`` are held constant over an interval (zero-order hold).
 
 from __future__ import annotations
 
-import math
 from collections import namedtuple
 
 import numpy as np
@@ -70,6 +69,7 @@ from .errors import ConedeaError, ParameterError
 from .kernels import assemble_energy, assemble_viscous, nodes_from_q
 from .layout import output_size  # noqa: F401  (re-exported: the plant_outputs array length)
 from .model import ConeDEA
+from .tableaux import METHOD_CODES, METHOD_NAMES, METHODS  # noqa: F401  (re-exported)
 
 #: status codes of :func:`advance`
 OK, NEWTON_FAILED, FOLDED, NOT_FINITE, TOO_MANY_STEPS, LOST_TENSION = 0, 1, 2, 3, 4, 5
@@ -82,38 +82,6 @@ MAX_STEPS_PER_INTERVAL = 1_000_000
 RTOL_RANGE = (1e-14, 0.1)  # the relative tolerances accepted: round-off below, no accuracy above
 ATOL_LENGTH_FRACTION = 1e-3  # atol of positions: rtol * 1e-3 (r_o - r_i), a 20 um vibration here
 VELOCITY_FREQUENCY = 1000.0  # [Hz]: atol of velocities = atol of positions * 2 pi * 1 kHz
-
-
-def _trbdf2():
-    g = 1.0 - math.sqrt(2.0) / 2.0  # the trapezoidal stage ends at c2 = 2 g = 2 - sqrt 2
-    w = math.sqrt(2.0) / 4.0
-    A = np.array([[0.0, 0.0, 0.0], [g, g, 0.0], [w, w, g]])
-    b = A[-1].copy()
-    bhat = np.array([(1.0 - w) / 3.0, (3.0 * w + 1.0) / 3.0, g / 3.0])
-    return A, b, bhat, 2, 3
-
-
-def _esdirk3():
-    g = 1767732205903.0 / 4055673282236.0
-    A = np.zeros((4, 4))
-    A[1, :2] = [g, g]
-    A[2, :3] = [2746238789719.0 / 10658868560708.0, -640167445237.0 / 6845629431997.0, g]
-    A[3, :4] = [1471266399579.0 / 7840856788654.0, -4482444167858.0 / 7529755066697.0,
-                11266239266428.0 / 11593286722821.0, g]
-    b = A[-1].copy()
-    bhat = np.array([2756255671327.0 / 12835298489170.0, -10771552573575.0 / 22201958757719.0,
-                     9247589265047.0 / 10645013368117.0, 2193209047091.0 / 5459859503100.0])
-    return A, b, bhat, 3, 2
-
-
-#: the integrators: (name, the FMU's Integer ``method`` code, tableau). A code is fixed once
-#: published: a new method takes a new code, none is renumbered or reused.
-_METHOD_TABLE = (("trbdf2", 1, _trbdf2()), ("esdirk3", 2, _esdirk3()))
-#: name -> (A, b, bhat, order, embedded order); A[i, i] = g for i >= 1, A[0, 0] = 0, b = A[-1]
-METHODS = {name: tableau for name, _, tableau in _METHOD_TABLE}
-#: name -> the FMU's code
-METHOD_CODES = {name: code for name, code, _ in _METHOD_TABLE}
-METHOD_NAMES = tuple(METHODS)
 
 
 # ----------------------------------------------------------------------------- the packed state (numba)
