@@ -60,9 +60,13 @@ class AudioSignal:
             return 0.0
         j = int(x)
         if j >= last:
-            return float(self.samples[last])
+            return self._at(last)
         w = x - j
-        return (1.0 - w) * float(self.samples[j]) + w * float(self.samples[j + 1])
+        return (1.0 - w) * self._at(j) + w * self._at(j + 1)
+
+    def _at(self, j: int) -> float:
+        """Sample ``j`` (``0 <= j < size``)."""
+        return float(self.samples[j])
 
 
 def _normalised(data: np.ndarray) -> np.ndarray:
@@ -118,17 +122,6 @@ class WavSignal(AudioSignal):
             raise DriveError(f"{self.source} changed while it was read (frame {first + raw.size // self.channels} "
                              f"of {self.frames} is missing)")
         return _normalised(raw.reshape(count, self.channels) if self.channels > 1 else raw)
-
-    def __call__(self, tau: float) -> float:
-        x = tau * self.sample_rate
-        last = self._last
-        if x < 0.0 or x > last:
-            return 0.0
-        j = int(x)
-        if j >= last:
-            return self._at(last)
-        w = x - j
-        return (1.0 - w) * self._at(j) + w * self._at(j + 1)
 
     def _at(self, j: int) -> float:
         k = j - self._start
