@@ -97,6 +97,17 @@ def fmus(tmp_path_factory):
     return {p.stem: p for p in paths}
 
 
+@pytest.fixture(scope="module")
+def fmu_env(fmus):
+    """Point the speaker system at the session's FMU build (n = 5)."""
+    folder = next(iter(fmus.values())).parent
+    (folder.parent / "n5").exists() or (folder.parent / "n5").symlink_to(folder)
+    mp = pytest.MonkeyPatch()
+    mp.setenv("CONEDEA_FMU_DIR", str(folder.parent))
+    yield folder
+    mp.undo()
+
+
 class Slave:
     """A minimal FMI 2.0 co-simulation loop over ``fmpy.fmi2.FMU2Slave`` for the tests."""
 

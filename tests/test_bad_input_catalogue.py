@@ -36,17 +36,6 @@ def assert_one_line_error(code, out, err, fragment):
     assert fragment in lines[0], lines[0]
 
 
-@pytest.fixture(scope="module")
-def fmu_env(fmus):
-    """Point the speaker system at the session's FMU build (n = 5)."""
-    folder = next(iter(fmus.values())).parent
-    (folder.parent / "n5").exists() or (folder.parent / "n5").symlink_to(folder)
-    mp = pytest.MonkeyPatch()
-    mp.setenv("CONEDEA_FMU_DIR", str(folder.parent))
-    yield folder
-    mp.undo()
-
-
 # ------------------------------------------------------------------------------ command line
 CLI = [
     # issue 13, second pass: frequencies whose periods leave floating point; negative numbers in

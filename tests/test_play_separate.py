@@ -13,17 +13,6 @@ from scipy.io import wavfile
 from conedea.cli.app import main
 
 
-@pytest.fixture(scope="module")
-def fmu_env(fmus):
-    """Point the speaker system at the session's FMU build (n = 5)."""
-    folder = next(iter(fmus.values())).parent
-    (folder.parent / "n5").exists() or (folder.parent / "n5").symlink_to(folder)
-    mp = pytest.MonkeyPatch()
-    mp.setenv("CONEDEA_FMU_DIR", str(folder.parent))
-    yield folder
-    mp.undo()
-
-
 def _play(capsys, *argv):
     code = main([str(a) for a in ("play", *argv)])
     out, err = capsys.readouterr()

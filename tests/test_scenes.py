@@ -11,22 +11,6 @@ from conedea.cli import main
 from conedea.scenes import COSIM, LINEAR, PERIODIC, STATIC, SceneError, load_scene, run_scene, scene_from_mapping
 
 
-@pytest.fixture(scope="module")
-def fmu_env(fmus, monkeypatch_module):
-    """Point the speaker system at the session's FMU build (n = 5)."""
-    folder = next(iter(fmus.values())).parent
-    monkeypatch_module.setenv("CONEDEA_FMU_DIR", str(folder.parent))
-    (folder.parent / "n5").exists() or (folder.parent / "n5").symlink_to(folder)
-    return folder
-
-
-@pytest.fixture(scope="module")
-def monkeypatch_module():
-    mp = pytest.MonkeyPatch()
-    yield mp
-    mp.undo()
-
-
 BASE = {"driver": {"kind": "sine", "bias": 1500.0, "amplitude": 600.0, "frequency": 400.0}}
 
 
