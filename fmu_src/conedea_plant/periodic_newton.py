@@ -51,7 +51,7 @@ def _collocate(Q, Qd, volts, F, want_jac, n, r_o, r_i, H, Sig, Omega, cap, lam_p
                l_e, eta, B_zn, dof, out, A, B):
     """Forces (and ``df/dq``, ``df/dv`` in band storage) at every row of ``Q``, ``Qd``; returns the
     first row outside the model's domain, or -1."""
-    m, N = Q.shape
+    m = Q.shape[0]
     for j in range(m):
         if geometry_code(Q[j], n, r_o, r_i) != 0:
             return j
@@ -59,15 +59,26 @@ def _collocate(Q, Qd, volts, F, want_jac, n, r_o, r_i, H, Sig, Omega, cap, lam_p
                       k_e, l_e, eta, B_zn, dof, out[j])
         if want_jac:
             V = volts[j]
-            _, _, hess = assemble_energy(Q[j], 1.0, -0.5 * V * V, True, n, r_o, r_i, H, Sig, Omega, cap,
-                                         lam_p, C10, C20, C30, k_e, l_e, dof)
-            _, b_ab, dq_ab = assemble_viscous(Q[j], Qd[j], eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
-            for r in range(7):
-                for c in range(N):
-                    A[j, r, c] = -(hess[r, c] + dq_ab[r, c])
-                    B[j, r, c] = -b_ab[r, c]
-            B[j, 3, N - 1] -= B_zn
+            force_jacobians(Q[j], Qd[j], -0.5 * V * V, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30,
+                            k_e, l_e, eta, B_zn, dof, A[j], B[j])
     return -1
+
+
+@njit(cache=True)
+def force_jacobians(q, qd, electric, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e, l_e, eta,
+                    B_zn, dof, A, B):
+    """``A = df/dq``, ``B = df/dv`` in band storage at one time, ``electric`` the factor of the
+    capacitances ``cap`` in the energy (``-V^2/2``; the RC line's ``-1/2`` with ``cap`` times its
+    element voltages squared)."""
+    N = A.shape[1]
+    _, _, hess = assemble_energy(q, 1.0, electric, True, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20,
+                                 C30, k_e, l_e, dof)
+    _, b_ab, dq_ab = assemble_viscous(q, qd, eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
+    for r in range(7):
+        for c in range(N):
+            A[r, c] = -(hess[r, c] + dq_ab[r, c])
+            B[r, c] = -b_ab[r, c]
+    B[3, N - 1] -= B_zn
 
 
 @njit(cache=True)

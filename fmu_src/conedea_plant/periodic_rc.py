@@ -33,10 +33,9 @@ from numba import njit
 from .dynamics import force as element_force, geometry_code
 from .electrodes import ring_resistances
 from .elements import element_stretches, true_stresses
-from .kernels import assemble_energy, assemble_viscous
 from .model import ConeDEA
 from .options import OptionError
-from .periodic_newton import _BLAS, LINEAR_SOLVERS
+from .periodic_newton import _BLAS, LINEAR_SOLVERS, force_jacobians
 from .rc_line import element_capacitance_gradient, position
 
 
@@ -46,7 +45,7 @@ def _collocate_rc(Q, Qd, U, F, want_jac, n, r_o, r_i, H, Sig, Omega, cap, lam_p,
     """Forces at every row of ``Q, Qd`` with the element voltages ``U`` (m, n), the capacitances
     ``Cs`` (m, n) and their local gradients ``G`` (m, n, 4) (with ``want_jac`` also ``df/dq``,
     ``df/dv`` in band storage); returns the first row outside the domain, or -1."""
-    m, N = Q.shape
+    m = Q.shape[0]
     capv = np.empty(n)
     for j in range(m):
         if geometry_code(Q[j], n, r_o, r_i) != 0:
@@ -57,14 +56,8 @@ def _collocate_rc(Q, Qd, U, F, want_jac, n, r_o, r_i, H, Sig, Omega, cap, lam_p,
         element_force(Q[j], Qd[j], 1.0, F, n, r_o, r_i, H, Sig, Omega, capv, lam_p, C10, C20, C30, k_e, l_e,
                       eta, B_zn, dof, out[j])
         if want_jac:
-            _, _, hess = assemble_energy(Q[j], 1.0, -0.5, True, n, r_o, r_i, H, Sig, Omega, capv, lam_p, C10,
-                                         C20, C30, k_e, l_e, dof)
-            _, b_ab, dq_ab = assemble_viscous(Q[j], Qd[j], eta, n, r_o, r_i, H, Sig, Omega, lam_p, dof)
-            for r in range(7):
-                for c in range(N):
-                    A[j, r, c] = -(hess[r, c] + dq_ab[r, c])
-                    B[j, r, c] = -b_ab[r, c]
-            B[j, 3, N - 1] -= B_zn
+            force_jacobians(Q[j], Qd[j], -0.5, n, r_o, r_i, H, Sig, Omega, capv, lam_p, C10, C20, C30, k_e, l_e,
+                            eta, B_zn, dof, A[j], B[j])
     return -1
 
 
