@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import time
 
 import numpy as np
@@ -28,6 +27,8 @@ import numpy as np
 from conedea_plant import ConeDEA, default_parameters
 from conedea_plant.air_time import added_mass_at
 from conedea_plant.integrator import DeaIntegrator
+
+from alternate import off_on_step_costs
 from conedea_plant.statics import equilibrium
 
 H = 1 / 48000
@@ -53,21 +54,12 @@ def _runner(n: int, air: bool):
 
 def step_costs(n: int, runs: int, steps: int) -> dict:
     its, runners = zip(*(_runner(n, air) for air in (False, True)))
-    for run in runners:
-        run(300)  # warm-up (compiles on the first run only)
-    before = [it.state.stats.copy() for it in its]
-    times = ([], [])
-    for _ in range(runs):
-        for i, run in enumerate(runners):
-            times[i].append(run(steps))
-    med = [statistics.median(t) for t in times]
-    per = [(it.state.stats - b) / (runs * steps) for it, b in zip(its, before)]
+    costs = off_on_step_costs(its, runners, runs, steps)
     model = its[0].model
     t0 = time.perf_counter()
     added_mass_at(model, its[0].state.q)
     setup = time.perf_counter() - t0
-    return {"n": n, "off_us": med[0], "on_us": med[1], "ratio": med[1] / med[0], "newton": [p[2] for p in per],
-            "jacobians": [p[3] for p in per], "setup_s": setup}
+    return {"n": n, **costs, "setup_s": setup}
 
 
 def band_of_validity(n: int = 5) -> list[str]:

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import time
 
 import numpy as np
@@ -28,6 +27,8 @@ import numpy as np
 from conedea_plant import ConeDEA, default_parameters
 from conedea_plant import integrator as integ_mod
 from conedea_plant.integrator import DeaIntegrator
+
+from alternate import off_on_step_costs
 from conedea_plant.statics import equilibrium
 
 H = 1 / 48000
@@ -60,17 +61,7 @@ def _runner(n: int, R_sq: float):
 
 def step_costs(n: int, runs: int, steps: int) -> dict:
     its, runners = zip(*(_runner(n, R) for R in (0.0, 1e5)))
-    for run in runners:
-        run(300)  # warm-up (compiles on the first run only)
-    before = [it.state.stats.copy() for it in its]
-    times = ([], [])
-    for _ in range(runs):
-        for i, run in enumerate(runners):
-            times[i].append(run(steps))
-    med = [statistics.median(t) for t in times]
-    per = [(it.state.stats - b) / (runs * steps) for it, b in zip(its, before)]
-    return {"n": n, "off_us": med[0], "on_us": med[1], "ratio": med[1] / med[0], "newton": [p[2] for p in per],
-            "jacobians": [p[3] for p in per]}
+    return {"n": n, **off_on_step_costs(its, runners, runs, steps)}
 
 
 def thd_costs(n: int) -> tuple[float, float, float, float]:
