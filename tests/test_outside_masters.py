@@ -198,3 +198,53 @@ def test_fmpy_simulate_ssp_runs_the_shipped_ssp(ssp):
     assert (res["dea.F_ext"] == 0.0).all() if "dea.F_ext" in res.dtype.names else True
     assert np.isfinite(res["radiator.p"]).all()
     assert res["dea.z_disc"][0] == pytest.approx(equilibrium(ConeDEA(default_parameters()), 0.0).z_disc, rel=1e-6)
+
+
+@pytest.mark.parametrize("case", ["air_loading", "R_sq", "theta_disc"])
+def test_libcosim_hand_wired_with_the_options_beyond_the_paper(fmus, case):
+    """The FMU parameters of issue 15 set by libcosim as initial values (Boolean and Real): its run
+    equals conedea's master with the same options (Jacobi, same step)."""
+    _libcosim()
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    from conedea.cosim.master import CoSimulation
+    from conedea.cosim.speaker import speaker_system
+    from conedea_plant.options import Options
+
+    params, options = default_parameters(), Options()
+    dea_real, dea_bool, rad_real, rad_bool = {}, {}, {}, {}
+    if case == "air_loading":
+        options, dea_bool = Options(air_loading=True), {"air_loading": True}
+    elif case == "R_sq":
+        params, dea_real = params.replace(R_sq=1e5), {"R_sq": 1e5}
+    else:
+        options = Options(theta=60.0, disc_radiation=True)
+        rad_real, rad_bool = {"theta": 60.0}, {"disc_radiation": True}
+    system = speaker_system(params, "sine", DRIVE, options, fmu_dir=fmus["ConeDEADynamics"].parent)
+    ref = CoSimulation(system).run(STEPS * H, H, record=[("dea", "z_disc"), ("radiator", "p")], scheme="jacobi")
+
+    ex = CosimExecution.from_step_size(step_size=H_NS)
+    idx = {name: ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmus[model]), instance_name=name))
+           for name, model in (("driver", "ConeDEADriverSine"), ("dea", "ConeDEADynamics"),
+                               ("radiator", "ConeDEARadiator"))}
+    vr = {name: _variables(ex, i) for name, i in idx.items()}
+    for name, value in DRIVE.items():
+        ex.real_initial_value(idx["driver"], vr["driver"][name], value)
+    for comp, reals, bools in (("dea", dea_real, dea_bool), ("radiator", rad_real, rad_bool)):
+        for name, value in reals.items():
+            ex.real_initial_value(idx[comp], vr[comp][name], value)
+        for name, value in bools.items():
+            ex.boolean_initial_value(idx[comp], vr[comp][name], value)
+    ex.connect_real_variables(idx["driver"], vr["driver"]["V"], idx["dea"], vr["dea"]["V"])
+    for name in SIGNALS:
+        ex.connect_real_variables(idx["dea"], vr["dea"][name], idx["radiator"], vr["radiator"][name])
+    z, p = _libcosim_run(ex, idx, vr)
+    assert z[0] == pytest.approx(z_equilibrium(), rel=1e-9)  # the static equilibrium: no option moves it
+    assert rel_rms(p, ref["radiator.p"][:len(p)]) < 1e-3  # issue 12's criterion
+    # z_disc: 8e-8 (air loading), 2e-9 (theta), 1.1e-6 with the RC line (measured)
+    assert rel_rms(z, ref["dea.z_disc"][:len(z)]) < 1e-5
+    # and the option does something: the pressure differs from the paper's model
+    plain = CoSimulation(speaker_system(default_parameters(), "sine", DRIVE, fmu_dir=fmus["ConeDEADynamics"].parent))
+    p0 = plain.run(STEPS * H, H, record=[("radiator", "p")], scheme="jacobi")["radiator.p"]
+    assert rel_rms(p, p0[:len(p)]) > 1e-2
