@@ -284,6 +284,7 @@ class ConedeaSlave(Fmi2Slave):
                 "conedea_fmi_refuse": ([ctypes.c_int], None),
                 "conedea_fmi_fast": ([ctypes.c_size_t, ctypes.POINTER(ctypes.c_uint),
                                       ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_int)], ctypes.c_int),
+                "conedea_fmi_fast_step": ([ctypes.c_void_p, ctypes.c_void_p], ctypes.c_int),
             }[name]
         except (OSError, AttributeError, TypeError):
             fn = None
@@ -316,6 +317,16 @@ class ConedeaSlave(Fmi2Slave):
         settable = (ctypes.c_int * max(n, 1))(*[r[2] for r in rows])
         ok = fn(n, vrs, where, settable) == 0
         self._fast_arrays = [r[3] for r in rows] if ok else []
+
+    def fast_step(self, step=None, table=None) -> bool:
+        """Hand the FMI front a compiled step (a cfunc of conedea_plant.native.STEP_SIGNATURE) and its
+        PointerTable, while stepping with the fast paths on (during an FMI call); None takes it back."""
+        fn = self._front("conedea_fmi_fast_step")
+        held = fn is not None and step is not None and table is not None and self._fast and self._mode == "step"
+        if fn is not None:
+            held = fn(step.address if held else None, table.address if held else None) == 0 and held
+        self._step_table = table if held else None  # its arrays stay alive while the front holds them
+        return held
 
     def _access(self):
         """Per type: the accessors by value reference and the references that may be set now."""
@@ -518,6 +529,7 @@ class ConedeaSlave(Fmi2Slave):
     def terminate(self):
         self._mode = "terminated"
         self.fast_slots()
+        self.fast_step()
 
     def save_state(self):
         """The subclass's part of an FMU state (copies)."""

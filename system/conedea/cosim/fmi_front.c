@@ -23,6 +23,12 @@
  *   the same values; any other call goes to the slave as before (which refuses bad ones with its
  *   log message). The slave takes the table back when it leaves stepping (terminate, a restored
  *   state of another mode); fmi2Reset, a fatal status and fmi2FreeInstance drop it.
+ * - a fast path for fmi2DoStep: a slave may register (conedea_fmi_fast_step, during one of its
+ *   calls) a compiled step `int step(double t, double h, void *ctx)` and its context (see
+ *   conedea_plant.native). fmi2DoStep calls it first; 0 means it took and committed the step, and
+ *   the call answers fmi2OK without entering Python; anything else means it did nothing, and the
+ *   call goes to the slave's Python doStep as before (which takes the step the same way, or refuses
+ *   it with its log message). It is dropped like the fast table, and when the slave registers NULL.
  *
  * Built by conedea.cosim.fmu_binary with -DCONEDEA_LIBPYTHON="/path/libpython3.x.so.1.0"; the inner
  * library is the one named like this file with "_pythonfmu" before ".so". */
@@ -67,6 +73,8 @@ typedef struct {
     size_t fast_n;     /* value references below fast_n have an entry in the tables below */
     double **fast_get; /* value reference -> where its value is, or NULL */
     double **fast_set; /* value reference -> where an input's value goes, or NULL */
+    int (*fast_step)(double, double, void *); /* the slave's compiled step, or NULL */
+    void *step_ctx;                           /* and its context */
 } Wrap;
 
 static __thread int refused;   /* the status a slave asked for during the current call */
@@ -77,11 +85,26 @@ static __thread Wrap *current; /* the instance whose call is running in this thr
 void conedea_fmi_refuse(int status) { if (status > refused) refused = status; }
 void conedea_fmi_terminate(void) { wants_end = 1; }
 
-static void fast_drop(Wrap *w) {
+static void table_drop(Wrap *w) {
     free(w->fast_get);
     free(w->fast_set);
     w->fast_get = w->fast_set = NULL;
     w->fast_n = 0;
+}
+
+static void fast_drop(Wrap *w) {
+    table_drop(w);
+    w->fast_step = NULL;
+    w->step_ctx = NULL;
+}
+
+/* The compiled step of the instance whose call is running (fn NULL: none). Returns 0, or -1. */
+int conedea_fmi_fast_step(int (*fn)(double, double, void *), void *ctx) {
+    Wrap *w = current;
+    if (!w) return -1;
+    w->fast_step = fn;
+    w->step_ctx = fn ? ctx : NULL;
+    return 0;
 }
 
 /* The fast table of the instance whose call is running: n value references with where each value
@@ -89,14 +112,14 @@ static void fast_drop(Wrap *w) {
 int conedea_fmi_fast(size_t n, const unsigned *vr, double *const *where, const int *settable) {
     Wrap *w = current;
     if (!w) return -1;
-    fast_drop(w);
+    table_drop(w);
     if (n == 0) return 0;
     size_t top = 0;
     for (size_t i = 0; i < n; i++)
         if ((size_t)vr[i] + 1 > top) top = (size_t)vr[i] + 1;
     w->fast_get = calloc(top, sizeof *w->fast_get);
     w->fast_set = calloc(top, sizeof *w->fast_set);
-    if (!w->fast_get || !w->fast_set) { fast_drop(w); return -1; }
+    if (!w->fast_get || !w->fast_set) { table_drop(w); return -1; }
     for (size_t i = 0; i < n; i++) {
         w->fast_get[vr[i]] = where[i];
         if (settable[i]) w->fast_set[vr[i]] = where[i];
@@ -253,6 +276,7 @@ GETSET(Boolean, fmi2Boolean)
 GETSET(String, fmi2String)
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set_prior) {
+    if (c && ((Wrap *)c)->fast_step && ((Wrap *)c)->fast_step(t, h, ((Wrap *)c)->step_ctx) == 0) return OK;
     BEGIN ((fmi2Status(*)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean))p_fmi2DoStep)(w->inner, t, h, no_set_prior);
     if (wants_end) w->terminated = 1
     END
