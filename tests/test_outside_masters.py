@@ -200,6 +200,41 @@ def test_fmpy_simulate_ssp_runs_the_shipped_ssp(ssp):
     assert res["dea.z_disc"][0] == pytest.approx(equilibrium(ConeDEA(default_parameters()), 0.0).z_disc, rel=1e-6)
 
 
+def _option_case(case):
+    """The issue 15 option ``case`` as (parameters, conedea options, the DEA's and the radiator's
+    initial values {name: Real or Boolean})."""
+    from conedea_plant.options import Options
+
+    if case == "air_loading":
+        return default_parameters(), Options(air_loading=True), {"air_loading": True}, {}
+    if case == "R_sq":
+        return default_parameters().replace(R_sq=1e5), Options(), {"R_sq": 1e5}, {}
+    return default_parameters(), Options(theta=60.0, disc_radiation=True), {}, {"theta": 60.0, "disc_radiation": True}
+
+
+def _conedea_reference(fmus, params, options):
+    from conedea.cosim.master import CoSimulation
+    from conedea.cosim.speaker import speaker_system
+
+    system = speaker_system(params, "sine", DRIVE, options, fmu_dir=fmus["ConeDEADynamics"].parent)
+    part = "speaker" if options.fmus == "fused" else None
+    rec = [(part or "dea", "z_disc"), (part or "radiator", "p")]
+    res = CoSimulation(system).run(STEPS * H, H, record=rec, scheme="jacobi")
+    return res[f"{rec[0][0]}.z_disc"], res[f"{rec[1][0]}.p"]
+
+
+def _check_option_run(fmus, z, p, ref):
+    assert z[0] == pytest.approx(z_equilibrium(), rel=1e-9)  # the static equilibrium: no option moves it
+    assert rel_rms(p, ref[1][:len(p)]) < 1e-3  # issue 12's criterion
+    # z_disc: 8e-8 (air loading), 2e-9 (theta), 1.1e-6 with the RC line (measured in libcosim)
+    assert rel_rms(z, ref[0][:len(z)]) < 1e-5
+    # and the option does something: the pressure differs from the paper's model
+    from conedea_plant.options import Options
+
+    p0 = _conedea_reference(fmus, default_parameters(), Options())[1]
+    assert rel_rms(p, p0[:len(p)]) > 1e-2
+
+
 @pytest.mark.parametrize("case", ["air_loading", "R_sq", "theta_disc"])
 def test_libcosim_hand_wired_with_the_options_beyond_the_paper(fmus, case):
     """The FMU parameters of issue 15 set by libcosim as initial values (Boolean and Real): its run
@@ -208,22 +243,8 @@ def test_libcosim_hand_wired_with_the_options_beyond_the_paper(fmus, case):
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimSlave import CosimLocalSlave
 
-    from conedea.cosim.master import CoSimulation
-    from conedea.cosim.speaker import speaker_system
-    from conedea_plant.options import Options
-
-    params, options = default_parameters(), Options()
-    dea_real, dea_bool, rad_real, rad_bool = {}, {}, {}, {}
-    if case == "air_loading":
-        options, dea_bool = Options(air_loading=True), {"air_loading": True}
-    elif case == "R_sq":
-        params, dea_real = params.replace(R_sq=1e5), {"R_sq": 1e5}
-    else:
-        options = Options(theta=60.0, disc_radiation=True)
-        rad_real, rad_bool = {"theta": 60.0}, {"disc_radiation": True}
-    system = speaker_system(params, "sine", DRIVE, options, fmu_dir=fmus["ConeDEADynamics"].parent)
-    ref = CoSimulation(system).run(STEPS * H, H, record=[("dea", "z_disc"), ("radiator", "p")], scheme="jacobi")
-
+    params, options, dea, rad = _option_case(case)
+    ref = _conedea_reference(fmus, params, options)
     ex = CosimExecution.from_step_size(step_size=H_NS)
     idx = {name: ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmus[model]), instance_name=name))
            for name, model in (("driver", "ConeDEADriverSine"), ("dea", "ConeDEADynamics"),
@@ -231,20 +252,94 @@ def test_libcosim_hand_wired_with_the_options_beyond_the_paper(fmus, case):
     vr = {name: _variables(ex, i) for name, i in idx.items()}
     for name, value in DRIVE.items():
         ex.real_initial_value(idx["driver"], vr["driver"][name], value)
-    for comp, reals, bools in (("dea", dea_real, dea_bool), ("radiator", rad_real, rad_bool)):
-        for name, value in reals.items():
-            ex.real_initial_value(idx[comp], vr[comp][name], value)
-        for name, value in bools.items():
-            ex.boolean_initial_value(idx[comp], vr[comp][name], value)
+    for comp, values in (("dea", dea), ("radiator", rad)):
+        for name, value in values.items():
+            (ex.boolean_initial_value if isinstance(value, bool) else ex.real_initial_value)(
+                idx[comp], vr[comp][name], value)
     ex.connect_real_variables(idx["driver"], vr["driver"]["V"], idx["dea"], vr["dea"]["V"])
     for name in SIGNALS:
         ex.connect_real_variables(idx["dea"], vr["dea"][name], idx["radiator"], vr["radiator"][name])
     z, p = _libcosim_run(ex, idx, vr)
-    assert z[0] == pytest.approx(z_equilibrium(), rel=1e-9)  # the static equilibrium: no option moves it
-    assert rel_rms(p, ref["radiator.p"][:len(p)]) < 1e-3  # issue 12's criterion
-    # z_disc: 8e-8 (air loading), 2e-9 (theta), 1.1e-6 with the RC line (measured)
-    assert rel_rms(z, ref["dea.z_disc"][:len(z)]) < 1e-5
-    # and the option does something: the pressure differs from the paper's model
-    plain = CoSimulation(speaker_system(default_parameters(), "sine", DRIVE, fmu_dir=fmus["ConeDEADynamics"].parent))
-    p0 = plain.run(STEPS * H, H, record=[("radiator", "p")], scheme="jacobi")["radiator.p"]
-    assert rel_rms(p, p0[:len(p)]) > 1e-2
+    _check_option_run(fmus, z, p, ref)
+
+
+@pytest.mark.parametrize("case", ["air_loading", "R_sq", "theta_disc"])
+def test_ecos_hand_wired_with_the_options_beyond_the_paper(fmus, case):
+    """The same options as one Ecos parameter set (Real and Boolean values)."""
+    _ecospy()
+    from ecospy import EcosSimulation, EcosSimulationStructure
+
+    params, options, dea, rad = _option_case(case)
+    ref = _conedea_reference(fmus, params, options)
+    structure = EcosSimulationStructure()
+    for name, model in (("driver", "ConeDEADriverSine"), ("dea", "ConeDEADynamics"), ("radiator", "ConeDEARadiator")):
+        structure.add_model(name, str(fmus[model]))
+    structure.make_real_connection("driver::V", "dea::V")
+    for name in SIGNALS:
+        structure.make_real_connection(f"dea::{name}", f"radiator::{name}")
+    values = {f"driver::{k}": v for k, v in DRIVE.items()}
+    values |= {f"dea::{k}": v for k, v in dea.items()} | {f"radiator::{k}": v for k, v in rad.items()}
+    structure.add_parameter_set("case", values)
+    with EcosSimulation(structure=structure, step_size=H) as sim:
+        z, p = _ecos_run(sim, "case")
+    _check_option_run(fmus, z, p, ref)
+
+
+# ---------------------------------------------------------------------------- the fused speaker FMU
+def _fused_reference(fmus):
+    from conedea_plant.options import Options
+
+    return _conedea_reference(fmus, default_parameters(), Options(fmus="fused"))
+
+
+def test_libcosim_runs_the_fused_speaker(fmus, reference):
+    """driver -> the fused speaker FMU in libcosim: its start and its pressure are conedea's master's
+    (Jacobi, same step), and equal the separate chain's."""
+    _libcosim()
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    ref = _fused_reference(fmus)
+    ex = CosimExecution.from_step_size(step_size=H_NS)
+    idx = {name: ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmus[model]), instance_name=name))
+           for name, model in (("driver", "ConeDEADriverSine"), ("speaker", "ConeDEASpeaker"))}
+    vr = {name: _variables(ex, i) for name, i in idx.items()}
+    for name, value in DRIVE.items():
+        ex.real_initial_value(idx["driver"], vr["driver"][name], value)
+    ex.connect_real_variables(idx["driver"], vr["driver"]["V"], idx["speaker"], vr["speaker"]["V"])
+    series = CosimObserver.create_time_series(buffer_size=STEPS + 10)
+    ex.add_observer(series)
+    for name in ("z_disc", "p"):
+        series.start_time_series(idx["speaker"], vr["speaker"][name], CosimVariableType.REAL)
+    assert ex.simulate_until(target_time=STEPS * H_NS)
+    z, p = (np.array(series.time_series_real_samples(idx["speaker"], vr["speaker"][name], from_step=0,
+                                                     sample_count=STEPS + 1)[2]) for name in ("z_disc", "p"))
+    assert len(p) >= STEPS
+    assert z[0] == pytest.approx(z_equilibrium(), rel=1e-9)
+    assert rel_rms(p, ref[1][:len(p)]) < 1e-3
+    assert rel_rms(z, ref[0][:len(z)]) < 1e-6
+    assert rel_rms(ref[1], reference[1]) < 1e-12  # the fused block is the separate chain
+
+
+def test_ecos_runs_the_fused_speaker(fmus):
+    _ecospy()
+    from ecospy import EcosSimulation, EcosSimulationStructure
+
+    ref = _fused_reference(fmus)
+    structure = EcosSimulationStructure()
+    structure.add_model("driver", str(fmus["ConeDEADriverSine"]))
+    structure.add_model("speaker", str(fmus["ConeDEASpeaker"]))
+    structure.make_real_connection("driver::V", "speaker::V")
+    structure.add_parameter_set("drive", {f"driver::{k}": v for k, v in DRIVE.items()})
+    with EcosSimulation(structure=structure, step_size=H) as sim:
+        assert sim.init(parameter_set="drive") is not False
+        z, p = [sim.get_real("speaker::z_disc")], [sim.get_real("speaker::p")]
+        for _ in range(STEPS):
+            sim.step(1)
+            z.append(sim.get_real("speaker::z_disc"))
+            p.append(sim.get_real("speaker::p"))
+        sim.terminate()
+    assert z[0] == pytest.approx(z_equilibrium(), rel=1e-9)
+    assert rel_rms(p, ref[1]) < 1e-3
