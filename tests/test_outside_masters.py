@@ -226,7 +226,8 @@ def _conedea_reference(fmus, params, options):
 def _check_option_run(fmus, z, p, ref):
     assert z[0] == pytest.approx(z_equilibrium(), rel=1e-9)  # the static equilibrium: no option moves it
     assert rel_rms(p, ref[1][:len(p)]) < 1e-3  # issue 12's criterion
-    # z_disc: 8e-8 (air loading), 2e-9 (theta), 1.1e-6 with the RC line (measured in libcosim)
+    # z_disc: 8e-8 (air loading), 2e-9 (theta), 1.1e-6 with the RC line in libcosim; about 2e-16 in Ecos,
+    # whose pressure is within 5e-13..7e-13 of conedea's (measured)
     assert rel_rms(z, ref[0][:len(z)]) < 1e-5
     # and the option does something: the pressure differs from the paper's model
     from conedea_plant.options import Options
