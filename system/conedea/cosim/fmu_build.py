@@ -6,7 +6,8 @@ The DEA dynamics, radiator and fused speaker FMUs of one build share the number 
 variable lists); the driver FMUs do not depend on it: there is one per drive of the registry
 (``conedea_plant.drives``) that has a driver FMU, each a thin generated script over the one driver slave
 ``fmu_src/conedea_driver_fmu.py``. Each FMU bundles the physics core
-(``fmu_src/conedea_plant``), the shared slave support (``fmu_src/conedea_fmu_common.py``) and a build
+(``fmu_src/conedea_plant``), the shared slave support (``fmu_src/conedea_fmu_common.py``, its fast paths
+``conedea_fmu_fast.py``) and a build
 configuration (``conedea_fmu_build.json``: N, the core's version and content hash). The importing
 Python needs numpy, scipy and numba.
 
@@ -54,6 +55,7 @@ def _sources() -> tuple[Path, Path]:
 
 FMU_SRC, CORE_DIR = _sources()
 COMMON = FMU_SRC / "conedea_fmu_common.py"
+FAST_PATHS = FMU_SRC / "conedea_fmu_fast.py"
 CORE_LOADER = FMU_SRC / "conedea_fmu_core.py"
 PLANT_DECLARATIONS = FMU_SRC / "conedea_fmu_plant.py"
 DEFAULT_OUT = Path("build") / "fmu"
@@ -210,8 +212,8 @@ def _build_locked(elements: int, out: Path, quiet: bool) -> list[Path]:
         front = front.read_bytes() if front is not None else None
         scripts = Path(tmp) / "drivers"
         scripts.mkdir()
-        jobs = [(FMU_SRC / script, [core, COMMON, CORE_LOADER, PLANT_DECLARATIONS, cfg]) for script in SLAVES]
-        jobs += [(script, [core, COMMON, CORE_LOADER, DRIVER, cfg]) for script in driver_scripts(scripts)]
+        jobs = [(FMU_SRC / script, [core, COMMON, FAST_PATHS, CORE_LOADER, PLANT_DECLARATIONS, cfg]) for script in SLAVES]
+        jobs += [(script, [core, COMMON, FAST_PATHS, CORE_LOADER, DRIVER, cfg]) for script in driver_scripts(scripts)]
         for script, files in jobs:
             fmu = Path(FmuBuilder.build_FMU(script, dest=staging, project_files=files,
                                             canGetAndSetFMUstate=True, needsExecutionTool=True))
