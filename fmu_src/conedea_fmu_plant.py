@@ -226,6 +226,28 @@ class BreakdownMonitor:
         self._start, self._last = self._end, None
 
 
+#: ``ConedeaSlave._t_next`` (where the next step begins) of a slave with a compiled step
+#: (``conedea_plant.fmu_steps``): slot 0 of its array ``_clock``, which the compiled step advances too.
+#: The class sets ``_t_next = STEP_CLOCK``, the instance ``_clock = step_clock()`` before
+#: ``ConedeaSlave.__init__`` (which sets ``_t_next``).
+STEP_CLOCK = ArraySlot("_clock", 0)
+
+
+def step_clock() -> np.ndarray:
+    """The clock array: ``[t_next [s], steps taken by the compiled path]`` (``fmu_steps.CLOCK``)."""
+    return np.zeros(2)
+
+
+def compiled_step(slave: ConedeaSlave, name: str, arrays) -> bool:
+    """Register the compiled step ``name`` of ``conedea_plant.fmu_steps`` with the FMI front, its
+    table made of ``arrays`` (the clock first), or take it back if ``arrays`` is None. Returns whether
+    the front holds it (only while stepping with the fast paths on, see ``ConedeaSlave.fast_step``)."""
+    if arrays is None or not slave._fast or slave._mode != "step" or slave.failed is not None:
+        return slave.fast_step()
+    native = submodule(slave.core, "native")
+    return slave.fast_step(getattr(submodule(slave.core, "fmu_steps"), name), native.PointerTable(arrays))
+
+
 #: the pressure output ``p``: the slot of the array ``_p`` (a class attribute of the radiator and
 #: speaker slaves)
 PRESSURE = ArraySlot("_p", 0)

@@ -5,6 +5,12 @@ Inputs: per element the normal acceleration ``a_n[k]``, area ``S[k]`` and mid-po
 ``z_mid[k]`` (the DEA FMU's outputs of the same names), and the disc's ``z_disc``, ``v_disc``.
 Output: ``p`` [Pa] at the end of each communication step, from the samples received at the start of
 this and of the earlier steps.
+
+``fmi2DoStep`` is answered in C by a compiled step (``conedea_plant.fmu_steps.radiator_step``, through
+conedea's FMI front) in the usual case; the Python :meth:`ConeDEARadiator.step` calls the same body
+(``StreamingRadiator.push_inputs``) and takes every other case: non-finite inputs, a step that does
+not begin where the last ended, a full history (it makes room and registers the moved arrays), a
+failure of the radiator.
 """
 
 from __future__ import annotations
@@ -14,7 +20,7 @@ import math
 import numpy as np
 
 from conedea_fmu_common import ConedeaSlave, submodule
-from conedea_fmu_plant import (PRESSURE, RADIATOR_PARAMETERS, declare_disc_radiation, declare_receptor_angle, receptor_angle_problems, declare_plant_parameters, declare_pressure_output, declare_radiator_inputs, radiator_failure, radiator_problems)
+from conedea_fmu_plant import (PRESSURE, RADIATOR_PARAMETERS, STEP_CLOCK, compiled_step, step_clock, declare_disc_radiation, declare_receptor_angle, receptor_angle_problems, declare_plant_parameters, declare_pressure_output, declare_radiator_inputs, radiator_failure, radiator_problems)
 
 
 class ConeDEARadiator(ConedeaSlave):
@@ -23,8 +29,11 @@ class ConeDEARadiator(ConedeaSlave):
     disc by its edge wave)."""
 
     p = PRESSURE  # the pressure output, the slot of self._p
+    _t_next = STEP_CLOCK  # where the next step begins: a slot of self._clock, advanced by the compiled step
 
     def __init__(self, **kwargs):
+        self._clock = step_clock()  # before ConedeaSlave.__init__, which sets _t_next
+        self._table_history = None  # the history arrays of the registered compiled step
         super().__init__(**kwargs)
         n = self.n_elements = int(self.config["elements"])
         self.description = (f"Cone DEA loudspeaker, radiated pressure of {n} membrane elements "
@@ -51,18 +60,30 @@ class ConeDEARadiator(ConedeaSlave):
     def step(self, current_time, step_size):
         if self.failed is not None or self._rad is None:
             return self.refuse_step()
-        n = self.n_elements
         u = self._u  # the inputs (push copies what it keeps)
         if math.isnan(u.dot(self._zeros)):  # a NaN or an infinity anywhere (inf * 0 is NaN)
             bad = [f"{name} = {float(x)}" for name, x in zip(self._u_names, u) if not math.isfinite(x)]
             return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
                               f"{', '.join(bad)} is not finite; step discarded")
-        status, p = self._rad.push(current_time, current_time + step_size, u[0:n], u[n:2 * n],
-                                   u[2 * n:3 * n], u[3 * n:4 * n], u[4 * n], u[4 * n + 1])
+        rad = self._rad
+        status, p = rad.push_inputs(current_time, current_time + step_size, u)  # the compiled step's body
         if status != self._streaming.OK:
-            return radiator_failure(self, status, current_time, step_size, self._rad.last_time)
+            return radiator_failure(self, status, current_time, step_size, rad.last_time)
         self.p = p
+        if self._table_history is not None and self._table_history[0] is not rad.arrival:
+            self._register()  # the history grew: the compiled step reads the new arrays
         return True
+
+    def fast_slots(self):
+        super().fast_slots()  # at every change of mode and restored state: so is the compiled step
+        self._register()
+
+    def _register(self) -> None:
+        rad = self._rad
+        arrays = None if rad is None else [self._clock, self._u, self._p, rad.rfb, rad.rib,
+                                           rad.arrival.reshape(-1), rad.value.reshape(-1)]
+        held = compiled_step(self, "radiator_step", arrays)
+        self._table_history = (rad.arrival, rad.value) if held else None
 
     def save_state(self):
         return {"u": self._u.copy(), "p": self.p, "failed": self.failed,

@@ -113,6 +113,52 @@ def push_and_evaluate(arrival, value, count, cursor, t_sample, dist, weight, c0,
     return OK, p
 
 
+#: the packed state of :class:`StreamingRadiator` (what :func:`push_packed` and a compiled step read):
+#: floats ``[last_time, h_r, rho0, c0, disc radius, sin theta, cos theta, dist (ns), weight (ns)]``,
+#: integers ``[count, disc, off_axis, n_phi, cursor (ns), the cursors before the push (ns)]``
+_LAST, _H_R, _RHO0, _C0, _R_DISC, _SIN, _COS = range(7)
+_COUNT, _DISC, _OFF_AXIS, _N_PHI = range(4)
+_NF, _NI = 7, 4
+#: status of :func:`push_packed`: the history is full (:func:`make_room` first, in Python)
+NEEDS_ROOM = 4
+
+
+@njit(cache=True)
+def push_packed(rfb, rib, arrival, value, t_sample, t_eval, a, S, rm, zm, z_disc, v_disc):
+    """:meth:`StreamingRadiator.push` on its packed state: the sample at ``t_sample`` and ``(status,
+    p(t_eval))``, committed (count, last time) only if the status is OK; otherwise nothing changes
+    (the cursors are restored). ``NEEDS_ROOM`` if the history is full."""
+    ns = (rfb.shape[0] - _NF) // 2
+    count = rib[_COUNT]
+    if count > 0 and not t_sample > rfb[_LAST]:
+        return NOT_AFTER_LAST, 0.0
+    if count >= arrival.shape[0]:
+        return NEEDS_ROOM, 0.0
+    dist, weight = rfb[_NF:_NF + ns], rfb[_NF + ns:_NF + 2 * ns]
+    cursor, saved = rib[_NI:_NI + ns], rib[_NI + ns:_NI + 2 * ns]
+    sample_sources(a, S, rm, zm, z_disc, v_disc, rfb[_H_R], rfb[_RHO0], rfb[_C0], rib[_DISC] != 0, rfb[_R_DISC],
+                   rib[_OFF_AXIS] != 0, rfb[_SIN], rfb[_COS], rib[_N_PHI], dist, weight)
+    for s in range(ns):
+        saved[s] = cursor[s]
+    status, p = push_and_evaluate(arrival, value, count, cursor, t_sample, dist, weight, rfb[_C0], t_eval)
+    if status != OK:
+        for s in range(ns):
+            cursor[s] = saved[s]
+        return status, 0.0
+    rib[_COUNT] = count + 1
+    rfb[_LAST] = t_sample
+    return OK, p
+
+
+@njit(cache=True)
+def push_inputs(rfb, rib, arrival, value, t_sample, t_eval, u):
+    """:func:`push_packed` with the radiator FMU's input array ``u`` (``a_n``, ``S``, ``r_mid``,
+    ``z_mid`` of the ``n`` elements, then ``z_disc``, ``v_disc``)."""
+    n = (u.shape[0] - 2) // 4
+    return push_packed(rfb, rib, arrival, value, t_sample, t_eval, u[0:n], u[n:2 * n], u[2 * n:3 * n],
+                       u[3 * n:4 * n], u[4 * n], u[4 * n + 1])
+
+
 def make_room(arrival, value, count, cursor):
     """Room for one more sample in a full history: drop the samples no longer needed (``cursor`` is
     shifted in place) or, if that frees too little, double the capacity. Returns
@@ -131,7 +177,9 @@ def make_room(arrival, value, count, cursor):
 
 
 class StreamingRadiator:
-    """The radiator of ``n`` elements (and optionally the disc), fed one sample per call."""
+    """The radiator of ``n`` elements (and optionally the disc), fed one sample per call. Its state is
+    the packed pair ``rfb``, ``rib`` (:func:`push_packed`) and the history ``arrival``, ``value``
+    (capacity, n_sources); ``count``, ``last_time`` and ``cursor`` live in the packed pair."""
 
     def __init__(self, n: int, h_r: float, rho0: float, c0: float, disc: bool = False,
                  disc_radius: float = 0.0, capacity: int = 256, theta: float = 0.0, n_phi: int = 12):
@@ -149,15 +197,21 @@ class StreamingRadiator:
         if self.off_axis and self.disc and not (np.isfinite(self.disc_radius) and self.disc_radius > 0.0):
             raise ValueError(f"disc radius = {self.disc_radius} m must be > 0 for the disc's radiation off the axis")
         self.n_phi = int(n_phi) if self.off_axis else 1
-        self._sin, self._cos = np.sin(self.theta), np.cos(self.theta)
-        self.n_sources = source_count(self.n, self.disc, self.off_axis, self.n_phi)
-        self.arrival = np.zeros((capacity, self.n_sources))
-        self.value = np.zeros((capacity, self.n_sources))
-        self.count = 0
-        self.cursor = np.full(self.n_sources, -1, dtype=np.int64)
-        self.last_time = -np.inf
-        self._dist = np.empty(self.n_sources)
-        self._weight = np.empty(self.n_sources)
+        ns = self.n_sources = source_count(self.n, self.disc, self.off_axis, self.n_phi)
+        self.rfb = np.zeros(_NF + 2 * ns)
+        self.rfb[:_NF] = (-np.inf, self.h_r, self.rho0, self.c0, self.disc_radius, np.sin(self.theta),
+                          np.cos(self.theta))
+        self.rib = np.zeros(_NI + 2 * ns, dtype=np.int64)
+        self.rib[:_NI] = (0, int(self.disc), int(self.off_axis), self.n_phi)
+        self.cursor = self.rib[_NI:_NI + ns]  # a view
+        self.cursor[:] = -1
+        self.arrival = np.zeros((capacity, ns))
+        self.value = np.zeros((capacity, ns))
+
+    count = property(lambda self: int(self.rib[_COUNT]), lambda self, k: self.rib.__setitem__(_COUNT, k),
+                     doc="the number of samples in the history")
+    last_time = property(lambda self: float(self.rfb[_LAST]), lambda self, t: self.rfb.__setitem__(_LAST, t),
+                         doc="the time of the newest sample [s] (-inf: none)")
 
     def _make_room(self) -> None:
         self.arrival, self.value, self.count = make_room(self.arrival, self.value, self.count, self.cursor)
@@ -167,25 +221,22 @@ class StreamingRadiator:
         """Add the sample at ``t_sample`` [s]; return ``(status, p(t_eval) [Pa])``.
 
         Samples must come in increasing time (status ``NOT_AFTER_LAST`` otherwise; a master that
-        goes back restores a saved state first).
+        goes back restores a saved state first). Nothing changes unless the status is OK.
         """
-        if self.count > 0 and not t_sample > self.last_time:
-            return NOT_AFTER_LAST, 0.0
-        if self.count >= self.arrival.shape[0]:
+        args = (float(t_sample), float(t_eval), np.asarray(a, dtype=float), np.asarray(S, dtype=float),
+                np.asarray(r_mid, dtype=float), np.asarray(z_mid, dtype=float), float(z_disc), float(v_disc))
+        status, p = push_packed(self.rfb, self.rib, self.arrival, self.value, *args)
+        if status == NEEDS_ROOM:
             self._make_room()
-        if not self.off_axis:  # the list of Eqs. 11-14 directly (the cheapest call)
-            source_list(a, S, r_mid, z_mid, z_disc, v_disc, self.h_r, self.rho0, self.c0, self.disc,
-                        self.disc_radius, self._dist, self._weight)
-        else:
-            sample_sources(np.asarray(a, dtype=float), np.asarray(S, dtype=float), np.asarray(r_mid, dtype=float),
-                           np.asarray(z_mid, dtype=float), float(z_disc), float(v_disc), self.h_r, self.rho0,
-                           self.c0, self.disc, self.disc_radius, True, self._sin, self._cos, self.n_phi,
-                           self._dist, self._weight)
-        status, p = push_and_evaluate(self.arrival, self.value, self.count, self.cursor, t_sample,
-                                      self._dist, self._weight, self.c0, t_eval)
-        if status == OK:
-            self.count += 1
-            self.last_time = float(t_sample)
+            status, p = push_packed(self.rfb, self.rib, self.arrival, self.value, *args)
+        return status, p
+
+    def push_inputs(self, t_sample: float, t_eval: float, u: np.ndarray) -> tuple[int, float]:
+        """:meth:`push` of the radiator FMU's input array ``u`` (float64; :func:`push_inputs`)."""
+        status, p = push_inputs(self.rfb, self.rib, self.arrival, self.value, t_sample, t_eval, u)
+        if status == NEEDS_ROOM:
+            self._make_room()
+            status, p = push_inputs(self.rfb, self.rib, self.arrival, self.value, t_sample, t_eval, u)
         return status, p
 
     def snapshot(self) -> tuple:
@@ -193,10 +244,10 @@ class StreamingRadiator:
                 self.cursor.copy(), self.arrival.shape[0], self.last_time)
 
     def restore(self, snap: tuple) -> None:
-        arrival, value, count, cursor, capacity, self.last_time = snap
+        arrival, value, count, cursor, capacity, last_time = snap
         self.arrival = np.zeros((capacity, self.n_sources))
         self.value = np.zeros((capacity, self.n_sources))
         self.arrival[:count] = arrival
         self.value[:count] = value
-        self.count = count
-        self.cursor = cursor.copy()
+        self.count, self.last_time = count, last_time
+        self.cursor[:] = cursor  # in place: a view of the packed state
