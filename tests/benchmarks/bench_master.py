@@ -11,16 +11,23 @@ Optionally (``--speaker``) the design's chain driver -> DEA -> radiator FMUs at 
 whose recorded pressure and disc position must be bit-identical in both versions (printed).
 
 Run:  PYTHONPATH=fmu_src:system:tests python tests/benchmarks/bench_master.py [--baseline REV] [--steps N]
+                [--c-vs-python] [--speaker]
 The baseline is ``system/conedea/cosim/master.py`` at git revision REV (default b26d2bf, the
-Real-only master before issue 12 item 8), loaded from git into a temporary module. Medians of
-``--repeats`` runs (and their minimum, the least disturbed run on a shared machine); the versions
-alternate within each repeat, the first of them too, so that drifts of the machine hit both alike.
+Real-only master before issue 12 item 8), loaded from git into a temporary module. With
+``--c-vs-python`` the baseline is instead this master's Python loop (``CONEDEA_C_STEPPER=0``) and
+"this" its C loop (conedea.cosim.stepper), with one more case, ``typed without strings`` (the
+Integer, Boolean and enumeration links, which the C loop covers; ``typed`` has a String and runs in
+the Python loop in both). Medians of ``--repeats`` runs (and their minimum, the least disturbed run
+on a shared machine); the versions alternate within each repeat, the first of them too, so that
+drifts of the machine hit both alike.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
+import os
 import statistics
 import subprocess
 import sys
@@ -59,9 +66,25 @@ def pair(m, fmus, links):
                         tuple(m.Connection(("src", a), ("snk", b)) for a, b in links))
 
 
-def per_step(m, system, record, steps: int, h: float = H) -> tuple[float, float]:
-    """Wall time a step, and the part of it outside the components' FMI calls (the master's own)."""
-    with m.CoSimulation(system).session(h, stop_time=None, record=record) as run:
+@contextlib.contextmanager
+def c_stepper(on: bool | None):
+    """``CONEDEA_C_STEPPER`` for the sessions opened inside (None: as it is)."""
+    old = os.environ.get("CONEDEA_C_STEPPER")
+    if on is not None:
+        os.environ["CONEDEA_C_STEPPER"] = "1" if on else "0"
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("CONEDEA_C_STEPPER", None)
+        else:
+            os.environ["CONEDEA_C_STEPPER"] = old
+
+
+def per_step(m, system, record, steps: int, h: float = H, c_loop: bool | None = None) -> tuple[float, float]:
+    """Wall time a step, and the part of it outside the components' FMI calls (the master's own).
+    ``c_loop``: True / False run this master's C / Python loop (None: the module as it is)."""
+    with c_stepper(c_loop), m.CoSimulation(system).session(h, stop_time=None, record=record) as run:
         run.advance(min(steps, 1000))  # warm-up
         for comp in run._comps:
             comp.seconds = 0.0
@@ -71,58 +94,79 @@ def per_step(m, system, record, steps: int, h: float = H) -> tuple[float, float]
         return wall / steps, (wall - sum(run.component_seconds().values())) / steps
 
 
+def speaker_chain():
+    from conedea.cosim.speaker import fmu_directory, speaker_system
+    from conedea_plant import default_parameters
+    from conedea_plant.options import Options
+
+    # a SystemSpec of this version; the earlier master reads the same fields
+    return speaker_system(default_parameters().replace(n=5), "sine", {"V0": 1500.0, "Va": 600.0, "f": 1000.0},
+                          Options(fmus="separate"), fmu_dir=fmu_directory(5))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--baseline", default="b26d2bf", help="git revision of the earlier master (default b26d2bf)")
+    ap.add_argument("--c-vs-python", action="store_true",
+                    help="the baseline is this master's Python loop, 'this' its C loop")
     ap.add_argument("--steps", type=int, default=50000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--speaker", action="store_true", help="also the driver -> DEA -> radiator FMUs at n = 5, 48 kHz")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         fmus = build(Path(tmp))
-        old = baseline_module(args.baseline, Path(tmp))
+        # (version, module, C loop): the baseline and this version
+        if args.c_vs_python:
+            versions, base_label = (("baseline", current, False), ("this", current, True)), "this master's Python loop"
+        else:
+            versions = (("baseline", baseline_module(args.baseline, Path(tmp)), None), ("this", current, None))
+            base_label = f"master.py at {args.baseline}"
         cases = [("real (1 link, 1 column)", [("y", "u")], [("snk", "u_sum")], True),
                  ("real (1 link, 3 columns)", [("y", "u")], [("src", "y"), ("snk", "u_sum"), ("snk", "u")], True),
-                 ("typed (6 links, 4 types)", ALL_LINKS, TYPED_RECORD, False)]
-        times = {(label, v): [] for label, *_ in cases for v in ("baseline", "this")}
-        speaker = None
-        if args.speaker:
-            from conedea.cosim.speaker import fmu_directory, speaker_system
-            from conedea_plant import default_parameters
-            from conedea_plant.options import Options
-
-            # a SystemSpec of this version; the earlier master reads the same fields
-            speaker = speaker_system(default_parameters().replace(n=5), "sine", {"V0": 1500.0, "Va": 600.0, "f": 1000.0},
-                                     Options(fmus="separate"), fmu_dir=fmu_directory(5))
-            times.update({("speaker separate n = 5", v): [] for v in ("baseline", "this")})
+                 ("typed (6 links, 4 types)", ALL_LINKS, TYPED_RECORD, args.c_vs_python)]
+        if args.c_vs_python:
+            cases.append(("typed without strings", [link for link in ALL_LINKS if link != ("label", "s")],
+                          [r for r in TYPED_RECORD if r[1] not in ("label", "s_echo")], True))
+        speaker = speaker_chain() if args.speaker else None
+        if speaker is not None:
+            cases.append(("speaker separate n = 5", None, [("radiator", "p")], True))
+        times = {(label, v[0]): [] for label, *_ in cases for v in versions}
         for r in range(args.repeats):
-            order = (("baseline", old), ("this", current))[:: 1 if r % 2 == 0 else -1]  # who goes first alternates
+            order = versions[:: 1 if r % 2 == 0 else -1]  # who goes first alternates
             for label, links, record, both in cases:
-                for version, m in order:
+                for version, m, c_loop in order:
                     if version == "baseline" and not both:
                         continue
-                    times[(label, version)].append(per_step(m, pair(m, fmus, links), record, args.steps))
-            if speaker is not None:
-                for version, m in order:
-                    times[("speaker separate n = 5", version)].append(
-                        per_step(m, speaker, [("radiator", "p")], 4800, 1.0 / 48000.0))
+                    if links is None:  # the speaker
+                        times[(label, version)].append(per_step(m, speaker, record, 4800, 1.0 / 48000.0, c_loop))
+                    else:
+                        times[(label, version)].append(per_step(m, pair(m, fmus, links), record, args.steps, c_loop=c_loop))
         if speaker is not None:
             record = [("radiator", "p"), ("dea", "z_disc"), ("driver", "V")]
-            a, b = (m.CoSimulation(speaker).run(0.01, 1.0 / 48000.0, record=record) for m in (old, current))
+            a, b = (runs(m, speaker, record, c_loop) for _, m, c_loop in versions)
             same = a.dtype == b.dtype and all(np.array_equal(a[n], b[n]) for n in a.dtype.names)
             print(f"speaker separate n = 5, 480 steps: radiator.p, dea.z_disc, driver.V bit-identical in both: {same}")
-        print(f"per-step time [us], median (min) of {args.repeats} runs of {args.steps} steps (speaker: 4800); "
-              f"baseline = master.py at {args.baseline}; 'master' = outside the FMI calls")
-        for label in dict.fromkeys(k[0] for k in times):
-            line = f"  {label:26s}"
-            for part, what in ((0, "wall"), (1, "master")):
-                base = [r[part] for r in times[(label, "baseline")]]
-                this = [r[part] for r in times[(label, "this")]]
-                line += f" | {what}: this {statistics.median(this) * 1e6:6.2f} ({min(this) * 1e6:6.2f})"
-                if base:
-                    line += (f" baseline {statistics.median(base) * 1e6:6.2f} ({min(base) * 1e6:6.2f})"
-                             f" ratio {statistics.median(this) / statistics.median(base):5.3f}")
-            print(line)
+        report(times, args, base_label)
+
+
+def runs(m, system, record, c_loop):
+    with c_stepper(c_loop):
+        return m.CoSimulation(system).run(0.01, 1.0 / 48000.0, record=record)
+
+
+def report(times: dict, args, base_label: str) -> None:
+    print(f"per-step time [us], median (min) of {args.repeats} runs of {args.steps} steps (speaker: 4800); "
+          f"baseline = {base_label}; 'master' = outside the FMI calls")
+    for label in dict.fromkeys(k[0] for k in times):
+        line = f"  {label:26s}"
+        for part, what in ((0, "wall"), (1, "master")):
+            base = [r[part] for r in times[(label, "baseline")]]
+            this = [r[part] for r in times[(label, "this")]]
+            line += f" | {what}: this {statistics.median(this) * 1e6:6.2f} ({min(this) * 1e6:6.2f})"
+            if base:
+                line += (f" baseline {statistics.median(base) * 1e6:6.2f} ({min(base) * 1e6:6.2f})"
+                         f" ratio {statistics.median(this) / statistics.median(base):5.3f}")
+        print(line)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ Python getter or setter, as pythonfmu does), beside the fused block stepped in-p
 (not collected by pytest).
 
     PYTHONPATH=fmu_src:system python tests/benchmarks/bench_play.py [--seconds 0.5] [--runs 5] [--elements 5]
-        [--rtol 1e-5]
+        [--rtol 1e-5] [--c-vs-python]
 
 Each run plays the same WAV (a full-scale 1 kHz sine at 48 kHz, ``--seconds`` long) through
 ``conedea play`` (in this process, its ``--json`` result) once per configuration, the configurations
@@ -19,6 +19,9 @@ The in-process lines: the separate FMUs' work (``StreamingRadiator.push``, ``Dea
 its outputs) and ``conedea_plant.fused.FusedSpeaker`` (the fused FMU's compiled step), driven with
 the same voltage at play's settings (sqrt mapping about 1.5 kV, 600 V at full scale, ``--rtol``:
 play's default 1e-5, or what is given, which play then gets too).
+``--c-vs-python``: instead of fast / per-variable, the master's C loop beside its Python loop
+(``CONEDEA_C_STEPPER=1`` / ``0``, conedea.cosim.stepper), both with the fast get/set paths; the ratio
+column is then C loop / Python loop.
 """
 
 from __future__ import annotations
@@ -41,7 +44,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 RATE = 48000
 V0, VA, F = 1500.0, 600.0, 1000.0
-CONFIGS = [("separate", True), ("separate", False), ("fused", True), ("fused", False)]
+#: (FMUs, fast get/set, the master's C loop: True, False, or None for as it is)
+CONFIGS = [("separate", True, None), ("separate", False, None), ("fused", True, None), ("fused", False, None)]
+C_VS_PYTHON = [("separate", True, True), ("separate", True, False), ("fused", True, True), ("fused", True, False)]
 
 
 def write_wav(path: Path, seconds: float) -> np.ndarray:
@@ -55,22 +60,32 @@ def write_wav(path: Path, seconds: float) -> np.ndarray:
     return s
 
 
-def play(wav: Path, out: Path, fmus: str, fast: bool, elements: int, rtol: float) -> dict:
+@contextlib.contextmanager
+def environment(**values):
+    """The environment variables ``values`` (None: as they are) for the block."""
+    old = {k: os.environ.get(k) for k in values}
+    os.environ.update({k: v for k, v in values.items() if v is not None})
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def play(wav: Path, out: Path, fmus: str, fast: bool, elements: int, rtol: float, c_loop: bool | None = None) -> dict:
     from conedea.cli.app import main
 
     argv = ["play", str(wav), str(out), "--elements", str(elements), "--rtol", repr(rtol), "--json"]
     argv += ["--separate"] if fmus == "separate" else []
-    old = os.environ.get("CONEDEA_FMU_FAST")
-    os.environ["CONEDEA_FMU_FAST"] = "1" if fast else "0"  # read at each FMU's instantiation
     buf = io.StringIO()
-    try:
-        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
-            code = main(argv)
-    finally:
-        if old is None:
-            os.environ.pop("CONEDEA_FMU_FAST")
-        else:
-            os.environ["CONEDEA_FMU_FAST"] = old
+    # read at each FMU's instantiation, and when the master's session opens
+    with environment(CONEDEA_FMU_FAST="1" if fast else "0",
+                     CONEDEA_C_STEPPER=None if c_loop is None else ("1" if c_loop else "0")), \
+            contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
+        code = main(argv)
     if code != 0:
         raise SystemExit(f"play {fmus} failed with status {code}")
     return json.loads(buf.getvalue())
@@ -133,23 +148,25 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--elements", type=int, default=5)
     ap.add_argument("--rtol", type=float, default=1e-5, help="the integrator's tolerance (play's default 1e-5)")
+    ap.add_argument("--c-vs-python", action="store_true", help="the master's C loop beside its Python loop")
     args = ap.parse_args()
+    configs = C_VS_PYTHON if args.c_vs_python else CONFIGS
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         wav = Path(tmp) / "sine.wav"
         signal = write_wav(wav, args.seconds)
         play(wav, Path(tmp) / "warm.wav", "separate", True, args.elements, args.rtol)  # builds the FMUs, compiles
         play(wav, Path(tmp) / "warm.wav", "fused", True, args.elements, args.rtol)
-        rtf = {c: [] for c in CONFIGS}
-        us = {c: [] for c in CONFIGS}
-        cpu = {c: [] for c in CONFIGS}
+        rtf = {c: [] for c in configs}
+        us = {c: [] for c in configs}
+        cpu = {c: [] for c in configs}
         inproc, inproc_sep = [], []
         for _ in range(args.runs):
-            for fmus, fast in CONFIGS:
-                res = play(wav, Path(tmp) / "out.wav", fmus, fast, args.elements, args.rtol)
-                rtf[fmus, fast].append(res["real_time_factor"])
-                us[fmus, fast].append(res["stepping_s"] / res["samples"] * 1e6)
-                cpu[fmus, fast].append(res["stepping_cpu_s"] / res["samples"] * 1e6)
+            for config in configs:
+                res = play(wav, Path(tmp) / "out.wav", *config[:2], args.elements, args.rtol, config[2])
+                rtf[config].append(res["real_time_factor"])
+                us[config].append(res["stepping_s"] / res["samples"] * 1e6)
+                cpu[config].append(res["stepping_cpu_s"] / res["samples"] * 1e6)
             inproc.append(in_process(args.elements, signal.size, signal, args.rtol))
             inproc_sep.append(in_process_separate(args.elements, signal.size, signal, args.rtol))
     load_after = os.getloadavg()
@@ -157,14 +174,18 @@ def main() -> None:
     print(f"conedea play at {RATE} Hz, n = {args.elements}, rtol {args.rtol:g}, {args.seconds:g} s of a 1 kHz "
           f"sine (sqrt drive, 1.5 kV, 600 V), medians of {args.runs} runs; load average {load_before[0]:.2f} before, "
           f"{load_after[0]:.2f} after; {os.cpu_count()} CPUs")
-    print(f"{'':34s} {'real-time factor':>17s} {'us/step':>9s} {'CPU us/step':>12s} {'fast / per-variable':>20s}")
-    for fmus, fast in CONFIGS:
+    versus = "C loop / Python loop" if args.c_vs_python else "fast / per-variable"
+    print(f"{'':34s} {'real-time factor':>17s} {'us/step':>9s} {'CPU us/step':>12s} {versus:>20s}")
+    for n, config in enumerate(configs):
+        fmus, fast, c_loop = config
         ratio = ""
-        if fast:
-            ratios = [a / b for a, b in zip(rtf[fmus, True], rtf[fmus, False])]
+        if n % 2 == 0:  # each first of a pair, against the second
+            ratios = [a / b for a, b in zip(rtf[config], rtf[configs[n + 1]])]
             ratio = f"{med(ratios):.3f}"
-        label = f"{'--separate' if fmus == 'separate' else 'fused (default)'}, {'fast get/set' if fast else 'per-variable'}"
-        print(f"{label:34s} {med(rtf[fmus, fast]):17.3f} {med(us[fmus, fast]):9.2f} {med(cpu[fmus, fast]):12.2f} "
+        how = ("C loop" if c_loop else "Python loop") if args.c_vs_python else \
+            ("fast get/set" if fast else "per-variable")
+        label = f"{'--separate' if fmus == 'separate' else 'fused (default)'}, {how}"
+        print(f"{label:34s} {med(rtf[config]):17.3f} {med(us[config]):9.2f} {med(cpu[config]):12.2f} "
               f"{ratio:>20s}")
     for label, rows in (("separate work in-process (no FMI)", inproc_sep), ("fused block in-process (no FMI)", inproc)):
         print(f"{label:34s} {med(w for w, _ in rows) * RATE / 1e6:17.3f} {med(w for w, _ in rows):9.2f} "

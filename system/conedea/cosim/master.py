@@ -30,8 +30,9 @@ Stepping (:meth:`CoSimulation.run`):
 
 The hot loop calls the FMUs' C functions with preallocated ctypes buffers (per component and step one
 ``fmi2SetXxx`` for each type it has connected inputs of, one ``fmi2DoStep``, one ``fmi2GetXxx`` for
-each type it has outputs read or recorded of; each bound once to its arguments) and copies the links
-between those buffers without Python-level allocation.
+each type it has outputs read or recorded of) and copies the links between those buffers: in C
+(:mod:`conedea.cosim.stepper`, a block of steps per call) unless a String is linked or recorded, there
+is no C compiler or ``CONEDEA_C_STEPPER=0``; then in Python, each call bound once to its arguments.
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ from conedea import interrupt
 from conedea.io import OutputError
 from conedea.cosim.signals import (STATUS, Component, CsvStream, connection_problem, copy_plan, start_value_problem,
                                    structured)
+from conedea.cosim.stepper import c_loop, stepper_for
 
 #: links from one source to one target up to this many are copied one by one (see signals.copy_plan)
 SCALAR_COPY_LIMIT = 8
@@ -293,6 +295,7 @@ class Session:
         self._by_name: dict[str, Component] = {}
         self._current: str | None = None
         self._workdir: Path | None = None
+        self._stepper = None  # the C loop of this plan (conedea.cosim.stepper), or None: the Python loop
 
     # ------------------------------------------------------------------ life cycle
     def __enter__(self) -> "Session":
@@ -418,6 +421,7 @@ class Session:
             else:
                 self._rec_fast.append((j, ch.out_values, i))
         self._nan_cols = [j for j, kind in enumerate(self.types) if kind == "String"]
+        self._stepper = stepper_for(self)
 
     def _record(self, block: np.ndarray, strings: np.ndarray | None, s: int, t: float) -> None:
         block[s, 0] = t
@@ -450,20 +454,46 @@ class Session:
         """Take ``steps`` communication steps; return their recorded rows (structured).
 
         Fewer rows come back if a component asks to terminate (``terminated_by`` is then set, and a
-        later call raises :class:`CoSimulationError`)."""
+        later call raises :class:`CoSimulationError`). The C loop or the Python loop: the same bits."""
         if self.terminated_by is not None:
             raise CoSimulationError(f"the run has ended: {self.end_reason}", self.terminated_by, self.time, None, [],
                                     self.result)
         steps = int(steps)
         block = np.empty((steps, len(self.names)))
         strings = np.empty((steps, self.n_strings), object) if self.n_strings else None
+        filled = [0]  # the rows done, set by the loop however it ends
+        try:
+            if self._stepper is not None:
+                c_loop(self, self._stepper, block, steps, progress, filled)
+            else:
+                self._python_loop(block, strings, steps, progress, filled)
+        except Exception as exc:
+            self._keep_tail(block, strings, filled[0])
+            raise self._fail(exc) from None
+        self._keep_tail(block, strings, filled[0])
+        if progress is not None:
+            progress(1.0)
+        return structured(self.names, self.types, block[:filled[0]], None if strings is None else strings[:filled[0]])
+
+    def _step_failed(self, comp: Component, function: str, status: int, t: float) -> None:
+        """``comp``'s ``function`` returned ``status`` > fmi2Warning in the step from ``t``: a request to
+        terminate ends the run (``terminated_by`` set), anything else raises :class:`CoSimulationError`."""
+        if function == "fmi2DoStep" and status == 2 and self.system.termination:
+            asked, when = comp.asks_to_terminate()
+            if asked:
+                self._terminated(comp, t, when)
+                return
+        _check(comp, status, function, t)
+
+    def _python_loop(self, block: np.ndarray, strings: np.ndarray | None, steps: int,
+                     progress: Callable[[float], None] | None, done: list[int]) -> None:
+        """The steps in Python (the fallback of the C loop, and the loop of plans with Strings)."""
         filled = 0
         h, t0, chunk = self.step_size, self.start_time, self.chunk
         gauss_seidel = self.gauss_seidel
         perf_counter = _time.perf_counter
         last_report = _time.perf_counter()
         plan, rec_fast, typed = self._hot_plan(), self._rec_fast, bool(self._rec_str or self._nan_cols)
-        ended = False
         try:
             for s in range(steps):
                 t = t0 + self.k * h
@@ -488,13 +518,8 @@ class Session:
                                 _check(comp, status, name, t)
                     status = do_step(t, h, 1)
                     if status > 1:
-                        asked, when = (comp.asks_to_terminate() if status == 2 and self.system.termination
-                                       else (False, None))
-                        if asked:
-                            self._terminated(comp, t, when)
-                            ended = True
-                            break
-                        _check(comp, status, "fmi2DoStep", t)
+                        self._step_failed(comp, "fmi2DoStep", status, t)
+                        return  # (it raises unless the component asked to terminate)
                     if get0 is not None:
                         status = get0()
                         if status > 1:
@@ -504,8 +529,6 @@ class Session:
                             if status > 1:
                                 _check(comp, status, name, t)
                     comp.seconds += perf_counter() - t_in
-                if ended:
-                    break
                 self.k += 1
                 if typed:
                     self._record(block, strings, s, t0 + self.k * h)
@@ -519,17 +542,11 @@ class Session:
                 if progress is not None and _time.perf_counter() - last_report > 0.1:
                     progress(filled / steps)
                     last_report = _time.perf_counter()
-        except Exception as exc:
-            self._keep_tail(block, strings, filled)
-            raise self._fail(exc) from None
-        self._keep_tail(block, strings, filled)
-        if progress is not None:
-            progress(1.0)
-        return structured(self.names, self.types, block[:filled], None if strings is None else strings[:filled])
+        finally:
+            done[0] = filled
 
     def _hot_plan(self) -> list[tuple]:
-        """The plan of the hot loop: each component's first set and get call apart from the others
-        (of other types, usually none), so that the Real-only path makes no loop over the calls."""
+        """The Python loop's plan: each component's first set and get call apart from the others."""
         hot = []
         for comp, scalar, vector, sets, do_step, gets in self._plan:
             set0, set0_name = sets[0] if sets else (None, "")
@@ -544,7 +561,11 @@ class Session:
             self._keep(block[tail:filled], None if strings is None else strings[tail:filled])
 
     def component_seconds(self) -> dict[str, float]:
-        """Wall time spent in each component's FMI calls (inputs, doStep, outputs) so far [s]."""
+        """Wall time spent in each component's FMI calls of the steps (inputs, doStep, outputs) so far
+        [s]: from the monotonic clock just before the first set and just after the last get of the
+        component in every step (``perf_counter`` in the Python loop, ``clock_gettime(CLOCK_MONOTONIC)``
+        in the C loop, the same clock), so the link copies and the record are the master's own time.
+        A step that fails is not counted."""
         return {c.name: c.seconds for c in self._comps}
 
     def close(self) -> None:
@@ -553,6 +574,7 @@ class Session:
                 stream, self._stream = self._stream, None
                 stream.close()
         finally:
+            self._stepper = None  # it points into the components' buffers
             for comp in reversed(self._comps):
                 comp.close()
             self._comps = []
