@@ -226,16 +226,10 @@ class BreakdownMonitor:
         self._start, self._last = self._end, None
 
 
-#: ``ConedeaSlave._t_next`` (where the next step begins) of a slave with a compiled step
-#: (``conedea_plant.fmu_steps``): slot 0 of its array ``_clock``, which the compiled step advances too.
-#: The class sets ``_t_next = STEP_CLOCK``, the instance ``_clock = step_clock()`` before
-#: ``ConedeaSlave.__init__`` (which sets ``_t_next``).
-STEP_CLOCK = ArraySlot("_clock", 0)
-
-
-def step_clock() -> np.ndarray:
-    """The clock array: ``[t_next [s], steps taken by the compiled path]`` (``fmu_steps.CLOCK``)."""
-    return np.zeros(2)
+def step_clock(t_next: float) -> np.ndarray:
+    """The clock array ``_clock`` of a slave with a compiled step (``conedea_plant.fmu_steps.CLOCK``):
+    ``[t_next [s], steps taken by the compiled path]`` (slot 0 is ``_t_next``, FastPaths')."""
+    return np.array([float(t_next), 0.0])
 
 
 def compiled_step(slave: ConedeaSlave, name: str, arrays) -> bool:

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from conedea_fmu_common import ConedeaSlave, submodule
-from conedea_fmu_plant import (PRESSURE, RADIATOR_PARAMETERS, STEP_CLOCK, compiled_step, step_clock, declare_disc_radiation, declare_receptor_angle, receptor_angle_problems, declare_plant_parameters, declare_pressure_output, declare_radiator_inputs, radiator_failure, radiator_problems)
+from conedea_fmu_plant import (PRESSURE, RADIATOR_PARAMETERS, compiled_step, step_clock, declare_disc_radiation, declare_receptor_angle, receptor_angle_problems, declare_plant_parameters, declare_pressure_output, declare_radiator_inputs, radiator_failure, radiator_problems)
 
 
 class ConeDEARadiator(ConedeaSlave):
@@ -29,12 +29,11 @@ class ConeDEARadiator(ConedeaSlave):
     disc by its edge wave)."""
 
     p = PRESSURE  # the pressure output, the slot of self._p
-    _t_next = STEP_CLOCK  # where the next step begins: a slot of self._clock, advanced by the compiled step
 
     def __init__(self, **kwargs):
-        self._clock = step_clock()  # before ConedeaSlave.__init__, which sets _t_next
-        self._table_history = None  # the history arrays of the registered compiled step
         super().__init__(**kwargs)
+        self._clock = step_clock(self._t_next)  # _t_next and the count of compiled steps
+        self._table_history = None  # the history arrays of the registered compiled step
         n = self.n_elements = int(self.config["elements"])
         self.description = (f"Cone DEA loudspeaker, radiated pressure of {n} membrane elements "
                             f"(n = {n}; pair with the DEA dynamics FMU of the same build)")
@@ -71,14 +70,10 @@ class ConeDEARadiator(ConedeaSlave):
             return radiator_failure(self, status, current_time, step_size, rad.last_time)
         self.p = p
         if self._table_history is not None and self._table_history[0] is not rad.arrival:
-            self._register()  # the history grew: the compiled step reads the new arrays
+            self.arm_fast_step()  # the history grew: the compiled step reads the new arrays
         return True
 
-    def fast_slots(self):
-        super().fast_slots()  # at every change of mode and restored state: so is the compiled step
-        self._register()
-
-    def _register(self) -> None:
+    def arm_fast_step(self) -> None:
         rad = self._rad
         arrays = None if rad is None else [self._clock, self._u, self._p, rad.rfb, rad.rib,
                                            rad.arrival.reshape(-1), rad.value.reshape(-1)]

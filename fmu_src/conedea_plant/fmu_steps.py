@@ -34,7 +34,8 @@ T_NEXT, COMPILED_STEPS = range(2)
 @njit(inline="always")
 def _on_time(clock, t, h):
     """The step ``[t, t + h]`` begins where the last one ended (``ConedeaSlave.do_step``'s test)."""
-    return 0.0 < h < np.inf and -np.inf < t < np.inf and abs(t - clock[T_NEXT]) <= 1e-3 * h + 1e-12 * abs(t)
+    return (clock.shape[0] == len(CLOCK) and 0.0 < h < np.inf and -np.inf < t < np.inf
+            and abs(t - clock[T_NEXT]) <= 1e-3 * h + 1e-12 * abs(t))
 
 
 @njit(inline="always")
