@@ -289,3 +289,12 @@ def test_the_plan_is_dropped_before_the_components_are_freed(typed):
     with session as run:
         assert isinstance(run._stepper, stepper.CStepper)
     assert session._stepper is None and session._comps == []
+
+
+def test_the_c_source_compiles_without_warnings(tmp_path):
+    cc = stepper._compiler()
+    if cc is None:
+        pytest.skip("no C compiler")
+    run = subprocess.run([cc, *stepper.FLAGS, "-std=c11", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
+                          "-o", str(tmp_path / "s.so"), str(stepper.SOURCE)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr

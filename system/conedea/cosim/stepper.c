@@ -18,6 +18,7 @@
  * The call is made from Python through ctypes, which releases the GIL for it: the FMUs' own code
  * (pythonfmu's, and the logger callbacks, which are ctypes callbacks) takes the GIL when it needs it.
  */
+#define _POSIX_C_SOURCE 199309L /* clock_gettime */
 #include <stddef.h>
 #include <string.h>
 #include <time.h>
@@ -30,7 +31,8 @@ enum { CS_KINDS = 3 };  /* the channels: 0 Real (double), 1 Integer (int), 2 Boo
 enum { CS_SET = 0, CS_DO_STEP = 3, CS_GET = 4 };  /* the call that failed: CS_SET + kind, CS_DO_STEP, CS_GET + kind */
 
 typedef struct {
-    void *set, *get;  /* fmi2SetXxx, fmi2GetXxx of the kind; unused when n_in / n_out is 0 */
+    cs_set_fn set;  /* fmi2SetXxx of the kind; unused when n_in is 0 */
+    cs_get_fn get;  /* fmi2GetXxx of the kind; unused when n_out is 0 */
     const unsigned int *in_vr, *out_vr;
     const void *in_buf;
     void *out_buf;
@@ -45,7 +47,7 @@ typedef struct {
 
 typedef struct {
     void *instance;  /* the fmi2Component */
-    void *do_step;   /* fmi2DoStep */
+    cs_step_fn do_step;  /* fmi2DoStep */
     cs_channel ch[CS_KINDS];
     const cs_copy *copies;  /* the links into this component */
     size_t n_copies;
@@ -77,20 +79,24 @@ static double now(void) {
 }
 
 static void copy_links(const cs_component *c) {
-    for (size_t i = 0; i < c->n_copies; i++) memcpy(c->copies[i].dst, c->copies[i].src, c->copies[i].size);
+    for (size_t i = 0; i < c->n_copies; i++) {  /* the bytes (constant sizes: inlined, no call) */
+        const cs_copy *k = &c->copies[i];
+        if (k->size == 8) memcpy(k->dst, k->src, 8);
+        else memcpy(k->dst, k->src, 4);
+    }
 }
 
 /* One component's calls of a step; returns 0 or the failed call (CS_*) + 1 with *status set. */
 static int component_step(const cs_component *c, double t, double h, int *status) {
     for (int kind = 0; kind < CS_KINDS; kind++) {
         const cs_channel *ch = &c->ch[kind];
-        if (ch->n_in && (*status = ((cs_set_fn)ch->set)(c->instance, ch->in_vr, ch->n_in, ch->in_buf)) > 1)
+        if (ch->n_in && (*status = ch->set(c->instance, ch->in_vr, ch->n_in, ch->in_buf)) > 1)
             return CS_SET + kind + 1;
     }
-    if ((*status = ((cs_step_fn)c->do_step)(c->instance, t, h, 1)) > 1) return CS_DO_STEP + 1;
+    if ((*status = c->do_step(c->instance, t, h, 1)) > 1) return CS_DO_STEP + 1;
     for (int kind = 0; kind < CS_KINDS; kind++) {
         const cs_channel *ch = &c->ch[kind];
-        if (ch->n_out && (*status = ((cs_get_fn)ch->get)(c->instance, ch->out_vr, ch->n_out, ch->out_buf)) > 1)
+        if (ch->n_out && (*status = ch->get(c->instance, ch->out_vr, ch->n_out, ch->out_buf)) > 1)
             return CS_GET + kind + 1;
     }
     return 0;
