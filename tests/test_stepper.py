@@ -298,3 +298,27 @@ def test_the_c_source_compiles_without_warnings(tmp_path):
     run = subprocess.run([cc, *stepper.FLAGS, "-std=c11", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
                           "-o", str(tmp_path / "s.so"), str(stepper.SOURCE)], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
+
+
+def test_an_interrupt_between_blocks_keeps_the_rows_so_far(typed, both, tmp_path):
+    """SIGINT (its flag set, as the deferred handler does) as the third block ends: the run stops there
+    with Interrupted holding every row so far (built when it is raised, no longer at every block)."""
+    from conedea import interrupt
+
+    def run():
+        seen = []
+
+        def progress(frac):
+            seen.append(frac)
+            if frac >= 2.5 / 4 and interrupt._active is not None:
+                interrupt._active.requested = True
+
+        with pytest.raises(interrupt.Interrupted) as err:
+            CoSimulation(typed_system(typed)).run(0.4, H, record=NUMERIC_RECORD, chunk=100, progress=progress,
+                                                  output=tmp_path / "cut.csv")
+        return err.value.result, err.value.time, (tmp_path / "cut.csv").read_text().count("\n")
+
+    (_, python), (_, c) = both(run)
+    assert_same(python[0], c[0])
+    assert python[1:] == c[1:] == (0.3, 302)  # the initial row and three blocks of 100, and the header
+    np.testing.assert_array_equal(c[0]["src.count"], np.arange(301))

@@ -240,16 +240,20 @@ class CoSimulation:
                 self.session(step_size, start_time, stop_time, record, scheme, output, logging_on, chunk,
                              keep, sinks) as s:
             done = 0
-            while done < steps and s.terminated_by is None:
-                stop.check(s.result, s.time)
-                piece = min(max(int(chunk), 1), steps - done)
-                began, began_cpu = _time.perf_counter(), _time.process_time()
-                s.advance(piece, None if progress is None else
-                          (lambda frac, d=done, k=piece: progress((d + frac * k) / steps)))
-                self.stepping_seconds += _time.perf_counter() - began
-                self.stepping_cpu_seconds += _time.process_time() - began_cpu
-                done += piece
-            stop.check(s.result, s.time)
+            try:
+                while done < steps and s.terminated_by is None:
+                    stop.check(None, s.time)
+                    piece = min(max(int(chunk), 1), steps - done)
+                    began, began_cpu = _time.perf_counter(), _time.process_time()
+                    s.advance(piece, None if progress is None else
+                              (lambda frac, d=done, k=piece: progress((d + frac * k) / steps)))
+                    self.stepping_seconds += _time.perf_counter() - began
+                    self.stepping_cpu_seconds += _time.process_time() - began_cpu
+                    done += piece
+                stop.check(None, s.time)
+            except interrupt.Interrupted as exc:
+                exc.result = s.result  # the rows so far, built only now (at every block: quadratic in the run)
+                raise
             if s.terminated_by is None:
                 s.end_reason = f"reached the stop time {s.time:.9g} s"
             self.end_reason, self.terminated_by = s.end_reason, s.terminated_by
@@ -476,8 +480,7 @@ class Session:
         return structured(self.names, self.types, block[:filled[0]], None if strings is None else strings[:filled[0]])
 
     def _step_failed(self, comp: Component, function: str, status: int, t: float) -> None:
-        """``comp``'s ``function`` returned ``status`` > fmi2Warning in the step from ``t``: a request to
-        terminate ends the run (``terminated_by`` set), anything else raises :class:`CoSimulationError`."""
+        """A call returned ``status`` > 1: a request to terminate ends the run, anything else raises."""
         if function == "fmi2DoStep" and status == 2 and self.system.termination:
             asked, when = comp.asks_to_terminate()
             if asked:
@@ -489,8 +492,7 @@ class Session:
                      progress: Callable[[float], None] | None, done: list[int]) -> None:
         """The steps in Python (the fallback of the C loop, and the loop of plans with Strings)."""
         filled = 0
-        h, t0, chunk = self.step_size, self.start_time, self.chunk
-        gauss_seidel = self.gauss_seidel
+        h, t0, chunk, gauss_seidel = self.step_size, self.start_time, self.chunk, self.gauss_seidel
         perf_counter = _time.perf_counter
         last_report = _time.perf_counter()
         plan, rec_fast, typed = self._hot_plan(), self._rec_fast, bool(self._rec_str or self._nan_cols)
