@@ -322,3 +322,26 @@ def test_an_interrupt_between_blocks_keeps_the_rows_so_far(typed, both, tmp_path
     assert_same(python[0], c[0])
     assert python[1:] == c[1:] == (0.3, 302)  # the initial row and three blocks of 100, and the header
     np.testing.assert_array_equal(c[0]["src.count"], np.arange(301))
+
+
+@pytest.mark.parametrize("timed", [1, 2])
+def test_the_component_times_are_most_of_the_speaker_chains_wall_time(table1, fmu_dir, timed):
+    """Each clock of the C loop (1 CLOCK_MONOTONIC, 2 the time-stamp counter scaled to it over each
+    call): the components' calls take most of a step of the speaker chain, never more than the wall
+    time, and the DEA (the physics) takes more than the driver."""
+    system = speaker_system(table1, "sine", {"V0": 1500.0, "Va": 600.0, "f": 1000.0}, fmu_dir=fmu_dir)
+    with CoSimulation(system).session(1 / 48000, record=[("radiator", "p")]) as run:
+        if timed == 2 and stepper.timing_mode(stepper.library()[0]) != 2:
+            pytest.skip("no time-stamp counter as the kernel's clock source")
+        run._stepper._plan.timed = timed
+        run.advance(200)
+        for comp in run._comps:
+            comp.seconds = 0.0
+        import time
+
+        began = time.perf_counter()
+        run.advance(960)
+        wall = time.perf_counter() - began
+        seconds = run.component_seconds()
+    assert 0.5 * wall < sum(seconds.values()) <= wall
+    assert seconds["dea"] > seconds["driver"] > 0 and seconds["radiator"] > 0

@@ -11,13 +11,15 @@ Optionally (``--speaker``) the design's chain driver -> DEA -> radiator FMUs at 
 whose recorded pressure and disc position must be bit-identical in both versions (printed).
 
 Run:  PYTHONPATH=fmu_src:system:tests python tests/benchmarks/bench_master.py [--baseline REV] [--steps N]
-                [--c-vs-python] [--speaker]
+                [--c-vs-python] [--speaker] [--timing]
 The baseline is ``system/conedea/cosim/master.py`` at git revision REV (default b26d2bf, the
 Real-only master before issue 12 item 8), loaded from git into a temporary module. With
 ``--c-vs-python`` the baseline is instead this master's Python loop (``CONEDEA_C_STEPPER=0``) and
 "this" its C loop (conedea.cosim.stepper), with one more case, ``typed without strings`` (the
 Integer, Boolean and enumeration links, which the C loop covers; ``typed`` has a String and runs in
-the Python loop in both). Medians of ``--repeats`` runs (and their minimum, the least disturbed run
+the Python loop in both). ``--timing``: only the C loop, on one Real link (and the speaker chain with
+``--speaker``), with its component timing off, by CLOCK_MONOTONIC and by the time-stamp counter, in
+turn (the times a step; the counter only where conedea.cosim.stepper.timing_mode allows it). Medians of ``--repeats`` runs (and their minimum, the least disturbed run
 on a shared machine); the versions alternate within each repeat, the first of them too, so that
 drifts of the machine hit both alike.
 """
@@ -112,7 +114,10 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=50000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--speaker", action="store_true", help="also the driver -> DEA -> radiator FMUs at n = 5, 48 kHz")
+    ap.add_argument("--timing", action="store_true", help="the C loop's component timing: off, clock, counter")
     args = ap.parse_args()
+    if args.timing:
+        return timing(args)
     with tempfile.TemporaryDirectory() as tmp:
         fmus = build(Path(tmp))
         # (version, module, C loop): the baseline and this version
@@ -147,6 +152,37 @@ def main() -> None:
             same = a.dtype == b.dtype and all(np.array_equal(a[n], b[n]) for n in a.dtype.names)
             print(f"speaker separate n = 5, 480 steps: radiator.p, dea.z_disc, driver.V bit-identical in both: {same}")
         report(times, args, base_label)
+
+
+TIMINGS = {0: "untimed", 1: "CLOCK_MONOTONIC", 2: "time-stamp counter"}
+
+
+def timing(args) -> None:
+    """The C loop's time a step with each way of timing the components, in turn in one session."""
+    from conedea.cosim import stepper
+
+    with tempfile.TemporaryDirectory() as tmp:
+        fmus = build(Path(tmp))
+        cases = [("real (1 link, 1 column)", pair(current, fmus, [("y", "u")]), [("snk", "u_sum")], H, args.steps)]
+        if args.speaker:
+            cases.append(("speaker separate n = 5", speaker_chain(), [("radiator", "p")], 1 / 48000, 4800))
+        lib, why = stepper.library()
+        if lib is None:
+            raise SystemExit(f"no C loop: {why}")
+        modes = [0, 1] + ([2] if stepper.timing_mode(lib) == 2 else [])
+        print(f"the C loop's wall time a step [us], median (min) of {args.repeats} runs, the timings in turn")
+        for label, system, record, h, steps in cases:
+            times = {mode: [] for mode in modes}
+            with c_stepper(True), current.CoSimulation(system).session(h, stop_time=None, record=record) as run:
+                run.advance(min(steps, 1000))  # warm-up
+                for _ in range(args.repeats):
+                    for mode in modes:
+                        run._stepper._plan.timed = mode
+                        t = time.perf_counter()
+                        run.advance(steps)
+                        times[mode].append((time.perf_counter() - t) / steps)
+            print(f"  {label:26s}" + "".join(f" | {TIMINGS[mode]}: {statistics.median(v) * 1e6:6.3f} ({min(v) * 1e6:6.3f})"
+                                             for mode, v in times.items()))
 
 
 def runs(m, system, record, c_loop):

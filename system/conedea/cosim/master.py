@@ -564,10 +564,10 @@ class Session:
 
     def component_seconds(self) -> dict[str, float]:
         """Wall time spent in each component's FMI calls of the steps (inputs, doStep, outputs) so far
-        [s]: from the monotonic clock just before the first set and just after the last get of the
-        component in every step (``perf_counter`` in the Python loop, ``clock_gettime(CLOCK_MONOTONIC)``
-        in the C loop, the same clock), so the link copies and the record are the master's own time.
-        A step that fails is not counted."""
+        [s]: from just before the first set to just after the last get of the component in every step
+        (``perf_counter`` in the Python loop; in the C loop the time-stamp counter scaled to
+        CLOCK_MONOTONIC over each block, or that clock itself: :mod:`conedea.cosim.stepper`), so the
+        link copies and the record are the master's own time. A step that fails is not counted."""
         return {c.name: c.seconds for c in self._comps}
 
     def close(self) -> None:

@@ -59,9 +59,12 @@ typedef struct {
     int is_double;    /* 1: a double; 0: an int */
 } cs_column;
 
+/* timed: how the wall time of each component's calls goes into seconds[] */
+enum { CS_UNTIMED = 0, CS_CLOCK = 1, CS_TSC = 2 };
+
 typedef struct {
     double t0, h;
-    int gauss_seidel, timed;  /* timed: wall time of each component's calls into seconds[] */
+    int gauss_seidel, timed;
     size_t n_comp, n_cols, n_rec;
     const cs_component *comps;
     const cs_column *rec;
@@ -77,6 +80,20 @@ static double now(void) {
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
+
+/* The component times: CS_CLOCK reads CLOCK_MONOTONIC around each component's calls (about 25 - 35 ns
+ * a reading here); CS_TSC reads the time-stamp counter (about 9 ns), and the ticks are turned into
+ * seconds at the end of the call by the ratio of CLOCK_MONOTONIC to the counter over the whole call
+ * (the master asks for it only where the kernel's own clock source is the TSC: constant and
+ * synchronised across cores). */
+#if defined(__x86_64__) || defined(__i386__)
+#include <x86intrin.h>
+static double stamp(int timed) { return timed == CS_TSC ? (double)__rdtsc() : now(); }
+int conedea_has_tsc(void) { return 1; }
+#else
+static double stamp(int timed) { (void)timed; return now(); }
+int conedea_has_tsc(void) { return 0; }
+#endif
 
 static void copy_links(const cs_component *c) {
     for (size_t i = 0; i < c->n_copies; i++) {  /* the bytes (constant sizes: inlined, no call) */
@@ -113,11 +130,8 @@ static void record(const cs_plan *p, double *row, double t) {
 /* Steps k .. k + steps - 1 (from t_k), rows into rows[0 .. steps * n_cols); returns the steps
  * completed. Stops early after the first step that ends budget seconds after the call began (budget
  * <= 0: no limit), or at a failure (then *fail is set; otherwise fail->component is -1). */
-long long conedea_steps(const cs_plan *p, long long k, long long steps, double *rows, double budget,
-                        cs_failure *fail) {
-    const double began = budget > 0.0 ? now() : 0.0;
-    fail->component = -1;
-    fail->call = fail->status = 0;
+static long long run(const cs_plan *p, long long k, long long steps, double *rows, double budget,
+                     double began, cs_failure *fail) {
     for (long long s = 0; s < steps; s++, k++) {
         const double t = p->t0 + (double)k * p->h;
         if (!p->gauss_seidel)
@@ -125,7 +139,7 @@ long long conedea_steps(const cs_plan *p, long long k, long long steps, double *
         for (size_t i = 0; i < p->n_comp; i++) {
             const cs_component *c = &p->comps[i];
             if (p->gauss_seidel) copy_links(c);
-            const double t_in = p->timed ? now() : 0.0;
+            const double t_in = p->timed ? stamp(p->timed) : 0.0;
             int status = 0;
             const int failed = component_step(c, t, p->h, &status);
             if (failed) {
@@ -134,10 +148,24 @@ long long conedea_steps(const cs_plan *p, long long k, long long steps, double *
                 fail->status = status;
                 return s;
             }
-            if (p->timed) p->seconds[i] += now() - t_in;
+            if (p->timed) p->seconds[i] += stamp(p->timed) - t_in;
         }
         record(p, rows + (size_t)s * p->n_cols, p->t0 + (double)(k + 1) * p->h);
         if (budget > 0.0 && (s & 15) == 15 && now() - began > budget) return s + 1;
     }
     return steps;
+}
+
+long long conedea_steps(const cs_plan *p, long long k, long long steps, double *rows, double budget,
+                        cs_failure *fail) {
+    fail->component = -1;
+    fail->call = fail->status = 0;
+    if (p->timed != CS_TSC) return run(p, k, steps, rows, budget, budget > 0.0 ? now() : 0.0, fail);
+    /* seconds[] holds ticks during the call (it comes in as zeros: the master takes them after each call) */
+    const double began = now(), tick0 = stamp(CS_TSC);
+    const long long done = run(p, k, steps, rows, budget, began, fail);
+    const double ticks = stamp(CS_TSC) - tick0, wall = now() - began;
+    const double per_tick = ticks > 0.0 ? wall / ticks : 0.0;
+    for (size_t i = 0; i < p->n_comp; i++) p->seconds[i] *= per_tick;
+    return done;
 }

@@ -17,6 +17,13 @@ opens). Both loops give the same results bit for bit (``tests/test_stepper.py``)
 ``-ffp-contract=off``, so no fused multiply-add), doubles are copied as bytes, and Integers and
 Booleans are recorded as their value in a double, as NumPy stores a Python int.
 
+Component times (:meth:`Session.component_seconds`): the loop reads a clock just before each
+component's first set and just after its last get, in every step. Where the kernel's clock source is
+the time-stamp counter (x86, constant and synchronised across cores) it reads the counter (about 9 ns
+a reading here, against 25 - 60 ns for ``clock_gettime``) and scales the ticks to CLOCK_MONOTONIC
+(``perf_counter``'s clock) by the ratio of the two over each block of steps; elsewhere it reads
+CLOCK_MONOTONIC. What each costs a step: ``tests/benchmarks/bench_master.py --timing``.
+
 The library is compiled on first use with the system's C compiler (``cc``, else ``gcc``) into
 ``$XDG_CACHE_HOME/conedea/stepper/`` (default ``~/.cache``), under a name keyed by a hash of the
 source, the flags and the compiler (its path, size and modification time), written to a temporary
@@ -131,7 +138,25 @@ def _load() -> tuple[ctypes.CDLL | None, str | None]:
     fn.argtypes = [ctypes.POINTER(_Plan), ctypes.c_longlong, ctypes.c_longlong, ctypes.c_void_p, ctypes.c_double,
                    ctypes.POINTER(_Failure)]
     fn.restype = ctypes.c_longlong
+    lib.conedea_has_tsc.restype = ctypes.c_int
     return lib, None
+
+
+CLOCKSOURCE = Path("/sys/devices/system/clocksource/clocksource0/current_clocksource")
+
+
+@functools.lru_cache(maxsize=None)
+def _kernel_uses_tsc() -> bool:
+    try:
+        return CLOCKSOURCE.read_text().strip() == "tsc"
+    except OSError:
+        return False
+
+
+def timing_mode(lib) -> int:
+    """How the C loop times the components' calls: 2, the time-stamp counter (x86, where the kernel's
+    clock source is the TSC, so it is constant and synchronised across cores), else 1, CLOCK_MONOTONIC."""
+    return 2 if lib.conedea_has_tsc() and _kernel_uses_tsc() else 1
 
 
 def library() -> tuple[ctypes.CDLL | None, str | None]:
@@ -199,8 +224,9 @@ class CStepper:
         columns = [(j, _address(buf, i), int(buf._type_ is ctypes.c_double)) for j, buf, i in rec_fast]
         rec = (_Column * max(1, len(columns)))(*columns)
         self.seconds = (ctypes.c_double * len(plan))()
-        self._plan = _Plan(float(t0), float(h), int(gauss_seidel), 1, len(plan), int(n_cols), len(columns),
-                           ctypes.cast(comps, ctypes.POINTER(_Component)), ctypes.cast(rec, ctypes.POINTER(_Column)),
+        self._plan = _Plan(float(t0), float(h), int(gauss_seidel), timing_mode(lib), len(plan), int(n_cols),
+                           len(columns), ctypes.cast(comps, ctypes.POINTER(_Component)),
+                           ctypes.cast(rec, ctypes.POINTER(_Column)),
                            ctypes.cast(self.seconds, ctypes.POINTER(ctypes.c_double)))
         self._keep.append(rec)
         self._failure = _Failure()
