@@ -13,6 +13,13 @@ Variables: the drive's settings as parameters (by their FMU symbols: ``V0``, ``V
 then the drive's own, e.g. ``f``), and the output ``V`` [V]. The settings are checked at the end of
 initialisation by the drive itself (one set of bounds and messages); a bad one is logged and every
 later step is discarded.
+
+Stepping: ``V(t + h)`` depends on the time alone, so it is computed a block ahead
+(:mod:`conedea_plant.ahead`): a step that the block does not hold fills it with the communication
+points the master is expected to pass next and the drive's vectorised ``voltages`` there; a step
+that it holds is served from it, by conedea's FMI front without Python (the compiled step
+``ahead.serve_step``) or by the Python step through the same compiled :func:`~conedea_plant.ahead.serve`:
+the fast and the per-variable paths give the same doubles.
 """
 
 import numpy as np
@@ -35,6 +42,12 @@ class DriverSlave(ConedeaSlave):
         self._v = np.zeros(1)
         self.real_output("V", lambda: self.V, "driving voltage [V]", slot=("_v", 0))
         self._drive = None
+        # the block ahead (conedea_plant.ahead): times, values, (h,), counters, then the output and clock
+        self._ahead = submodule(self.core, "ahead")
+        size = self._ahead.BLOCK
+        self._block = (np.zeros(size), np.zeros(size), np.zeros(1), np.zeros(self._ahead.COUNTERS, dtype=np.int64), self._v,
+                       self._clock)
+        self._block_table = submodule(self.core, "native").PointerTable(self._block)
 
     def _declare(self, setting) -> None:
         name = setting.symbol
@@ -63,12 +76,26 @@ class DriverSlave(ConedeaSlave):
     def compute_initial_outputs(self):
         self._drive = self.drive_class(**self._settings())  # the drive's checks raise its DriveError
         self.V = self._drive.voltage(self._t0)
+        self._ahead.invalidate(self._block[3])
+
+    def arm_fast_step(self):
+        """The compiled step serves the block while the drive is good (its arrays never move)."""
+        if self.failed is None and self._drive is not None:
+            self.fast_step(self._ahead.serve_step, self._block_table)
+        else:
+            self.fast_step()
 
     def initial_dependencies(self, name):
         return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.parameter]
 
     def step(self, current_time, step_size):
-        self.V = self._drive.voltage(current_time + step_size)
+        ahead = self._ahead
+        if ahead.serve(current_time, step_size, *self._block) != 0:
+            times, values, control, counters = self._block[:4]
+            ahead.fill(times, values, control, counters, self._t0, current_time, step_size, self._drive.voltages)
+            if ahead.serve(current_time, step_size, *self._block) != 0:
+                return self.error(f"{self.instance_name}: the step ({current_time!r}, {step_size!r}) s "
+                                  "is not the first of the block just filled; step discarded")
         return True
 
     def save_state(self):
@@ -78,3 +105,4 @@ class DriverSlave(ConedeaSlave):
         for name, value in state["values"].items():
             setattr(self, name, value)
         self.V, self._drive = state["V"], state["drive"]
+        self._ahead.invalidate(self._block[3])  # filled again at the next step

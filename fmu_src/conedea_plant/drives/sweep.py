@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import math
 
-from .base import MAPPING, SINE, SQUARE_ROOTED, Drive, Setting, map_signal, square_root_problem
+import numpy as np
+
+from .base import MAPPING, SINE, SQUARE_ROOTED, Drive, Setting, map_signal, map_signals, square_root_problem
 
 
 def sweep_phase(tau: float, f_start: float, f_stop: float, duration: float) -> float:
@@ -52,3 +54,18 @@ class Sweep(Drive):
 
     def voltage(self, t: float) -> float:
         return log_sweep(t, self.V0, self.Va, self.f_start, self.f_stop, self.duration, self.t_start, self.mapping)
+
+    def voltages(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`voltage` at an array of times: the same operations in the same order, the same
+        doubles (``expm1`` from ``math``: NumPy's is 1 ulp off at times, which the phase of up to 2e4
+        rad turns into 1e4 ulps of ``V``)."""
+        tau = np.asarray(t, dtype=float) - self.t_start
+        f_start, f_stop, duration = self.f_start, self.f_stop, self.duration
+        if f_stop == f_start:
+            phase = 2.0 * np.pi * f_start * tau
+        else:
+            rate = math.log(f_stop / f_start) / duration
+            grown = np.fromiter(map(math.expm1, (rate * tau).ravel().tolist()), float, tau.size).reshape(tau.shape)
+            phase = 2.0 * np.pi * f_start * grown / rate
+        v = map_signals(np.sin(phase), self.V0, self.Va, self.mapping)
+        return np.where((tau < 0.0) | (tau > duration), self.V0, v)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import MAPPING, SINE, SQUARE_ROOTED, Drive, DriveError, Setting, map_signal, square_root_problem
+from .base import MAPPING, SINE, SQUARE_ROOTED, Drive, DriveError, Setting, map_signal, map_signals, square_root_problem
 
 
 #: frames of a WAV file held in memory at a time (:class:`WavSignal`)
@@ -67,6 +67,23 @@ class AudioSignal:
     def _at(self, j: int) -> float:
         """Sample ``j`` (``0 <= j < size``)."""
         return float(self.samples[j])
+
+    def values(self, tau: np.ndarray) -> np.ndarray:
+        """:meth:`__call__` at an array of times: the same interpolation, the same doubles."""
+        x = np.asarray(tau, dtype=float) * self.sample_rate
+        last = self._last
+        inside = (x >= 0.0) & (x <= last)
+        x = np.where(inside, x, 0.0)
+        j = x.astype(np.int64)  # int(x): x >= 0
+        w = x - j
+        low = self._many(j)
+        high = self._many(np.minimum(j + 1, last))
+        s = np.where(j >= last, low, (1.0 - w) * low + w * high)
+        return np.where(inside, s, 0.0)
+
+    def _many(self, j: np.ndarray) -> np.ndarray:
+        """Samples ``j`` (an array, ``0 <= j < size``)."""
+        return self.samples[j]
 
 
 def _normalised(data: np.ndarray) -> np.ndarray:
@@ -131,6 +148,18 @@ class WavSignal(AudioSignal):
             k = j - self._start
         return float(self._window[k])
 
+    def _many(self, j: np.ndarray) -> np.ndarray:
+        if j.size == 0:
+            return np.empty(0)
+        first, top = int(j.min()), int(j.max())
+        if not (first >= self._start and top < self._start + self._window.size):
+            if top - first + 2 <= WINDOW:  # the window moved to hold them (as _at moves it)
+                self._start = max(0, first - 1)
+                self._window = self._read(self._start, WINDOW)
+            else:  # more than a window apart: read what is needed, the window stays
+                return self._read(first, top - first + 1)[j - first]
+        return self._window[j - self._start]
+
 
 def read_wav(path: str | Path) -> AudioSignal:
     """Read a WAV file into a normalised :class:`AudioSignal`, with errors naming the file."""
@@ -191,3 +220,9 @@ class Wav(Drive):
 
     def voltage(self, t: float) -> float:
         return audio(t, self.signal, self.V0, self.Va, self.t_start, self.mapping)
+
+    def voltages(self, t: np.ndarray) -> np.ndarray:
+        """:func:`audio` at an array of times (the signal's windowed reading included)."""
+        tau = np.asarray(t, dtype=float) - self.t_start
+        v = map_signals(self.signal.values(tau), self.V0, self.Va, self.mapping)
+        return np.where((tau < 0.0) | (tau > self.signal.duration), self.V0, v)

@@ -1,0 +1,141 @@
+"""fmi2DoStep answered by a compiled step in conedea's FMI front (conedea_plant.native), the driver
+FMUs' block ahead (conedea_plant.ahead) and the fused speaker's step: the same doubles as the Python
+step (``CONEDEA_FMU_FAST=0``, every step in Python) over runs that refill the driver's block and grow
+the speaker's history, through refused steps, saved and restored FMU states and a reset; and the
+compiled step really takes the steps (Python's doStep is not entered).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+
+H = 1.0 / 48000.0
+ERROR = 3
+DRIVERS = {
+    "ConeDEADriverSine": {"V0": 1500.0, "Va": 600.0, "f": 400.0, "t_start": 1e-3},
+    "ConeDEADriverSqrtSine": {"V0": 1500.0, "Va": 600.0, "f": 2000.0},
+    "ConeDEADriverSweep": {"V0": 1500.0, "Va": 600.0, "f_start": 100.0, "f_stop": 10000.0, "duration": 0.04,
+                           "mapping": 2},
+    "ConeDEADriverTwoTone": {"V0": 1500.0, "Va": 600.0, "f1": 250.0, "f2": 2125.0},
+}
+
+
+@pytest.fixture
+def python_steps(monkeypatch, fmus):
+    """Counts the calls of the slaves' Python doStep (ConedeaSlave.do_step, in this process)."""
+    fmus  # noqa: B018 (the FMUs exist: their slave module is imported once an instance is made)
+    calls = {}
+
+    def install():
+        cls = sys.modules["conedea_fmu_common"].ConedeaSlave
+        original = cls.do_step
+
+        def counted(self, t, h):
+            calls[self.instance_name] = calls.get(self.instance_name, 0) + 1
+            return original(self, t, h)
+
+        monkeypatch.setattr(cls, "do_step", counted)
+
+    return calls, install
+
+
+def _pair(path, start, monkeypatch, slave_factory, **kw):
+    monkeypatch.setenv("CONEDEA_FMU_FAST", "0")
+    slow = slave_factory(path, start, instance_name="slow", **kw)
+    monkeypatch.delenv("CONEDEA_FMU_FAST")
+    fast = slave_factory(path, start, instance_name="fast", **kw)
+    return slow, fast
+
+
+def _step(s, t, h=H):
+    """doStep at ``t``: True if it was taken, False if it was refused (fmi2Error)."""
+    try:
+        s.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        return True
+    except FMICallException as exc:
+        assert exc.status == ERROR
+        return False
+
+
+def _bits(x):
+    return np.asarray(x, dtype=float).view(np.int64)
+
+
+@pytest.fixture
+def wav_start(tmp_path):
+    """A WAV file of 8 kHz noise (0.4 s: 3200 frames) for the WAV driver."""
+    from scipy.io import wavfile
+
+    path = tmp_path / "noise.wav"
+    samples = np.random.default_rng(5).uniform(-0.9, 0.9, 3200)
+    wavfile.write(path, 8000, (samples * 32767).astype(np.int16))
+    return {"V0": 1500.0, "Va": 600.0, "file": str(path), "mapping": 1, "t_start": 2e-3}
+
+
+@pytest.mark.parametrize("model", [*DRIVERS, "ConeDEADriverWav"])
+def test_driver_block_gives_the_python_steps_bits(model, fmus, monkeypatch, slave_factory, python_steps,
+                                                  wav_start):
+    from conedea_plant import drives
+
+    calls, install = python_steps
+    start = DRIVERS.get(model, wav_start)
+    slow, fast = _pair(fmus[model], start, monkeypatch, slave_factory)
+    install()
+    drive = next(c for c in drives.FMU_DRIVES.values() if c.fmu_model == model)(**start)
+    V = {slow: [], fast: []}
+    state = {}
+    for k in range(2600):
+        t = k * H
+        for s in (slow, fast):
+            if k == 700:  # refused: a time that is not where the last step ended, a NaN step
+                assert not _step(s, t + 5 * H) and not _step(s, t, math.nan)
+            if k == 1500:
+                state[s] = s.fmu.getFMUstate()
+            assert _step(s, t)
+            V[s].append(s.get(["V"])[0])
+    assert (_bits(V[slow]) == _bits(V[fast])).all()
+    # the drive's scalar voltage(t + h), the same doubles
+    assert (_bits(V[fast]) == _bits([drive.voltage(k * H + H) for k in range(2600)])).all()
+    # back to k = 1500 and on again: the same values (the block is filled again)
+    for s in (slow, fast):
+        s.fmu.setFMUstate(state[s])
+        again = []
+        for k in range(1500, 1600):
+            assert _step(s, k * H)
+            again.append(s.get(["V"])[0])
+        assert (_bits(again) == _bits(V[s][1500:1600])).all()
+    assert calls["slow"] == 2600 + 2 + 100
+    assert calls["fast"] <= 12, calls  # the block's fills, the refused steps; the rest in C
+    for s in (slow, fast):  # reset: as new
+        s.fmu.reset()
+        s._init(start, 0.0)
+        assert (_bits([_step(s, k * H) and s.get(["V"])[0] for k in range(50)]) == _bits(V[s][:50])).all()
+
+
+@pytest.mark.parametrize("mapping", [1, 2])
+def test_vectorised_voltages_are_the_scalar_voltages(mapping, tmp_path, monkeypatch):
+    """Every drive's ``voltages(array)`` (what the driver's block holds) equals ``voltage(t)`` bit for
+    bit; the WAV file through a window of 256 frames, the block's points crossing its edges."""
+    from scipy.io import wavfile
+
+    from conedea_plant import drives
+    from conedea_plant.drives import wav
+
+    monkeypatch.setattr(wav, "WINDOW", 256)
+    path = tmp_path / "noise.wav"
+    wavfile.write(path, 11025, np.random.default_rng(7).uniform(-0.9, 0.9, (3000, 2)).astype(np.float32))
+    settings = {**{m: DRIVERS[m] for m in DRIVERS},
+                "ConeDEADriverWav": {"V0": 1500.0, "Va": 600.0, "file": str(path), "t_start": 1e-3}}
+    t = np.arange(16000) * H + H
+    for cls in drives.FMU_DRIVES.values():
+        values = dict(settings[cls.fmu_model])
+        if "mapping" in {s.symbol for s in cls.all_settings()}:
+            values["mapping"] = mapping
+        block = np.concatenate([cls(**values).voltages(t[i:i + 1000]) for i in range(0, t.size, 1000)])
+        scalar = cls(**values)
+        assert (_bits(block) == _bits([scalar.voltage(x) for x in t])).all(), cls.name
