@@ -186,6 +186,7 @@ class BreakdownMonitor:
         # cost more than the rest of the slave's step): an end not yet evaluated is kept as (model, q, V)
         self._start: float | tuple = 0.0  # the last step's start: its field, or the end to evaluate
         self._last: tuple | None = None  # the last step's end, if not evaluated yet
+        self._arrays: tuple | None = None  # or the arrays of both ends (watch)
         self.E_peak, self._end, self._warned = 0.0, 0.0, False
         slave.real_output("E_peak", self.peak,
                           "largest element field V lambda1 lambda2 / t0 at the ends of the last step [V/m]")
@@ -197,20 +198,38 @@ class BreakdownMonitor:
 
     def peak(self) -> float:
         """``E_peak`` [V/m]: the larger field of the last step's two ends (evaluated on first use)."""
-        if self._last is not None:
+        if self._arrays is not None:  # watched arrays: (model, q, V_el) now and before the last step
+            model, q, V_el, q_prev, V_prev = self._arrays
+            self.E_peak = max(self._field((model, q_prev, V_prev)), self._field((model, q, V_el)))
+        elif self._last is not None:
             start = self._start if isinstance(self._start, float) else self._field(self._start)
             self._end = self._field(self._last)
             self.E_peak, self._start, self._last = max(start, self._end), start, None
         return self.E_peak
 
     def start(self, model, q, V: float) -> None:
-        self._start, self._last = 0.0, None
+        self._start, self._last, self._arrays = 0.0, None, None
         self.E_peak = self._end = self._field((model, q, V))
         self._start = self._end
+
+    def watch(self, model, q, V_el, q_prev, V_prev) -> None:
+        """Start with the two ends of every step kept in arrays by the slave's step (a compiled
+        step keeps them without Python): ``q`` and ``V_el`` (the element voltages) are views of
+        the current state, ``q_prev[:N]`` and ``V_prev[:n]`` get them before each step (set to
+        them now). ``E_peak`` is evaluated from them when it is read; :meth:`check` warns."""
+        N, n = q.shape[0], V_el.shape[0]
+        q_prev[:N], V_prev[:n] = q, V_el
+        self._start, self._last, self._end = 0.0, None, 0.0
+        self._arrays = (model, q, V_el, q_prev[:N], V_prev[:n])
+        self.peak()
 
     def update(self, model, q, V: float, current_time: float) -> None:
         self._start = self._end if self._last is None else self._last
         self._last = (model, q.copy(), V.copy() if isinstance(V, np.ndarray) else float(V))
+        self.check(model, current_time)
+
+    def check(self, model, current_time: float) -> None:
+        """After the step from ``current_time``: the first field that reaches ``E_b`` > 0 warns, once."""
         E_b = model.params.E_b
         if E_b > 0.0 and not self._warned and self.peak() >= E_b:
             self._warned = True
@@ -222,6 +241,7 @@ class BreakdownMonitor:
         return self.peak(), self._end, self._warned
 
     def restore(self, state: tuple) -> None:
+        """Back to a :meth:`snapshot` (watched arrays: restored by the slave, E_peak follows them)."""
         self.E_peak, self._end, self._warned = state
         self._start, self._last = self._end, None
 

@@ -15,7 +15,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 H = 1.0 / 48000.0
-ERROR = 3
+DISCARD, ERROR = 2, 3
 DRIVERS = {
     "ConeDEADriverSine": {"V0": 1500.0, "Va": 600.0, "f": 400.0, "t_start": 1e-3},
     "ConeDEADriverSqrtSine": {"V0": 1500.0, "Va": 600.0, "f": 2000.0},
@@ -49,16 +49,17 @@ def _pair(path, start, monkeypatch, slave_factory, **kw):
     slow = slave_factory(path, start, instance_name="slow", **kw)
     monkeypatch.delenv("CONEDEA_FMU_FAST")
     fast = slave_factory(path, start, instance_name="fast", **kw)
+    slow.name, fast.name = "slow", "fast"
     return slow, fast
 
 
 def _step(s, t, h=H):
-    """doStep at ``t``: True if it was taken, False if it was refused (fmi2Error)."""
+    """doStep at ``t``: True if it was taken, False if it was refused (fmi2Error) or discarded."""
     try:
         s.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
         return True
     except FMICallException as exc:
-        assert exc.status == ERROR
+        assert exc.status in (DISCARD, ERROR)
         return False
 
 
@@ -139,3 +140,76 @@ def test_vectorised_voltages_are_the_scalar_voltages(mapping, tmp_path, monkeypa
         block = np.concatenate([cls(**values).voltages(t[i:i + 1000]) for i in range(0, t.size, 1000)])
         scalar = cls(**values)
         assert (_bits(block) == _bits([scalar.voltage(x) for x in t])).all(), cls.name
+
+
+SPEAKER_CASES = {
+    "paper": {"V": 1500.0},
+    "far_receptor": {"V": 1500.0, "h_r": 3.0},  # a sound delay of 420 steps: the history grows
+    "rc_line": {"V": 1500.0, "R_sq": 1e6, "R_s": 1e3},
+    "air_loading_off_axis": {"V": 1500.0, "air_loading": True, "theta": 30.0, "disc_radiation": True},
+    "breakdown_check": {"V": 1500.0, "E_b": 1e7},  # E_b > 0: every step in Python (its warning)
+}
+SPEAKER_STEPS = 1400
+
+
+def _speaker_run(s, names, k0, k1, log, state=None):
+    """Steps k0 .. k1 - 1 at V = 1.5 kV + 600 V sin(2 pi 1 kHz t); at k = 300 V is NaN (refused), at
+    k = 500 a time mismatch (refused), at k = 700 V = 5 kV (the DEA loses tension: discarded), at
+    k = 900 the FMU state is saved. Each step's outputs (and E_peak) and whether it was taken go into
+    ``log``, and the log messages of the failed steps."""
+    for k in range(k0, k1):
+        t = k * H
+        if k == 300:
+            s.fmu.setReal([s.vr["V"]], [math.nan])
+            log.append(("nan", _step(s, t)))
+        if k == 500:
+            log.append(("mismatch", _step(s, t + 3 * H)))
+        if k == 700:  # (with the RC line the step is taken: back to where it was)
+            before = s.fmu.getFMUstate()
+            s.fmu.setReal([s.vr["V"]], [5000.0])
+            count = len(s.messages)
+            log.append(("tension", _step(s, t), [m.replace(s.name, "") for m in s.messages[count:]]))
+            s.fmu.setFMUstate(before)
+            s.fmu.freeFMUstate(before)
+        if k == 900 and state is not None:
+            state.append(s.fmu.getFMUstate())
+        s.fmu.setReal([s.vr["V"]], [1500.0 + 600.0 * math.sin(2 * math.pi * 1000.0 * t)])
+        log.append((k, _step(s, t), tuple(_bits(s.get(names)))))
+
+
+@pytest.mark.parametrize("case", list(SPEAKER_CASES))
+def test_fused_speaker_fast_step_gives_the_python_steps_bits(case, fmus, monkeypatch, slave_factory, python_steps):
+    calls, install = python_steps
+    slow, fast = _pair(fmus["ConeDEASpeaker"], SPEAKER_CASES[case], monkeypatch, slave_factory)
+    install()
+    names = [v.name for v in fast.md.modelVariables if v.type == "Real" and v.causality == "output"]
+    logs, states = {}, {}
+    for s in (slow, fast):
+        logs[s], states[s] = [], []
+        _speaker_run(s, names, 0, SPEAKER_STEPS, logs[s], states[s])
+    assert logs[slow] == logs[fast]
+    taken = [e for e in logs[fast] if isinstance(e[0], int)]
+    assert all(e[1] for e in taken), [(e[0], fast.messages[-3:]) for e in taken if not e[1]][:3]
+    assert ("nan", False) in logs[fast] and ("mismatch", False) in logs[fast]
+    (tension,) = [e for e in logs[fast] if e[0] == "tension"]
+    if case != "rc_line":
+        assert not tension[1] and len(tension[2]) == 1 and "loss of tension" in tension[2][0], tension
+    assert len({e[2] for e in taken}) == len(taken)  # every step moved something
+    # back to k = 900 and on again: the same outputs (the history, p, E_peak's ends, the clock)
+    for s in (slow, fast):
+        s.fmu.setFMUstate(states[s][0])
+        again = []
+        _speaker_run(s, names, 900, 1000, again)
+        assert again == [e for e in logs[s] if isinstance(e[0], int) and 900 <= e[0] < 1000]
+    assert calls["slow"] == SPEAKER_STEPS + 3 + 100
+    if case == "breakdown_check":
+        assert calls["fast"] == calls["slow"]
+        assert any("reaches the dielectric strength" in m for m in fast.messages)
+    else:  # the history's growth or shift, the refused steps, the restored state; the rest in C
+        assert calls["fast"] <= 20, calls
+    for s in (slow, fast):  # reset: as new
+        s.fmu.reset()
+        s._init(SPEAKER_CASES[case], 0.0)
+        again = []
+        _speaker_run(s, names, 0, 50, again)
+        assert again == [e for e in logs[s] if isinstance(e[0], int) and e[0] < 50]

@@ -47,6 +47,13 @@ RADIATOR_INT = (lay.Segment("flags", lambda ns: 3, "1", "1: the disc radiates; 1
 _H_R, _RHO0, _C0, _R_DISC, _SIN, _COS = range(6)
 _DISC, _OFF_AXIS, _N_PHI = range(3)
 _NSC, _NFLAGS = 6, 3
+#: the block's bookkeeping, in arrays that its compiled step updates (FusedSpeaker.scalars, .counters):
+#: the time of the last sample [s] and the pressure at the end of the last interval [Pa]; the
+#: samples in the history and 1 with the RC line
+LAST_TIME, PRESSURE = range(2)
+COUNT, WITH_RC = range(2)
+#: what :func:`advance` returns first: done, a part failed (as speaker_step's part), the history is full
+DONE, RADIATOR_FAILED, DEA_FAILED, HISTORY_FULL = range(4)
 
 
 def _packed(segments, ns, dtype):
@@ -119,6 +126,31 @@ def speaker_step_rc(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
     return 0, 0, 0, p
 
 
+@njit(cache=True)
+def advance(fb, ib, rfb, rib, arrival, value, scalars, counters, t, dt, V, F):
+    """:meth:`FusedSpeaker.step`'s compiled body: one interval (:func:`speaker_step`, or
+    :func:`speaker_step_rc` with the RC line) and the bookkeeping of the history (``counters``:
+    :data:`COUNT`, :data:`WITH_RC`; ``scalars``: :data:`LAST_TIME`, :data:`PRESSURE`). Returns
+    ``(status, code, info)``: :data:`DONE`; :data:`RADIATOR_FAILED` or :data:`DEA_FAILED` with the
+    part's ``code`` and ``info`` (nothing committed); :data:`HISTORY_FULL` (nothing done: make room,
+    then call again)."""
+    count = counters[COUNT]
+    if count > 0 and not t > scalars[LAST_TIME]:
+        return RADIATOR_FAILED, NOT_AFTER_LAST, 0
+    if count >= arrival.shape[0]:
+        return HISTORY_FULL, 0, 0
+    if counters[WITH_RC] != 0:
+        part, code, info, p = speaker_step_rc(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F)
+    else:
+        part, code, info, p = speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F)
+    if part != 0:
+        return part, code, info
+    counters[COUNT] = count + 1
+    scalars[LAST_TIME] = t
+    scalars[PRESSURE] = p
+    return DONE, 0, 0
+
+
 class FusedSpeaker:
     """The DEA of ``integrator`` (a copy of its current state) and a radiator (``h_r`` [m], ``rho0``
     [kg/m^3], ``c0`` [m/s], the disc's radiation ``disc`` with its radius ``disc_radius`` [m], the
@@ -127,7 +159,11 @@ class FusedSpeaker:
 
     ``outputs`` is a view of the outputs at the current state (:data:`conedea_plant.layout.OUTPUTS`,
     ``Q`` [C] and the mean current ``i`` [A] of the last interval included); ``p`` the pressure [Pa]
-    at the end of the last interval.
+    at the end of the last interval. Everything a step changes lives in arrays (``fb``, ``ib``,
+    ``rfb``, ``rib``, the history ``arrival``, ``value``, and ``scalars``, ``counters``), so that a
+    compiled step (:mod:`conedea_plant.fused_native`) can take it through :func:`advance`, the body
+    :meth:`step` calls too; only :meth:`make_room` and :meth:`restore` put the history in new arrays
+    (``generation`` counts that).
     """
 
     def __init__(self, integrator: DeaIntegrator, h_r: float, rho0: float, c0: float,
@@ -159,15 +195,24 @@ class FusedSpeaker:
         self.h_r, self.c0 = float(h_r), float(c0)
         self.arrival = np.zeros((capacity, ns))
         self.value = np.zeros((capacity, ns))
-        self.count = 0
-        self.last_time = -np.inf
-        self.p = 0.0
-        #: the compiled interval: the paper's, or with the electrodes' RC line (R_sq > 0)
-        self._kernel = speaker_step_rc if integrator.rc else speaker_step
+        self.generation = 0
+        self.scalars = np.array([-np.inf, 0.0])  # LAST_TIME, PRESSURE
+        self.counters = np.array([0, 1 if integrator.rc else 0], dtype=np.int64)  # COUNT, WITH_RC
         if integrator.rc:
             update_outputs_rc(self.fb, self.ib, 0.0)
         else:
             update_outputs(self.fb, self.ib, float(V), 0.0)
+
+    count = property(lambda self: int(self.counters[COUNT]), lambda self, c: self.counters.__setitem__(COUNT, c),
+                     doc="the samples in the history")
+    last_time = property(lambda self: float(self.scalars[LAST_TIME]), doc="the time of the last sample [s]")
+    p = property(lambda self: float(self.scalars[PRESSURE]), doc="the pressure at the end of the last interval [Pa]")
+
+    def make_room(self) -> None:
+        """Room for one more sample in a full history (:func:`conedea_plant.streaming.make_room`)."""
+        arrival = self.arrival
+        self.arrival, self.value, self.count = make_room(self.arrival, self.value, self.count, self._cursor)
+        self.generation += self.arrival is not arrival
 
     def step(self, t: float, dt: float, V: float, F: float = 0.0) -> tuple[str | None, int, int]:
         """Advance ``[t, t + dt]`` [s] at ``V`` [V], ``F`` [N]. Returns ``(None, 0, 0)`` on success
@@ -175,19 +220,14 @@ class FusedSpeaker:
         ``"radiator"`` (a code of :mod:`conedea_plant.streaming`) or ``"dea"`` (a code of
         :mod:`conedea_plant.integrator`, ``info`` the element; :meth:`dea_failure` says it in words);
         nothing is committed then."""
-        if self.count > 0 and not t > self.last_time:
-            return "radiator", NOT_AFTER_LAST, 0
-        if self.count >= self.arrival.shape[0]:
-            self.arrival, self.value, self.count = make_room(self.arrival, self.value, self.count,
-                                                             self._cursor)
-        part, code, info, p = self._kernel(self.fb, self.ib, self.rfb, self.rib, self.arrival, self.value,
-                                           self.count, t, dt, V, F)
-        if part:
-            return ("radiator" if part == 1 else "dea"), code, info
-        self.count += 1
-        self.last_time = t
-        self.p = p
-        return None, 0, 0
+        args = (self.fb, self.ib, self.rfb, self.rib)
+        status, code, info = advance(*args, self.arrival, self.value, self.scalars, self.counters, t, dt, V, F)
+        if status == HISTORY_FULL:
+            self.make_room()
+            status, code, info = advance(*args, self.arrival, self.value, self.scalars, self.counters, t, dt, V, F)
+        if status == DONE:
+            return None, 0, 0
+        return ("radiator" if status == RADIATOR_FAILED else "dea"), code, info
 
     def dea_failure(self, code: int, info: int) -> str:
         """The DEA's failure ``code`` of the last :meth:`step` in words (the integrator's text)."""
@@ -207,14 +247,16 @@ class FusedSpeaker:
         """Everything needed to continue exactly from here (copies)."""
         return (self.fb.copy(), self.ib.copy(), self.rfb.copy(), self.rib.copy(),
                 self.arrival[: self.count].copy(), self.value[: self.count].copy(), self.count,
-                self.arrival.shape[0], self.last_time, self.p)
+                self.arrival.shape[0], self.scalars.copy(), self.counters.copy())
 
     def restore(self, snap: tuple) -> None:
-        """Go back to a :meth:`snapshot` (in place: ``outputs`` stays a valid view)."""
-        fb, ib, rfb, rib, arrival, value, count, capacity, self.last_time, self.p = snap
+        """Go back to a :meth:`snapshot` (in place: ``outputs`` stays a valid view; the history in
+        new arrays)."""
+        fb, ib, rfb, rib, arrival, value, count, capacity, scalars, counters = snap
         self.fb[:], self.ib[:], self.rfb[:], self.rib[:] = fb, ib, rfb, rib
+        self.scalars[:], self.counters[:] = scalars, counters
         self.arrival = np.zeros((capacity, self.n_sources))
         self.value = np.zeros((capacity, self.n_sources))
         self.arrival[:count] = arrival
         self.value[:count] = value
-        self.count = count
+        self.generation += 1
