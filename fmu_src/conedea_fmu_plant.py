@@ -187,6 +187,7 @@ class BreakdownMonitor:
         self._start: float | tuple = 0.0  # the last step's start: its field, or the end to evaluate
         self._last: tuple | None = None  # the last step's end, if not evaluated yet
         self._arrays: tuple | None = None  # or the arrays of both ends (watch)
+        self._stamp: int | None = None  # the step count E_peak was evaluated at (watch)
         self.E_peak, self._end, self._warned = 0.0, 0.0, False
         slave.real_output("E_peak", self.peak,
                           "largest element field V lambda1 lambda2 / t0 at the ends of the last step [V/m]")
@@ -199,8 +200,10 @@ class BreakdownMonitor:
     def peak(self) -> float:
         """``E_peak`` [V/m]: the larger field of the last step's two ends (evaluated on first use)."""
         if self._arrays is not None:  # watched arrays: (model, q, V_el) now and before the last step
-            model, q, V_el, q_prev, V_prev = self._arrays
-            self.E_peak = max(self._field((model, q_prev, V_prev)), self._field((model, q, V_el)))
+            model, q, V_el, q_prev, V_prev, stamp = self._arrays
+            if stamp is None or int(stamp[0]) != self._stamp:
+                self.E_peak = max(self._field((model, q_prev, V_prev)), self._field((model, q, V_el)))
+                self._stamp = None if stamp is None else int(stamp[0])
         elif self._last is not None:
             start = self._start if isinstance(self._start, float) else self._field(self._start)
             self._end = self._field(self._last)
@@ -212,15 +215,16 @@ class BreakdownMonitor:
         self.E_peak = self._end = self._field((model, q, V))
         self._start = self._end
 
-    def watch(self, model, q, V_el, q_prev, V_prev) -> None:
+    def watch(self, model, q, V_el, q_prev, V_prev, stamp=None) -> None:
         """Start with the two ends of every step kept in arrays by the slave's step (a compiled
         step keeps them without Python): ``q`` and ``V_el`` (the element voltages) are views of
         the current state, ``q_prev[:N]`` and ``V_prev[:n]`` get them before each step (set to
-        them now). ``E_peak`` is evaluated from them when it is read; :meth:`check` warns."""
+        them now). ``E_peak`` is evaluated from them when it is read, once per value of ``stamp[0]``
+        (a count of the steps taken, if given); :meth:`check` warns."""
         N, n = q.shape[0], V_el.shape[0]
         q_prev[:N], V_prev[:n] = q, V_el
-        self._start, self._last, self._end = 0.0, None, 0.0
-        self._arrays = (model, q, V_el, q_prev[:N], V_prev[:n])
+        self._start, self._last, self._end, self._stamp = 0.0, None, 0.0, None
+        self._arrays = (model, q, V_el, q_prev[:N], V_prev[:n], stamp)
         self.peak()
 
     def update(self, model, q, V: float, current_time: float) -> None:
@@ -243,7 +247,7 @@ class BreakdownMonitor:
     def restore(self, state: tuple) -> None:
         """Back to a :meth:`snapshot` (watched arrays: restored by the slave, E_peak follows them)."""
         self.E_peak, self._end, self._warned = state
-        self._start, self._last = self._end, None
+        self._start, self._last, self._stamp = self._end, None, None
 
 
 def step_clock(t_next: float) -> np.ndarray:

@@ -79,7 +79,8 @@ class ConeDEASpeaker(ConedeaSlave):
         N, n = self._model.N, self.n_elements
         self._q_prev, self._V_prev = np.zeros(2 * N), np.zeros(2 * n)  # see fused_native.slave_step
         self._status, self._pending_at = np.zeros(native.STATUS_SIZE, dtype=np.int64), np.zeros(2)
-        self._breakdown.watch(self._model, self._speaker.positions, self._V_el, self._q_prev, self._V_prev)
+        self._breakdown.watch(self._model, self._speaker.positions, self._V_el, self._q_prev, self._V_prev,
+                              self._status[native.STEPS:native.STEPS + 1])
 
     def _step_arrays(self, flat: bool = False) -> tuple:
         """The arguments of ``fused_native.slave_step`` after ``(t, h)`` (``flat``: the history

@@ -195,6 +195,8 @@ def test_fused_speaker_fast_step_gives_the_python_steps_bits(case, fmus, monkeyp
     if case != "rc_line":
         assert not tension[1] and len(tension[2]) == 1 and "loss of tension" in tension[2][0], tension
     assert len({e[2] for e in taken}) == len(taken)  # every step moved something
+    peaks = [e[2][names.index("E_peak")] for e in taken]  # E_peak follows the drive (not a stale value)
+    assert len(set(peaks)) > 0.9 * len(peaks)
     # back to k = 900 and on again: the same outputs (the history, p, E_peak's ends, the clock)
     for s in (slow, fast):
         s.fmu.setFMUstate(states[s][0])

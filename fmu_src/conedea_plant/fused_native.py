@@ -36,9 +36,10 @@ from .native import STEP_SIGNATURE, entry, table_of
 #: what :func:`slave_step` returns
 TAKEN, BAD_CALL, NOT_FINITE, FULL, RADIATOR, DEA = range(6)
 #: the slave's ``status`` (int64): steps taken by the compiled step (for tests), a pending failure
-#: (0/1), its status, code, info; ``pending_at`` (float64): its ``(t, h)``
-FAST_STEPS, PENDING, LAST_STATUS, LAST_CODE, LAST_INFO = range(5)
-STATUS_SIZE = 5
+#: (0/1), its status, code, info, the steps taken by either path (a stamp: what E_peak was evaluated
+#: at); ``pending_at`` (float64): the pending failure's ``(t, h)``
+FAST_STEPS, PENDING, LAST_STATUS, LAST_CODE, LAST_INFO, STEPS = range(6)
+STATUS_SIZE = 6
 
 
 @njit(cache=True)
@@ -73,6 +74,7 @@ def slave_step(t, h, fb, ib, rfb, rib, arrival, value, scalars, counters, inputs
     p_out[0] = scalars[1]
     clock[0] = t + h
     clock[1] = t + h
+    status[STEPS] += 1
     return TAKEN
 
 
