@@ -15,10 +15,10 @@ import numpy as np
 from numba import njit
 
 from . import layout as lay
-from .elements import (domain_code, element_area, element_capacitance, element_stretches,
-                       normal_acceleration, yeoh_gradient)
+from .elements import (element_area, element_capacitance, element_stretches, normal_acceleration,
+                       outside_domain, yeoh_gradient)
 from .elements import least_stress as elements_least_stress
-from .kernels import nodes_from_q
+from .kernels import node_rz, nodes_from_q, nodes_into
 
 
 @njit(cache=True)
@@ -77,12 +77,17 @@ def force(q, v, V, F, n, r_o, r_i, H, Sig, Omega, cap, lam_p, C10, C20, C30, k_e
 def geometry_code(q, n, r_o, r_i):
     """0 if ``q`` is in the model's domain; else ``-1`` (not finite), or ``k >= 1``: the first
     element ``k`` that folded over or whose edge reached the axis
-    (:func:`conedea_plant.elements.domain_code`)."""
+    (:func:`conedea_plant.elements.domain_code` of the edges' radii, without an array)."""
     for i in range(q.shape[0]):
         if not np.isfinite(q[i]):
             return -1
-    r, z = nodes_from_q(q, n, r_o, r_i)
-    return domain_code(r)
+    r_outer = r_o
+    for k in range(1, n + 1):
+        r_inner = node_rz(q, k, n, r_o, r_i)[0]
+        if outside_domain(r_outer, r_inner):
+            return k
+        r_outer = r_inner
+    return 0
 
 
 @njit(cache=True)
@@ -103,20 +108,17 @@ def element_outputs(q, v, a, n, r_o, r_i, normal_acc, area, r_mid, z_mid, r_node
 
     ``normal_acc[k] = n_k . (a_{k-1} + a_k)/2`` with ``n_k = [z_{k-1} - z_k, r_k - r_{k-1}] / L_k``
     (towards the listener; the rows of ``radiator.normal_projection``), ``area = pi (r_{k-1} + r_k) L_k``,
-    the mid-point ``(r_mid, z_mid)``.
+    the mid-point ``(r_mid, z_mid)`` (no allocation: the nodes are written into the outputs first).
     """
-    r, z = nodes_from_q(q, n, r_o, r_i)
-    vr, vz = nodes_from_q(v, n, 0.0, 0.0)
-    ar, az = nodes_from_q(a, n, 0.0, 0.0)
-    for j in range(n + 1):
-        r_nodes[j] = r[j]
-        z_nodes[j] = z[j]
-        vr_nodes[j] = vr[j]
-        vz_nodes[j] = vz[j]
+    nodes_into(q, n, r_o, r_i, r_nodes, z_nodes)
+    nodes_into(v, n, 0.0, 0.0, vr_nodes, vz_nodes)
+    r, z = r_nodes, z_nodes
     for k in range(n):
         dr = r[k + 1] - r[k]
         dz = z[k + 1] - z[k]
-        normal_acc[k] = normal_acceleration(r[k], z[k], r[k + 1], z[k + 1], ar[k], az[k], ar[k + 1], az[k + 1])
+        ar_a, az_a = node_rz(a, k, n, 0.0, 0.0)
+        ar_b, az_b = node_rz(a, k + 1, n, 0.0, 0.0)
+        normal_acc[k] = normal_acceleration(r[k], z[k], r[k + 1], z[k + 1], ar_a, az_a, ar_b, az_b)
         area[k] = element_area(r[k], r[k + 1], np.sqrt(dr * dr + dz * dz))
         r_mid[k] = 0.5 * (r[k] + r[k + 1])
         z_mid[k] = 0.5 * (z[k] + z[k + 1])
@@ -172,8 +174,14 @@ def output_acceleration(v, saved, a, dt):
     ``V(t_{k+1})`` from ``t_k`` on), so the mean is the true acceleration at ``t_{k+1}`` (the time the
     radiator stamps the sample with) to O(dt^2).
     """
+    out = np.empty(v.shape[0])
+    output_acceleration_into(v, saved, a, dt, out)
+    return out
+
+
+@njit(inline="always")
+def output_acceleration_into(v, saved, a, dt, out):
+    """:func:`output_acceleration` into ``out``."""
     N = v.shape[0]
-    out = np.empty(N)
     for j in range(N):
         out[j] = (v[j] - saved[N + j]) / dt if dt > 0.0 else a[j]
-    return out

@@ -141,6 +141,13 @@ def tension_message(direction: int, element: int, stress: float) -> str:
 
 
 # ----------------------------------------------------------------------------- the domain
+@njit(inline="always")
+def outside_domain(r_outer, r_inner):
+    """True if an element's inner edge ``r_inner`` reached the axis or is not inside its outer edge
+    ``r_outer`` (it folded over)."""
+    return r_inner <= 0.0 or r_inner >= r_outer
+
+
 @njit(cache=True)
 def domain_code(r):
     """0 if the edges' radii ``r`` (n + 1) are in the model's domain, else the first element ``k``
@@ -150,7 +157,7 @@ def domain_code(r):
         if not np.isfinite(r[k]):
             return -1
     for k in range(1, r.shape[0]):
-        if r[k] <= 0.0 or r[k] >= r[k - 1]:
+        if outside_domain(r[k - 1], r[k]):
             return k
     return 0
 

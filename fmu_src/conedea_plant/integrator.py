@@ -52,7 +52,6 @@ The inputs ``V`` and ``F`` are held constant over an interval (zero-order hold).
 
 from __future__ import annotations
 
-from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -61,13 +60,15 @@ from . import layout as lay
 from .air_time import dense_lu_solve, dense_newton_matrix, factor_solve, load_dense_mass, mass_matvec
 from .banded import band_lu, band_lu_solve
 from .dynamics import (charge_outputs, element_outputs, force, geometry_code,  # noqa: F401
-                       least_stress, output_acceleration, plant_outputs)  # (least_stress, geometry_code re-exported)
+                       least_stress, output_acceleration, output_acceleration_into,  # (least_stress, geometry_code
+                       plant_outputs)  # re-exported)
 from .electrodes import has_resistance
 from .elements import band_matvec_into, tension_message
 from .elements import least_stress as elements_least_stress
 from .errors import ConedeaError, ParameterError
-from .kernels import assemble_energy, assemble_viscous, nodes_from_q
+from .kernels import assemble_energy, assemble_viscous, nodes_into
 from .layout import output_size  # noqa: F401  (re-exported: the plant_outputs array length)
+from .layout import DeaState, state_segment, state_views, work_arrays  # noqa: F401  (re-exported)
 from .model import ConeDEA
 from .tableaux import METHOD_CODES, METHOD_NAMES, METHODS  # noqa: F401  (re-exported)
 
@@ -85,44 +86,6 @@ VELOCITY_FREQUENCY = 1000.0  # [Hz]: atol of velocities = atol of positions * 2 
 
 
 # ----------------------------------------------------------------------------- the packed state (numba)
-#: views of the packed state (:data:`conedea_plant.layout.STATE`), what every step below takes
-DeaState = namedtuple("DeaState", ["q", "v", "a", "stats", "W", "dfdq", "jac_info", "mass_ab", "mass_W",
-                                   "A", "b", "bhat", "H", "Sig", "Omega", "cap", "y", "sc", "saved",
-                                   "stress", "piv", "mass_piv", "dof", "n", "Md", "Md_lu", "Wd", "pivd",
-                                   "mass_pivd", "Q_el", "V_el", "g_el", "W_rc", "saved_rc", "piv_rc"])
-
-
-@njit(inline="always")
-def state_views(fb, ib):
-    """:class:`DeaState`: views of the float array ``fb`` and the integer array ``ib`` of
-    :func:`conedea_plant.layout.state_arrays` (offsets read from its header; no copy)."""
-    n, s = ib[0], ib[1]
-    N = 2 * n - 1
-    o = ib[lay.FLOAT_OFFSETS:lay.INT_OFFSETS]
-    p = ib[lay.INT_OFFSETS:lay.HEADER]
-    f = lambda k: fb[o[k]:o[k + 1]]  # noqa: E731
-    d = N if o[lay.SMASS_DENSE + 1] > o[lay.SMASS_DENSE] else 0  # the dense mass (air loading) or none
-    m = 3 * n - 1 if o[lay.SW_RC + 1] > o[lay.SW_RC] else 0  # the RC line's Newton matrix or none
-    return DeaState(f(lay.SQ), f(lay.SV), f(lay.SA), f(lay.SSTATS), f(lay.SW).reshape((N, 10)),
-                    f(lay.SDFDQ).reshape((7, N)), f(lay.SJAC), f(lay.SMASS_AB).reshape((7, N)),
-                    f(lay.SMASS_W).reshape((N, 10)), f(lay.SA_TAB).reshape((s, s)), f(lay.SB), f(lay.SBHAT),
-                    f(lay.SH), f(lay.SSIG), f(lay.SOMEGA), f(lay.SCAP), f(lay.SY), f(lay.SSCALARS),
-                    f(lay.SSAVED), f(lay.SSTRESS), ib[p[lay.IPIV]:p[lay.IPIV + 1]],
-                    ib[p[lay.IMASS_PIV]:p[lay.IMASS_PIV + 1]], ib[p[lay.IDOF]:p[lay.IDOF + 1]].reshape((n, 4)), n,
-                    f(lay.SMASS_DENSE).reshape((d, d)), f(lay.SMASS_DENSE_LU).reshape((d, d)),
-                    f(lay.SW_DENSE).reshape((d, d)), ib[p[lay.IPIV_DENSE]:p[lay.IPIV_DENSE + 1]],
-                    ib[p[lay.IMASS_PIV_DENSE]:p[lay.IMASS_PIV_DENSE + 1]],
-                    f(lay.SQ_EL), f(lay.SV_EL), f(lay.SG_EL), f(lay.SW_RC).reshape((m, 13)), f(lay.SSAVED_RC),
-                    ib[p[lay.IPIV_RC]:p[lay.IPIV_RC + 1]])
-
-
-@njit(inline="always")
-def state_segment(fb, ib, k):
-    """The float segment ``k`` of :data:`conedea_plant.layout.STATE` alone (a view; cheaper than
-    :func:`state_views`, which makes all of them: ~1.2 us a call in compiled code)."""
-    return fb[ib[lay.FLOAT_OFFSETS + k]:ib[lay.FLOAT_OFFSETS + k + 1]]
-
-
 @njit(inline="always")
 def plant_constants(st):
     """The arguments of :func:`conedea_plant.dynamics.force` after ``(q, v, V, F)``, from the state."""
@@ -309,7 +272,7 @@ def advance(st, t_span, V, F):
     atol_q = rtol * ATOL_LENGTH_FRACTION * (sc[lay.R_O] - sc[lay.R_I])
     atol_v = atol_q * 2.0 * np.pi * VELOCITY_FREQUENCY
     h_min = 1e-14 * max(t_span, 1e-9)
-    kq, ka, work, newton_ab = np.empty((s, N)), np.empty((s, N)), np.empty((9, N)), np.empty((7, N))
+    kq, ka, work, newton_ab = work_arrays(st)
     # theta / (1 - theta) of the last Newton iteration, kept across stages and intervals
     eta_newton = stats[4] if stats[4] > 0.0 else 1e3
     t, steps, last_fold, last_status = 0.0, 0, 0, OK
@@ -377,7 +340,9 @@ def step(fb, ib, dt, V, F):
         sv[3 * N + j] = stats[j]
     status, h, info = advance(st, dt, V, F)
     if status == OK and sc[lay.CHECK_TENSION] != 0.0:
-        r, z = nodes_from_q(q, st.n, sc[lay.R_O], sc[lay.R_I])
+        scratch = work_arrays(st)[3]
+        r, z = scratch[0, :st.n + 1], scratch[1, :st.n + 1]
+        nodes_into(q, st.n, sc[lay.R_O], sc[lay.R_I], r, z)
         stress[0], stress[1], stress[2] = elements_least_stress(
             r, z, V, st.H, st.Sig, sc[lay.LAMBDA_P], sc[lay.C10], sc[lay.C20], sc[lay.C30], sc[lay.EPS_T0])
         if not stress[0] > 0.0:
@@ -397,13 +362,12 @@ def step(fb, ib, dt, V, F):
 def update_outputs(fb, ib, V, dt):
     """The output segment ``y`` of the packed state at its current state (``plant_outputs``), the
     charge at ``V``, the mean acceleration and current over the last ``dt`` (:func:`charge_outputs`)."""
-    sc, y, n = state_segment(fb, ib, lay.SSCALARS), state_segment(fb, ib, lay.SY), ib[0]
-    v = state_segment(fb, ib, lay.SV)
-    a = output_acceleration(v, state_segment(fb, ib, lay.SSAVED), state_segment(fb, ib, lay.SA), dt)
-    plant_outputs(state_segment(fb, ib, lay.SQ), v, a, n,
-                  sc[lay.R_O], sc[lay.R_I], state_segment(fb, ib, lay.SH), state_segment(fb, ib, lay.SSIG),
-                  state_segment(fb, ib, lay.SOMEGA), state_segment(fb, ib, lay.SCAP), sc[lay.LAMBDA_P], y)
-    charge_outputs(y, n, V, dt)
+    st = state_views(fb, ib)
+    sc, n = st.sc, st.n
+    a = work_arrays(st)[3][0]  # scratch
+    output_acceleration_into(st.v, st.saved, st.a, dt, a)
+    plant_outputs(st.q, st.v, a, n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig, st.Omega, st.cap, sc[lay.LAMBDA_P], st.y)
+    charge_outputs(st.y, n, V, dt)
 
 
 # ----------------------------------------------------------------------------- Python wrapper

@@ -79,18 +79,30 @@ def dof_map(n: int) -> np.ndarray:
     )
 
 
+@njit(inline="always")
+def node_rz(q, j, n, r_o, r_i):
+    """``(r_j, z_j)`` of edge ``j`` (0..n) from q, the fixed ones filled in (``r_0 = r_o``, ``z_0 = 0``,
+    ``r_n = r_i``)."""
+    if j == 0:
+        return r_o, 0.0
+    if j == n:
+        return r_i, q[2 * n - 2]
+    return q[2 * (j - 1)], q[2 * (j - 1) + 1]
+
+
+@njit(inline="always")
+def nodes_into(q, n, r_o, r_i, r, z):
+    """Edge coordinates ``r[0..n]``, ``z[0..n]`` from q into ``r``, ``z`` (:func:`node_rz`)."""
+    for j in range(n + 1):
+        r[j], z[j] = node_rz(q, j, n, r_o, r_i)
+
+
 @njit(cache=True)
 def nodes_from_q(q, n, r_o, r_i):
-    """Edge coordinates r[0..n], z[0..n] from q, the fixed ones filled in."""
+    """Edge coordinates r[0..n], z[0..n] from q, the fixed ones filled in (new arrays)."""
     r = np.empty(n + 1)
     z = np.empty(n + 1)
-    r[0] = r_o
-    z[0] = 0.0
-    for j in range(1, n):
-        r[j] = q[2 * (j - 1)]
-        z[j] = q[2 * (j - 1) + 1]
-    r[n] = r_i
-    z[n] = q[2 * n - 2]
+    nodes_into(q, n, r_o, r_i, r, z)
     return r, z
 
 

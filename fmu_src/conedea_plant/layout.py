@@ -20,10 +20,15 @@ interleaved by element, then the scalars (:func:`fmu_outputs`).
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.core.imputils import impl_ret_borrowed
+from numba.extending import intrinsic, overload
+from numba.np.arrayobj import make_array, populate_array
 
 
 @dataclass(frozen=True)
@@ -211,6 +216,8 @@ STATE = (
     Segment("y", lambda n, s: output_size(n, charge=True), "-", "the outputs (OUTPUTS)"),
     Segment("scalars", lambda n, s: len(SCALARS), "-", "SCALARS"),
     Segment("saved", lambda n, s: 3 * (2 * n - 1) + 5, "-", "q, v, a, stats before the interval (roll-back)"),
+    Segment("work", lambda n, s: (2 * s + 16) * (2 * n - 1), "-", "the step's work arrays, rewritten at every "
+            "interval: the stage slopes kq, ka (s x N each), the stage rows (9 x N), the Newton matrix band (7 x N)"),
     Segment("stress", lambda n, s: 3, "-", "the least stress at the end of the interval: Pa, element, direction"),
     Segment("mass_dense", lambda n, s: (2 * n - 1) ** 2, "kg", "M + M_a, the mass with the air's added mass "
             "(row-major; conedea_plant.air_time)", dense=True),
@@ -234,17 +241,80 @@ INT_STATE = (
     Segment("piv_rc", lambda n, s: 3 * n - 1, "1", "pivots of W_rc", rc=True),
 )
 (SQ, SV, SA, SSTATS, SW, SDFDQ, SJAC, SMASS_AB, SMASS_W, SA_TAB, SB, SBHAT, SH, SSIG, SOMEGA, SCAP, SY,
- SSCALARS, SSAVED, SSTRESS, SMASS_DENSE, SMASS_DENSE_LU, SW_DENSE, SQ_EL, SV_EL, SG_EL, SW_RC, SSAVED_RC) = \
+ SSCALARS, SSAVED, SWORK, SSTRESS, SMASS_DENSE, SMASS_DENSE_LU, SW_DENSE, SQ_EL, SV_EL, SG_EL, SW_RC, SSAVED_RC) = \
     range(len(STATE))
 IPIV, IMASS_PIV, IDOF, IPIV_DENSE, IMASS_PIV_DENSE, IPIV_RC = range(len(INT_STATE))
 #: the header: n, s, then len(STATE) + 1 float offsets, then len(INT_STATE) + 1 integer offsets
 FLOAT_OFFSETS = 2
 INT_OFFSETS = FLOAT_OFFSETS + len(STATE) + 1
 HEADER = INT_OFFSETS + len(INT_STATE) + 1
-if ([seg.name for seg in STATE][SSTRESS:] != ["stress", "mass_dense", "mass_dense_lu", "W_dense", "Q_el", "V_el",
+if ([seg.name for seg in STATE][SWORK:] != ["work", "stress", "mass_dense", "mass_dense_lu", "W_dense", "Q_el", "V_el",
                                             "g_el", "W_rc", "saved_rc"]
         or [seg.name for seg in INT_STATE] != ["piv", "mass_piv", "dof", "piv_dense", "mass_piv_dense", "piv_rc"]):
     raise ImportError("layout.STATE and its segment constants disagree")
+
+
+def borrowed(a):
+    """``a`` itself (in Python); compiled, a view of ``a`` that holds no reference to its memory: its
+    views and the arrays passed on from it cost no reference counting. Numba counts references
+    with atomic instructions, at every compiled call per array argument and per view it cannot
+    prove short-lived; for the packed state these were most of a step's time (~2 atomic operations
+    per array and call, ~100 ns a call of a kernel with several arrays). Valid only while ``a``
+    itself is alive: for views used within the compiled call that made them."""
+    return a
+
+
+def matrix_view(seg, rows, cols):
+    """The contiguous segment ``seg`` (``rows * cols`` entries) as a C-ordered ``(rows, cols)`` view
+    (in Python ``seg.reshape``). Compiled, the view is made without ``reshape``'s checks, which call
+    a C helper (~70 ns a view); it holds the reference that ``seg`` holds (none if ``seg`` is
+    :func:`borrowed`)."""
+    return seg.reshape((rows, cols))
+
+
+def _view_codegen(ndim):
+    def codegen(context, builder, sig, args):
+        ary = make_array(sig.args[0])(context, builder, args[0])
+        out = make_array(sig.return_type)(context, builder)
+        itemsize = ary.itemsize
+        if ndim == 1:  # the same array without its reference
+            shape, strides = cgutils.unpack_tuple(builder, ary.shape), cgutils.unpack_tuple(builder, ary.strides)
+            meminfo = cgutils.get_null_value(ary.meminfo.type)
+        else:
+            r = context.cast(builder, args[1], sig.args[1], types.intp)
+            c = context.cast(builder, args[2], sig.args[2], types.intp)
+            shape, strides, meminfo = [r, c], [builder.mul(c, itemsize), itemsize], ary.meminfo
+        populate_array(out, data=ary.data, shape=cgutils.pack_array(builder, shape),
+                       strides=cgutils.pack_array(builder, strides), itemsize=itemsize, meminfo=meminfo)
+        return impl_ret_borrowed(context, builder, sig.return_type, out._getvalue())
+
+    return codegen
+
+
+@intrinsic
+def _borrowed(typingctx, a):
+    return a(a), _view_codegen(1)
+
+
+@intrinsic
+def _matrix_view(typingctx, seg, rows, cols):
+    return types.Array(seg.dtype, 2, "C")(seg, rows, cols), _view_codegen(2)
+
+
+def _contiguous_vector(a):
+    return isinstance(a, types.Array) and a.ndim == 1 and a.layout == "C"
+
+
+@overload(borrowed, jit_options={"cache": True})
+def _borrowed_compiled(a):
+    if _contiguous_vector(a):
+        return lambda a: _borrowed(a)
+
+
+@overload(matrix_view, jit_options={"cache": True})
+def _matrix_view_compiled(seg, rows, cols):
+    if _contiguous_vector(seg):
+        return lambda seg, rows, cols: _matrix_view(seg, rows, cols)
 
 
 def state_header(n: int, s: int, dense: bool = False, rc: bool = False) -> np.ndarray:
@@ -268,3 +338,56 @@ def state_slices(ib: np.ndarray) -> dict[str, slice]:
     """name -> slice of every float segment (Python side)."""
     o = ib[FLOAT_OFFSETS:INT_OFFSETS]
     return {seg.name: slice(int(o[k]), int(o[k + 1])) for k, seg in enumerate(STATE)}
+
+
+# ----------------------------------------------------------------------------- the state's views (numba)
+#: views of the packed state (:data:`STATE`), what every step below takes
+DeaState = namedtuple("DeaState", ["q", "v", "a", "stats", "W", "dfdq", "jac_info", "mass_ab", "mass_W",
+                                   "A", "b", "bhat", "H", "Sig", "Omega", "cap", "y", "sc", "saved",
+                                   "stress", "piv", "mass_piv", "dof", "n", "Md", "Md_lu", "Wd", "pivd",
+                                   "mass_pivd", "Q_el", "V_el", "g_el", "W_rc", "saved_rc", "piv_rc", "work"])
+
+
+@njit(inline="always")
+def state_views(fb, ib):
+    """:class:`DeaState`: views of the float array ``fb`` and the integer array ``ib`` of
+    :func:`state_arrays` (offsets read from its header; no copy). Compiled, the
+    views hold no reference (:func:`borrowed`): valid while ``fb``, ``ib`` are,
+    i.e. within the compiled call that made them (a step's kernels then count no references)."""
+    fb, ib = borrowed(fb), borrowed(ib)
+    n, s = ib[0], ib[1]
+    N = 2 * n - 1
+    o = ib[FLOAT_OFFSETS:INT_OFFSETS]
+    p = ib[INT_OFFSETS:HEADER]
+    f = lambda k: fb[o[k]:o[k + 1]]  # noqa: E731
+    d = N if o[SMASS_DENSE + 1] > o[SMASS_DENSE] else 0  # the dense mass (air loading) or none
+    m = 3 * n - 1 if o[SW_RC + 1] > o[SW_RC] else 0  # the RC line's Newton matrix or none
+    return DeaState(f(SQ), f(SV), f(SA), f(SSTATS), matrix_view(f(SW), N, 10),
+                    matrix_view(f(SDFDQ), 7, N), f(SJAC), matrix_view(f(SMASS_AB), 7, N),
+                    matrix_view(f(SMASS_W), N, 10), matrix_view(f(SA_TAB), s, s), f(SB), f(SBHAT),
+                    f(SH), f(SSIG), f(SOMEGA), f(SCAP), f(SY), f(SSCALARS),
+                    f(SSAVED), f(SSTRESS), ib[p[IPIV]:p[IPIV + 1]],
+                    ib[p[IMASS_PIV]:p[IMASS_PIV + 1]], matrix_view(ib[p[IDOF]:p[IDOF + 1]], n, 4), n,
+                    matrix_view(f(SMASS_DENSE), d, d), matrix_view(f(SMASS_DENSE_LU), d, d),
+                    matrix_view(f(SW_DENSE), d, d), ib[p[IPIV_DENSE]:p[IPIV_DENSE + 1]],
+                    ib[p[IMASS_PIV_DENSE]:p[IMASS_PIV_DENSE + 1]],
+                    f(SQ_EL), f(SV_EL), f(SG_EL), matrix_view(f(SW_RC), m, 13), f(SSAVED_RC),
+                    ib[p[IPIV_RC]:p[IPIV_RC + 1]], f(SWORK))
+
+
+@njit(inline="always")
+def state_segment(fb, ib, k):
+    """The float segment ``k`` of :data:`STATE` alone (a view holding no
+    reference, as :func:`state_views`' are)."""
+    return borrowed(fb)[ib[FLOAT_OFFSETS + k]:ib[FLOAT_OFFSETS + k + 1]]
+
+
+@njit(inline="always")
+def work_arrays(st):
+    """``(kq, ka, work, newton_ab)``: the step's work arrays in the state's ``work`` segment (no
+    allocation per interval), the stage slopes (s, N) each, the stage rows (9, N) and the Newton
+    matrix's band (7, N); between intervals ``newton_ab`` is free scratch."""
+    N, s, wk = st.q.shape[0], st.A.shape[0], st.work
+    return (matrix_view(wk[:s * N], s, N), matrix_view(wk[s * N:2 * s * N], s, N),
+            matrix_view(wk[2 * s * N:(2 * s + 9) * N], 9, N),
+            matrix_view(wk[(2 * s + 9) * N:(2 * s + 16) * N], 7, N))
