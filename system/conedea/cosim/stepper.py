@@ -3,9 +3,10 @@ between the FMI calls.
 
 At 48 kHz a communication step of the speaker chain has 20.8 us in real time. The Python loop of
 :meth:`conedea.cosim.master.Session.advance` makes per component and step a ctypes call for each of
-``fmi2SetReal``, ``fmi2DoStep`` and ``fmi2GetReal`` (about 0.5 - 1 us each: argument conversion,
-GIL release and re-acquisition), takes ``perf_counter`` twice, copies the links and records the row
-in Python. ``stepper.c`` does the same on the same ctypes buffers, calling the FMUs' functions
+``fmi2SetReal``, ``fmi2DoStep`` and ``fmi2GetReal`` (argument conversion, GIL release and
+re-acquisition), takes ``perf_counter`` twice, copies the links and records the row in Python: about
+1 us a call with the loop around it (``tests/benchmarks/bench_master.py --c-vs-python``: a step of two
+C FMUs whose own calls cost nanoseconds, five calls, takes about 5 us in the Python loop, 0.1 us here). ``stepper.c`` does the same on the same ctypes buffers, calling the FMUs' functions
 through their pointers, for a block of steps per ctypes call.
 
 What it covers: plans whose channels are Real, Integer and Boolean (enumerations travel on the
