@@ -10,14 +10,22 @@ equilibrium (``conedea_plant.air_time``).
 Electrode resistance: the parameters ``R_sq``, ``R_s`` (0: the paper's ideal source) make ``V`` the
 amplifier's open-circuit voltage behind the electrodes' RC line (:mod:`conedea_plant.rc_line`); the
 outputs ``V_el[k]`` are the element voltages, ``i`` the mean current drawn (``V i`` the mean power).
+
+``fmi2DoStep`` is answered in C by a compiled step (``conedea_plant.fmu_steps.dea_fast_step``, through
+conedea's FMI front) in the usual case; the Python :meth:`ConeDEADynamics.step` calls the same body
+(``fmu_steps.dea_step``) and takes every other case: non-finite inputs, a step that does not begin
+where the last ended, a failure of the integrator (reported from the compiled call's record), and
+every step with ``E_b > 0`` (the breakdown warning is Python's).
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from conedea_fmu_common import ConedeaSlave, Fmi2Causality, submodule
-from conedea_fmu_plant import (BreakdownMonitor, declare_air_loading, declare_electrode_line, declare_integrator_parameters, plant_input_slots, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, element_voltages, plant_setup)
+from conedea_fmu_plant import (MarkedBreakdownMonitor, compiled_step, step_clock, declare_air_loading, declare_electrode_line, declare_integrator_parameters, plant_input_slots, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, element_voltages, plant_setup)
 
 
 class ConeDEADynamics(ConedeaSlave):
@@ -36,43 +44,45 @@ class ConeDEADynamics(ConedeaSlave):
         declare_plant_inputs(self)
         # every output lives in one flat array (the core's layout.OUTPUTS)
         declare_plant_outputs(self, n)
-        self._breakdown = BreakdownMonitor(self)
+        self._breakdown = MarkedBreakdownMonitor(self)
         self._specs += self._breakdown.specs
         declare_air_loading(self)  # last: the value references before it stay as they were
         self._specs += declare_electrode_line(self, n)  # R_sq, R_s; the outputs V_el[k] (after air_loading)
         self._integ = None
         self._integrator = submodule(self.core, "integrator")
-        self._integration_error = self._integrator.IntegrationError
-        self._t = 0.0
+        self._steps = submodule(self.core, "fmu_steps")
+        self._clock = step_clock(self._t_next)  # _t_next and the count of compiled steps
+        self._pending = np.zeros(self._steps.PENDING)  # a failure of the compiled call
+
+    #: the time of the state [s]: where the next step begins
+    _t = property(lambda self: self._t_next)
 
     # ------------------------------------------------------------------ life cycle
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        super().setup_experiment(start_time, stop_time, tolerance)
-        self._t = float(start_time)
-
     def compute_initial_outputs(self):
         # the static equilibrium at the V, F_ext set so far: what a master reads in initialisation
         self._integ = None
         self._model, integ = plant_setup(self, self._specs, self.n_elements)
-        self._y[:] = 0.0
         self._integ = integ
         self._rc, self._V_el = integ.rc, element_voltages(integ, self.V)
-        self._update_outputs(0.0, self.V)
-        self._breakdown.start(self._model, integ.state.q, integ.state.V_el if self._rc else float(self.V))
+        self._y = integ.state.segment("y")  # the outputs are the state's own (the getters read self._y)
+        if self._rc:  # the charge of the RC line's state
+            submodule(self.core, "rc_line").update_outputs_rc(integ.fb, integ.ib, 0.0)
+        else:
+            self._integrator.update_outputs(integ.fb, integ.ib, float(self.V), 0.0)
+        self._breakdown.start(self._model, integ.state.q, float(self.V), integ.state.V_el if self._rc else None)
+        self._pending[0] = 0.0
+
+    def arm_fast_step(self) -> None:
+        integ = self._integ
+        arrays = None if integ is None or self._model.params.E_b > 0.0 else [
+            self._clock, integ.fb, integ.ib, self._inputs, self._V_el, self._breakdown.marks, integ.last_interval,
+            self._pending]
+        compiled_step(self, "dea_fast_step", arrays)
 
     def initial_dependencies(self, name):
         # the equilibrium depends on the inputs and the speaker's parameters, not on the integrator's
         return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.input
                 or (v.causality == Fmi2Causality.parameter and v.name not in ("method", "rtol", "h_max"))]
-
-    def _update_outputs(self, h: float, V: float) -> None:
-        self._integ.plant_outputs(self._y, float(h))  # the mean acceleration over the step of h
-        if self._rc:  # the charge of the RC line's state
-            submodule(self.core, "rc_line").charge_outputs_rc(self._y, self.n_elements, self._integ.state.Q_el,
-                                                               float(h))
-        else:
-            self._integrator.charge_outputs(self._y, self.n_elements, V, float(h))
-            self._V_el.fill(V)  # every element at V
 
     def step(self, current_time, step_size):
         if self.failed is not None or self._integ is None:
@@ -81,15 +91,17 @@ class ConeDEADynamics(ConedeaSlave):
         if not (math.isfinite(V) and math.isfinite(F)):
             return self.error(f"{self.instance_name}: at t = {current_time:.9g} s the input "
                               f"{self.non_finite_inputs((('V', V), ('F_ext', F)))} is not finite; step discarded")
-        try:
-            self._integ.step(step_size, V, F)
-        except self._integration_error as exc:
+        integ, pending = self._integ, self._pending
+        if pending[0] == 1.0 and pending[1:5].tolist() == [current_time, step_size, V, F]:
+            status, info = int(pending[5]), int(pending[6])  # the compiled call's failure of this very step
+        else:  # the compiled step's body
+            status, info = self._steps.dea_step(integ.fb, integ.ib, self._inputs, self._V_el, self._breakdown.marks,
+                                                integ.last_interval, step_size)
+        pending[0] = 0.0
+        if status != self._integrator.OK:
+            exc = integ.failure(status, info, step_size, V, F)
             return self.error(f"{self.instance_name}: step of {step_size:.6g} s discarded: {exc}")
-        self._t = current_time + step_size
-        self._update_outputs(step_size, V)
-        # each element's voltage (the monitor copies the RC line's view), or V
-        self._breakdown.update(self._model, self._integ.state.q, self._integ.state.V_el if self._rc else V,
-                               current_time)
+        self._breakdown.check(current_time)
         return True
 
     # ------------------------------------------------------------------ FMU state
@@ -97,8 +109,7 @@ class ConeDEADynamics(ConedeaSlave):
         values = {v.name: v.getter() for v in self.vars.values()
                   if v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)}
         return {"values": values, "integ": None if self._integ is None else self._integ.state.copy(),
-                "y": self._y.copy(), "t": self._t, "failed": self.failed,
-                "breakdown": self._breakdown.snapshot()}
+                "y": self._y.copy(), "failed": self.failed, "breakdown": self._breakdown.snapshot()}
 
     def restore_state(self, state):
         by_name = {v.name: v for v in self.vars.values()}
@@ -108,6 +119,7 @@ class ConeDEADynamics(ConedeaSlave):
         if state["integ"] is not None and self._integ is not None:
             self._integ.state = state["integ"].copy()
         self._y[:] = state["y"]  # in place: the outputs stay where the fast path reads them
-        self._t = state["t"]
         self.failed = state["failed"]
-        self._breakdown.restore(state["breakdown"])
+        if state["integ"] is not None and self._integ is not None:
+            self._breakdown.restore(state["breakdown"])
+        self._pending[0] = 0.0

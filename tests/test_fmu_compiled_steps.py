@@ -38,11 +38,16 @@ def _radiator_inputs(k):
     return values
 
 
+def _dea_inputs(k):
+    return {"V": 1500.0 + 600.0 * math.sin(2 * math.pi * 1000.0 * k * H), "F_ext": 1e-4 * math.cos(0.01 * k)}
+
+
 #: model -> (start values, inputs of step k, the first input's name)
 CASES = {
     "radiator, history compacted": ("ConeDEARadiator", {}, _radiator_inputs),
     "radiator, history grown": ("ConeDEARadiator", {"h_r": 2.0}, _radiator_inputs),  # 280 steps of delay
     "radiator off the axis": ("ConeDEARadiator", {"theta": 30.0, "disc_radiation": True}, _radiator_inputs),
+    "DEA": ("ConeDEADynamics", {"V": 1500.0}, _dea_inputs),
 }
 
 
@@ -105,7 +110,7 @@ def test_the_compiled_step_gives_the_python_steps_results_bit_for_bit(case, monk
     assert not [m for m in fast.messages if "refused" in m or "discarded" in m]
 
 
-@pytest.mark.parametrize("case", ["radiator, history compacted"])
+@pytest.mark.parametrize("case", ["radiator, history compacted", "DEA"])
 def test_refused_steps_change_nothing_and_the_instance_goes_on(case, monkeypatch, slave_factory, fmus):
     slow, fast, inputs = _pair(case, monkeypatch, slave_factory, fmus, f"refused-{case}")
     clean = slave_factory(fmus[CASES[case][0]], CASES[case][1], instance_name=f"clean-{case}")
@@ -128,7 +133,7 @@ def test_refused_steps_change_nothing_and_the_instance_goes_on(case, monkeypatch
     assert _compiled_steps(fast) == before + 30  # the compiled path again after the refusals
 
 
-@pytest.mark.parametrize("case", ["radiator, history grown"])
+@pytest.mark.parametrize("case", ["radiator, history grown", "DEA"])
 def test_a_state_saved_mid_run_restores_the_compiled_steps_arrays(case, monkeypatch, slave_factory, fmus):
     slow, fast, inputs = _pair(case, monkeypatch, slave_factory, fmus, f"state-{case}")
     _run([slow, fast], inputs, 100)
@@ -146,7 +151,7 @@ def test_a_state_saved_mid_run_restores_the_compiled_steps_arrays(case, monkeypa
     assert _compiled_steps(fast) >= before + 199
 
 
-@pytest.mark.parametrize("case", ["radiator, history compacted"])
+@pytest.mark.parametrize("case", ["radiator, history compacted", "DEA"])
 def test_terminate_takes_the_compiled_step_back_and_reset_starts_again(case, monkeypatch, slave_factory, fmus):
     model, start, inputs = CASES[case]
     s = slave_factory(fmus[model], start, instance_name=f"reset-{case}")

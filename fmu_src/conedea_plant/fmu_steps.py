@@ -15,6 +15,15 @@ in every case the Python path treats specially (it then takes the call, with its
 The context of each is a :class:`~conedea_plant.native.PointerTable` whose entry 0 is the slave's
 *clock* (:data:`CLOCK`): where the next step begins, and the number of steps this path took (what
 a test reads to see that ``fmi2DoStep`` took the compiled path).
+
+The DEA's body, :func:`dea_step`, is the integrator's committed step (with the RC line or the dense
+air-loading mass where the state has them), the outputs of the new state in the state's own output
+segment ``y`` (the slave's output array is that segment), and what the slave keeps per step: the
+element voltages ``V_el`` (``V`` everywhere without the RC line), the last interval, and the
+breakdown monitor's *marks* (:data:`MARKS`), from which ``E_peak`` is evaluated when it is read.
+A failure of the DEA's kernels in the compiled call is not computed again by the Python path (a
+failed step may leave another Newton factor, and a second attempt could end otherwise): the call
+records it in ``pending`` (:data:`PENDING`), and the Python step reports that record.
 """
 
 from __future__ import annotations
@@ -22,7 +31,10 @@ from __future__ import annotations
 import numpy as np
 from numba import cfunc, njit
 
+from . import layout as lay
+from .integrator import OK, state_segment, step, update_outputs
 from .native import STEP_SIGNATURE, entry, table_of
+from .rc_line import step_rc, update_outputs_rc
 from .streaming import OK as RAD_OK
 from .streaming import _NF, push_inputs
 
@@ -64,5 +76,78 @@ def radiator_step(t, h, ctx):
     if status != RAD_OK:
         return 3
     entry(tab, 2, np.float64)[0] = p
+    _commit(clock, t, h)
+    return 0
+
+
+#: the breakdown monitor's marks (``conedea_fmu_plant.BreakdownMonitor``): the steps taken, the held
+#: ``V`` of the step before the last and of the last one, then the positions ``q`` at the last
+#: step's start (N) and the element voltages there (n, the RC line's)
+MARKS = ("steps", "V_before", "V_last", "q_start", "V_el_start")
+STEPS, V_BEFORE, V_LAST, Q_START = range(4)
+#: a failure of the compiled call: ``[1 if recorded, t, h, V, F, status, info]``
+PENDING = 7
+#: status of :func:`dea_step` for a non-finite input (the integrator's codes are >= 0)
+INPUT_NOT_FINITE = -1
+
+
+@njit(inline="always")
+def _mark(fb, ib, marks, V, rc):
+    """The breakdown monitor's marks after a committed step at ``V`` (:data:`MARKS`)."""
+    saved, n = state_segment(fb, ib, lay.SSAVED), ib[0]
+    N = 2 * n - 1
+    marks[STEPS] += 1.0
+    marks[V_BEFORE], marks[V_LAST] = marks[V_LAST], V
+    for j in range(N):
+        marks[Q_START + j] = saved[j]
+    if rc:
+        saved_rc = state_segment(fb, ib, lay.SSAVED_RC)
+        for e in range(n):
+            marks[Q_START + N + e] = saved_rc[n + e]
+
+
+@njit(cache=True)
+def dea_step(fb, ib, inputs, V_el, marks, last_dt, h):
+    """The DEA FMU's communication step of ``h`` [s] at the held inputs ``(V, F_ext)``; returns
+    ``(status, info)`` of :func:`conedea_plant.integrator.step` (``INPUT_NOT_FINITE``: nothing
+    tried). Nothing changes unless the status is OK (the Newton factor aside)."""
+    V, F = inputs[0], inputs[1]
+    if not (np.isfinite(V) and np.isfinite(F)):
+        return INPUT_NOT_FINITE, 0
+    rc = state_segment(fb, ib, lay.SSCALARS)[lay.RC] != 0.0
+    if rc:
+        status, info = step_rc(fb, ib, h, V, F)
+    else:
+        status, info = step(fb, ib, h, V, F)
+    if status != OK:
+        return status, info
+    if rc:
+        update_outputs_rc(fb, ib, h)
+    else:
+        update_outputs(fb, ib, V, h)
+        V_el[:] = V
+    last_dt[0] = h
+    _mark(fb, ib, marks, V, rc)
+    return OK, 0
+
+
+@cfunc(STEP_SIGNATURE, cache=True)
+def dea_fast_step(t, h, ctx):
+    """The DEA FMU's step; table: clock, the state's ``fb``, ``ib``, the inputs ``(V, F_ext)``,
+    ``V_el``, the marks, the last interval (1), ``pending`` (:data:`PENDING`)."""
+    tab = table_of(ctx)
+    clock = entry(tab, 0, np.float64)
+    if not _on_time(clock, t, h):
+        return 1
+    inputs = entry(tab, 3, np.float64)
+    status, info = dea_step(entry(tab, 1, np.float64), entry(tab, 2, np.int64), inputs, entry(tab, 4, np.float64),
+                            entry(tab, 5, np.float64), entry(tab, 6, np.float64), h)
+    if status == INPUT_NOT_FINITE:
+        return 2
+    if status != OK:
+        pending = entry(tab, 7, np.float64)
+        pending[0], pending[1], pending[2], pending[3], pending[4] = 1.0, t, h, inputs[0], inputs[1]
+        pending[5], pending[6] = status, info
+        return 3
     _commit(clock, t, h)
     return 0

@@ -484,7 +484,7 @@ class DeaIntegrator:
         self._stress = st.stress
         self._state = IntegratorState(self.fb, self.ib)
         self._step = step
-        self.last_dt = 0.0  #: the last committed interval [s] (0: none), for the outputs' mean acceleration
+        self.last_interval = np.zeros(1)  # [last_dt]: an array, which a compiled step writes too
         if self.rc:  # the element voltages start at V0 [V] (the static equilibrium's): its step
             from .rc_line import start_line
 
@@ -511,16 +511,25 @@ class DeaIntegrator:
             band_lu_solve(st.mass_W, st.mass_piv, a)
         return a
 
+    last_dt = property(lambda self: float(self.last_interval[0]),
+                       lambda self, dt: self.last_interval.__setitem__(0, dt),
+                       doc="the last committed interval [s] (0: none), for the outputs' mean acceleration")
+
     def step(self, dt: float, V: float, F: float = 0.0) -> None:
         """Advance ``dt`` [s] at constant ``V`` [V], ``F`` [N] (:func:`step`); raises
         :class:`IntegrationError`. On failure the state is left as it was before the call."""
-        t = self._views.sc[lay.T]
         status, info = self._step(self.fb, self.ib, dt, V, F)
         if status != OK:
-            raise IntegrationError(f"at t = {t + dt if status == LOST_TENSION else t:.9g} s, "
-                                   f"V = {V:.6g} V, F_ext = {F:.6g} N: "
-                                   + status_text(status, info, self._stress), status, int(info))
+            raise self.failure(status, info, dt, V, F)
         self.last_dt = float(dt)
+
+    def failure(self, status: int, info: int, dt: float, V: float, F: float) -> IntegrationError:
+        """The error of a failed interval of ``dt`` [s] from the current state (its ``status``,
+        ``info``; the state is as before the interval)."""
+        t = self._views.sc[lay.T]
+        return IntegrationError(f"at t = {t + dt if status == LOST_TENSION else t:.9g} s, "
+                                f"V = {V:.6g} V, F_ext = {F:.6g} N: "
+                                + status_text(status, info, self._stress), status, int(info))
 
     def outputs(self, dt: float | None = None) -> dict[str, np.ndarray]:
         """Per-element radiator inputs and node motion at the current state (:func:`plant_outputs`)."""
