@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from conedea_fmu_common import ConedeaSlave, Fmi2Causality, submodule
-from conedea_fmu_plant import (MarkedBreakdownMonitor, compiled_step, step_clock, declare_air_loading, declare_electrode_line, declare_integrator_parameters, plant_input_slots, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, element_voltages, plant_setup)
+from conedea_fmu_plant import (BreakdownMonitor, compiled_step, step_clock, declare_air_loading, declare_electrode_line, declare_integrator_parameters, plant_input_slots, declare_plant_inputs, declare_plant_outputs, declare_plant_parameters, element_voltages, plant_setup)
 
 
 class ConeDEADynamics(ConedeaSlave):
@@ -44,7 +44,7 @@ class ConeDEADynamics(ConedeaSlave):
         declare_plant_inputs(self)
         # every output lives in one flat array (the core's layout.OUTPUTS)
         declare_plant_outputs(self, n)
-        self._breakdown = MarkedBreakdownMonitor(self)
+        self._breakdown = BreakdownMonitor(self)
         self._specs += self._breakdown.specs
         declare_air_loading(self)  # last: the value references before it stay as they were
         self._specs += declare_electrode_line(self, n)  # R_sq, R_s; the outputs V_el[k] (after air_loading)
@@ -69,14 +69,16 @@ class ConeDEADynamics(ConedeaSlave):
             submodule(self.core, "rc_line").update_outputs_rc(integ.fb, integ.ib, 0.0)
         else:
             self._integrator.update_outputs(integ.fb, integ.ib, float(self.V), 0.0)
-        self._breakdown.start(self._model, integ.state.q, float(self.V), integ.state.V_el if self._rc else None)
+        # E_peak from the state and the start of the last step, which the step's body keeps
+        self._q_prev, self._V_prev = np.zeros(self._model.N), np.zeros(self.n_elements)
+        self._breakdown.watch(self._model, integ.state.q, self._V_el, self._q_prev, self._V_prev)
         self._pending[0] = 0.0
 
     def arm_fast_step(self) -> None:
         integ = self._integ
         arrays = None if integ is None or self._model.params.E_b > 0.0 else [
-            self._clock, integ.fb, integ.ib, self._inputs, self._V_el, self._breakdown.marks, integ.last_interval,
-            self._pending]
+            self._clock, integ.fb, integ.ib, self._inputs, self._V_el, self._q_prev, self._V_prev,
+            integ.last_interval, self._pending]
         compiled_step(self, "dea_fast_step", arrays)
 
     def initial_dependencies(self, name):
@@ -95,21 +97,22 @@ class ConeDEADynamics(ConedeaSlave):
         if pending[0] == 1.0 and pending[1:5].tolist() == [current_time, step_size, V, F]:
             status, info = int(pending[5]), int(pending[6])  # the compiled call's failure of this very step
         else:  # the compiled step's body
-            status, info = self._steps.dea_step(integ.fb, integ.ib, self._inputs, self._V_el, self._breakdown.marks,
-                                                integ.last_interval, step_size)
+            status, info = self._steps.dea_step(integ.fb, integ.ib, self._inputs, self._V_el, self._q_prev,
+                                                self._V_prev, integ.last_interval, step_size)
         pending[0] = 0.0
         if status != self._integrator.OK:
             exc = integ.failure(status, info, step_size, V, F)
             return self.error(f"{self.instance_name}: step of {step_size:.6g} s discarded: {exc}")
-        self._breakdown.check(current_time)
+        self._breakdown.check(self._model, current_time)
         return True
 
     # ------------------------------------------------------------------ FMU state
     def save_state(self):
         values = {v.name: v.getter() for v in self.vars.values()
                   if v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)}
+        ends = None if self._integ is None else (self._q_prev.copy(), self._V_prev.copy(), self._V_el.copy())
         return {"values": values, "integ": None if self._integ is None else self._integ.state.copy(),
-                "y": self._y.copy(), "failed": self.failed, "breakdown": self._breakdown.snapshot()}
+                "y": self._y.copy(), "failed": self.failed, "breakdown": self._breakdown.snapshot(), "ends": ends}
 
     def restore_state(self, state):
         by_name = {v.name: v for v in self.vars.values()}
@@ -120,6 +123,7 @@ class ConeDEADynamics(ConedeaSlave):
             self._integ.state = state["integ"].copy()
         self._y[:] = state["y"]  # in place: the outputs stay where the fast path reads them
         self.failed = state["failed"]
-        if state["integ"] is not None and self._integ is not None:
-            self._breakdown.restore(state["breakdown"])
+        self._breakdown.restore(state["breakdown"])
+        if state["ends"] is not None and self._integ is not None:  # in place: the compiled step's arrays
+            self._q_prev[:], self._V_prev[:], self._V_el[:] = state["ends"]
         self._pending[0] = 0.0

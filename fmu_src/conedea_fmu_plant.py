@@ -250,49 +250,6 @@ class BreakdownMonitor:
         self._start, self._last, self._stamp = self._end, None, None
 
 
-class MarkedBreakdownMonitor(BreakdownMonitor):
-    """:class:`BreakdownMonitor` for a slave with a compiled step: what it keeps per step lives in the
-    array ``marks`` (``conedea_plant.fmu_steps.MARKS``: the held ``V`` of the last two steps, the
-    positions and element voltages at the last step's start), which the step's body writes; ``E_peak``
-    is evaluated from them and the state's views when it is read (the same doubles as the base's)."""
-
-    def start(self, model, q, V, V_el=None) -> None:
-        """At the initial state: ``q`` the state's positions (a view, kept), ``V`` [V] the input, ``V_el``
-        the state's element voltages (a view, the RC line's) or None."""
-        self._model, self._q, self._V_el = model, q, V_el
-        self.marks = np.zeros(3 + model.N + model.n)
-        self.marks[2] = V  # V_last: the field of the initial state is at V
-        self._cache = None
-
-    def peak(self) -> float:
-        steps, V_before, V_last = self.marks[:3]
-        if self._cache is None or self._cache[0] != steps:
-            N = self._model.N
-            end = self._field((self._model, self._q, V_last if self._V_el is None else self._V_el))
-            if steps > 0.0:
-                start_V = V_before if self._V_el is None else self.marks[3 + N:]
-                end = max(self._field((self._model, self.marks[3:3 + N], start_V)), end)
-            self._cache = (steps, end)
-        self.E_peak = self._cache[1]
-        return self.E_peak
-
-    def check(self, current_time: float) -> None:
-        """After a step from ``current_time`` [s]: the warning of a field that reaches ``E_b`` (once)."""
-        E_b = self._model.params.E_b
-        if E_b > 0.0 and not self._warned and self.peak() >= E_b:
-            self._warned = True
-            self.slave.log(f"{self.slave.instance_name}: the field {self.E_peak / 1e6:.4g} kV/mm reaches the "
-                           f"dielectric strength E_b = {E_b / 1e6:.4g} kV/mm in the step from t = "
-                           f"{current_time:.9g} s (breakdown; warned once)", Fmi2Status.warning)
-
-    def snapshot(self) -> tuple:
-        return self.marks.copy(), self._warned
-
-    def restore(self, state: tuple) -> None:
-        self.marks[:], self._warned = state  # in place: the compiled step writes it
-        self._cache = None
-
-
 def step_clock(t_next: float) -> np.ndarray:
     """The clock array ``_clock`` of a slave with a compiled step (``conedea_plant.fmu_steps.CLOCK``):
     ``[t_next [s], steps taken by the compiled path]`` (slot 0 is ``_t_next``, FastPaths')."""

@@ -48,6 +48,8 @@ CASES = {
     "radiator, history grown": ("ConeDEARadiator", {"h_r": 2.0}, _radiator_inputs),  # 280 steps of delay
     "radiator off the axis": ("ConeDEARadiator", {"theta": 30.0, "disc_radiation": True}, _radiator_inputs),
     "DEA": ("ConeDEADynamics", {"V": 1500.0}, _dea_inputs),
+    "DEA with the RC line": ("ConeDEADynamics", {"V": 1500.0, "R_sq": 1e6, "R_s": 1e3}, _dea_inputs),
+    "DEA with air loading": ("ConeDEADynamics", {"V": 1500.0, "air_loading": True}, _dea_inputs),
 }
 
 
@@ -166,3 +168,23 @@ def test_terminate_takes_the_compiled_step_back_and_reset_starts_again(case, mon
     before = _compiled_steps(s)
     assert _bitwise(first, _run([s], inputs, 40)[0])
     assert _compiled_steps(s) == before + 40
+
+
+@pytest.mark.parametrize("case", ["DEA", "DEA with air loading"])
+def test_a_failure_of_the_integrator_is_reported_once_and_changes_nothing(case, monkeypatch, slave_factory, fmus):
+    """At 5 kV the membrane loses tension: the compiled call fails and records it, the Python step
+    reports it with the per-variable instance's message, and both instances go on alike."""
+    slow, fast, inputs = _pair(case, monkeypatch, slave_factory, fmus, f"failure-{case}")
+    _run([slow, fast], inputs, 20)
+    logs = []
+    for s in (slow, fast):
+        count = len(s.messages)
+        s.set({"V": 5000.0})
+        with pytest.raises(FMICallException):
+            s.step(H)
+        logs.append([m.replace(s.fmu.instanceName, "") for m in s.messages[count:]])
+    assert logs[0] == logs[1] and len(logs[1]) == 1 and "loss of tension" in logs[1][0], logs
+    before = _compiled_steps(fast)
+    rows = _run([slow, fast], inputs, 20, first=20)
+    assert _bitwise(rows[0], rows[1])
+    assert _compiled_steps(fast) == before + 20

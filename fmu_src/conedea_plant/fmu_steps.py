@@ -20,7 +20,8 @@ The DEA's body, :func:`dea_step`, is the integrator's committed step (with the R
 air-loading mass where the state has them), the outputs of the new state in the state's own output
 segment ``y`` (the slave's output array is that segment), and what the slave keeps per step: the
 element voltages ``V_el`` (``V`` everywhere without the RC line), the last interval, and the
-breakdown monitor's *marks* (:data:`MARKS`), from which ``E_peak`` is evaluated when it is read.
+breakdown monitor's start of the step (``q_prev``, ``V_prev``: ``E_peak`` is evaluated from them
+and the state when it is read, ``conedea_fmu_plant.BreakdownMonitor.watch``).
 A failure of the DEA's kernels in the compiled call is not computed again by the Python path (a
 failed step may leave another Newton factor, and a second attempt could end otherwise): the call
 records it in ``pending`` (:data:`PENDING`), and the Python step reports that record.
@@ -80,11 +81,6 @@ def radiator_step(t, h, ctx):
     return 0
 
 
-#: the breakdown monitor's marks (``conedea_fmu_plant.BreakdownMonitor``): the steps taken, the held
-#: ``V`` of the step before the last and of the last one, then the positions ``q`` at the last
-#: step's start (N) and the element voltages there (n, the RC line's)
-MARKS = ("steps", "V_before", "V_last", "q_start", "V_el_start")
-STEPS, V_BEFORE, V_LAST, Q_START = range(4)
 #: a failure of the compiled call: ``[1 if recorded, t, h, V, F, status, info]``
 PENDING = 7
 #: status of :func:`dea_step` for a non-finite input (the integrator's codes are >= 0)
@@ -92,22 +88,20 @@ INPUT_NOT_FINITE = -1
 
 
 @njit(inline="always")
-def _mark(fb, ib, marks, V, rc):
-    """The breakdown monitor's marks after a committed step at ``V`` (:data:`MARKS`)."""
+def _ends(fb, ib, V_el, q_prev, V_prev, rc):
+    """The breakdown monitor's start of the last step (``conedea_fmu_plant.BreakdownMonitor.watch``):
+    the positions before it (the integrator's roll-back copy) and the element voltages before it
+    (the RC line's copy, else ``V_el`` as it was, the previous step's ``V``)."""
     saved, n = state_segment(fb, ib, lay.SSAVED), ib[0]
-    N = 2 * n - 1
-    marks[STEPS] += 1.0
-    marks[V_BEFORE], marks[V_LAST] = marks[V_LAST], V
-    for j in range(N):
-        marks[Q_START + j] = saved[j]
-    if rc:
-        saved_rc = state_segment(fb, ib, lay.SSAVED_RC)
-        for e in range(n):
-            marks[Q_START + N + e] = saved_rc[n + e]
+    for j in range(2 * n - 1):
+        q_prev[j] = saved[j]
+    saved_rc = state_segment(fb, ib, lay.SSAVED_RC)
+    for e in range(n):
+        V_prev[e] = saved_rc[n + e] if rc else V_el[e]
 
 
 @njit(cache=True)
-def dea_step(fb, ib, inputs, V_el, marks, last_dt, h):
+def dea_step(fb, ib, inputs, V_el, q_prev, V_prev, last_dt, h):
     """The DEA FMU's communication step of ``h`` [s] at the held inputs ``(V, F_ext)``; returns
     ``(status, info)`` of :func:`conedea_plant.integrator.step` (``INPUT_NOT_FINITE``: nothing
     tried). Nothing changes unless the status is OK (the Newton factor aside)."""
@@ -121,31 +115,32 @@ def dea_step(fb, ib, inputs, V_el, marks, last_dt, h):
         status, info = step(fb, ib, h, V, F)
     if status != OK:
         return status, info
+    _ends(fb, ib, V_el, q_prev, V_prev, rc)
     if rc:
         update_outputs_rc(fb, ib, h)
     else:
         update_outputs(fb, ib, V, h)
         V_el[:] = V
     last_dt[0] = h
-    _mark(fb, ib, marks, V, rc)
     return OK, 0
 
 
 @cfunc(STEP_SIGNATURE, cache=True)
 def dea_fast_step(t, h, ctx):
     """The DEA FMU's step; table: clock, the state's ``fb``, ``ib``, the inputs ``(V, F_ext)``,
-    ``V_el``, the marks, the last interval (1), ``pending`` (:data:`PENDING`)."""
+    ``V_el``, the monitor's ``q_prev``, ``V_prev``, the last interval (1), ``pending`` (:data:`PENDING`)."""
     tab = table_of(ctx)
     clock = entry(tab, 0, np.float64)
     if not _on_time(clock, t, h):
         return 1
     inputs = entry(tab, 3, np.float64)
-    status, info = dea_step(entry(tab, 1, np.float64), entry(tab, 2, np.int64), inputs, entry(tab, 4, np.float64),
-                            entry(tab, 5, np.float64), entry(tab, 6, np.float64), h)
+    f = np.float64
+    status, info = dea_step(entry(tab, 1, f), entry(tab, 2, np.int64), inputs, entry(tab, 4, f), entry(tab, 5, f),
+                            entry(tab, 6, f), entry(tab, 7, f), h)
     if status == INPUT_NOT_FINITE:
         return 2
     if status != OK:
-        pending = entry(tab, 7, np.float64)
+        pending = entry(tab, 8, np.float64)
         pending[0], pending[1], pending[2], pending[3], pending[4] = 1.0, t, h, inputs[0], inputs[1]
         pending[5], pending[6] = status, info
         return 3
