@@ -345,3 +345,29 @@ def test_the_component_times_are_most_of_the_speaker_chains_wall_time(table1, fm
         seconds = run.component_seconds()
     assert 0.5 * wall < sum(seconds.values()) <= wall
     assert seconds["dea"] > seconds["driver"] > 0 and seconds["radiator"] > 0
+
+
+@pytest.mark.parametrize("problem", ["unwritable", "damaged"])
+def test_a_cache_that_cannot_be_used_gives_a_library_for_the_process(tmp_path, monkeypatch, problem):
+    """The cache folder cannot be made (its parent is a file), or the cached library does not load:
+    the C loop is compiled into a temporary folder instead, which is gone once it is loaded."""
+    if stepper._compiler() is None:
+        pytest.skip("no C compiler")
+    if problem == "unwritable":
+        (tmp_path / "cache").write_text("a file, not a folder")
+    else:
+        folder = tmp_path / "cache" / "conedea" / "stepper"
+        folder.mkdir(parents=True)
+        (folder / f"conedea_stepper-{stepper._key(stepper._compiler())}.so").write_bytes(b"not a library")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.delenv("CONEDEA_C_STEPPER", raising=False)
+    stepper._load.cache_clear()
+    made = []
+    real = stepper.build
+    monkeypatch.setattr(stepper, "build", lambda folder=None: made.append(folder) or real(folder))
+    try:
+        lib, why = stepper.library()
+        assert lib is not None and why is None
+        assert made[0] is None and made[1].name.startswith("conedea-stepper-") and not made[1].exists()
+    finally:
+        stepper._load.cache_clear()

@@ -29,7 +29,8 @@ The library is compiled on first use with the system's C compiler (``cc``, else 
 ``$XDG_CACHE_HOME/conedea/stepper/`` (default ``~/.cache``), under a name keyed by a hash of the
 source, the flags and the compiler (its path, size and modification time), written to a temporary
 file beside it and renamed into place (:class:`conedea.io.AtomicFile`), so that two processes
-compiling at once each load a complete library.
+compiling at once each load a complete library. Where the cache cannot be written, or its library not
+loaded, it is compiled into a temporary folder for the process instead.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ import os
 import platform
 import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -129,18 +131,37 @@ def build(folder: Path | None = None) -> tuple[Path | None, str | None]:
         return None, str(exc)
 
 
-@functools.lru_cache(maxsize=None)
-def _load() -> tuple[ctypes.CDLL | None, str | None]:
-    path, why = build()
-    if path is None:
-        return None, why
-    lib = ctypes.CDLL(str(path))  # CDLL: the call releases the GIL
-    fn = lib.conedea_steps
+def _open(path: Path) -> tuple[ctypes.CDLL | None, str | None]:
+    try:
+        lib = ctypes.CDLL(str(path))  # CDLL: the call releases the GIL
+        fn, has_tsc = lib.conedea_steps, lib.conedea_has_tsc
+    except (OSError, AttributeError) as exc:  # not loadable (a noexec mount, a damaged file)
+        return None, f"loading {path} failed: {exc}"
     fn.argtypes = [ctypes.POINTER(_Plan), ctypes.c_longlong, ctypes.c_longlong, ctypes.c_void_p, ctypes.c_double,
                    ctypes.POINTER(_Failure)]
     fn.restype = ctypes.c_longlong
-    lib.conedea_has_tsc.restype = ctypes.c_int
+    has_tsc.restype = ctypes.c_int
     return lib, None
+
+
+@functools.lru_cache(maxsize=None)
+def _load() -> tuple[ctypes.CDLL | None, str | None]:
+    """The library from the cache; where the cache cannot be written or its file loaded, compiled
+    into a temporary folder for this process instead (removed once loaded: the mapping stays)."""
+    path, why = build()
+    if path is not None:
+        lib, why = _open(path)
+        if lib is not None:
+            return lib, None
+    if _compiler() is None or why.startswith(f"compiling {SOURCE.name}"):
+        return None, why
+    with tempfile.TemporaryDirectory(prefix="conedea-stepper-") as tmp:
+        path, again = build(Path(tmp))
+        lib, again = _open(path) if path is not None else (None, again)
+    if lib is not None:
+        log.debug("the master's C loop compiled for this process only: %s", why)
+        return lib, None
+    return None, f"{why}; {again}"
 
 
 CLOCKSOURCE = Path("/sys/devices/system/clocksource/clocksource0/current_clocksource")
