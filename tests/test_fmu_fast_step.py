@@ -215,3 +215,17 @@ def test_fused_speaker_fast_step_gives_the_python_steps_bits(case, fmus, monkeyp
         again = []
         _speaker_run(s, names, 0, 50, again)
         assert again == [e for e in logs[s] if isinstance(e[0], int) and e[0] < 50]
+
+
+@pytest.mark.parametrize("model", ["ConeDEASpeaker", "ConeDEADriverSine"])
+def test_no_compiled_step_after_terminate(model, fmus, slave_factory):
+    """fmi2Terminate takes the compiled step back: a later doStep is refused (by Python, with its
+    message), not taken."""
+    s = slave_factory(fmus[model], {"V": 1500.0} if model == "ConeDEASpeaker" else DRIVERS[model])
+    for k in range(20):
+        assert _step(s, k * H)
+    s.fmu.terminate()
+    count = len(s.messages)
+    assert not _step(s, 20 * H)
+    assert any("not in its stepping mode" in m for m in s.messages[count:]), s.messages[count:]
+    s.fmu.terminate = lambda: None  # (terminated already: the fixture's close)
