@@ -371,3 +371,29 @@ def test_a_cache_that_cannot_be_used_gives_a_library_for_the_process(tmp_path, m
         assert made[0] is None and made[1].name.startswith("conedea-stepper-") and not made[1].exists()
     finally:
         stepper._load.cache_clear()
+
+
+def test_two_runs_in_two_threads_at_once_give_what_each_gives_alone(table1, fmu_dir, monkeypatch):
+    """The C loop releases the GIL for a block of steps, and the FMUs answer in C: two runs in two
+    threads step at the same time. Each gives the same bits as alone (separate chain and fused)."""
+    import threading
+
+    monkeypatch.delenv("CONEDEA_C_STEPPER", raising=False)
+    systems = [speaker_system(table1, "sine", {"V0": 1500.0, "Va": 600.0, "f": f}, Options(fmus=kind),
+                              fmu_dir=fmu_dir) for kind, f in (("separate", 1000.0), ("fused", 700.0))]
+    records = [[("radiator", "p"), ("dea", "z_disc")], [("speaker", "p"), ("speaker", "z_disc")]]
+
+    def run(i, out):
+        out[i] = CoSimulation(systems[i]).run(0.1, 1 / 48000, record=records[i], chunk=128)
+
+    alone = {}
+    for i in range(2):
+        run(i, alone)
+    together = {}
+    threads = [threading.Thread(target=run, args=(i, together)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for i in range(2):
+        assert_same(alone[i], together[i])
