@@ -13,7 +13,7 @@ the slave's bookkeeping (where the next step begins, the block's history, ``p``,
 breakdown monitor's two ends), so that conedea's FMI front answers ``fmi2DoStep`` with it without
 Python (the compiled step ``fused_native.fused_step``, registered while stepping with the fast
 paths on and ``E_b = 0``); the Python step calls the same function and handles what it leaves
-(a refused call, a non-finite input, a full history, a failure's log message).
+(a refused call, a non-finite input, a history that must grow, a failure's log message).
 """
 
 from __future__ import annotations

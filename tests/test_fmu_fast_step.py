@@ -207,8 +207,8 @@ def test_fused_speaker_fast_step_gives_the_python_steps_bits(case, fmus, monkeyp
     if case == "breakdown_check":
         assert calls["fast"] == calls["slow"]
         assert any("reaches the dielectric strength" in m for m in fast.messages)
-    else:  # the history's growth or shift, the refused steps, the restored state; the rest in C
-        assert calls["fast"] <= 20, calls
+    else:  # the refused and failed steps (3) and the history's growth (twice, far receptor); the rest in C
+        assert calls["fast"] <= 5, calls
     for s in (slow, fast):  # reset: as new
         s.fmu.reset()
         s._init(SPEAKER_CASES[case], 0.0)

@@ -33,7 +33,7 @@ from numba import njit
 from . import layout as lay
 from .integrator import OK, DeaIntegrator, state_segment, state_views, status_text, step, update_outputs
 from .rc_line import step_rc, update_outputs_rc
-from .streaming import NOT_AFTER_LAST, OK as RAD_OK, make_room, push_and_evaluate, sample_sources, source_count
+from .streaming import NOT_AFTER_LAST, OK as RAD_OK, drop_heard, make_room, push_and_evaluate, sample_sources, source_count
 
 #: the radiator's fixed-size state: float segments (size as a function of the number of sources ns)
 RADIATOR = (lay.Segment("dist", lambda ns: ns, "m", "distance of every source of the last sample"),
@@ -130,15 +130,19 @@ def speaker_step_rc(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
 def advance(fb, ib, rfb, rib, arrival, value, scalars, counters, t, dt, V, F):
     """:meth:`FusedSpeaker.step`'s compiled body: one interval (:func:`speaker_step`, or
     :func:`speaker_step_rc` with the RC line) and the bookkeeping of the history (``counters``:
-    :data:`COUNT`, :data:`WITH_RC`; ``scalars``: :data:`LAST_TIME`, :data:`PRESSURE`). Returns
+    :data:`COUNT`, :data:`WITH_RC`; ``scalars``: :data:`LAST_TIME`, :data:`PRESSURE`; a full history
+    drops the samples no longer needed, :func:`conedea_plant.streaming.drop_heard`). Returns
     ``(status, code, info)``: :data:`DONE`; :data:`RADIATOR_FAILED` or :data:`DEA_FAILED` with the
-    part's ``code`` and ``info`` (nothing committed); :data:`HISTORY_FULL` (nothing done: make room,
-    then call again)."""
+    part's ``code`` and ``info`` (nothing committed); :data:`HISTORY_FULL` (nothing done: the history
+    must grow, :meth:`FusedSpeaker.make_room`, then call again)."""
     count = counters[COUNT]
     if count > 0 and not t > scalars[LAST_TIME]:
         return RADIATOR_FAILED, NOT_AFTER_LAST, 0
     if count >= arrival.shape[0]:
-        return HISTORY_FULL, 0, 0
+        count = drop_heard(arrival, value, count, rib[_NFLAGS:_NFLAGS + arrival.shape[1]])
+        if count < 0:
+            return HISTORY_FULL, 0, 0
+        counters[COUNT] = count
     if counters[WITH_RC] != 0:
         part, code, info, p = speaker_step_rc(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F)
     else:

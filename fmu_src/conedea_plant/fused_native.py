@@ -15,8 +15,8 @@ calls too (one implementation: the two paths give the same doubles).
    pressure output, and the clock (``t_next`` and the slave's time ``t``, both ``t + h``).
 
 Anything else it leaves to Python, changing nothing but its own bookkeeping (``status`` below): a
-bad time or step, a non-finite input, a full history (Python makes room, in new arrays, and
-registers the step again), a failure of the radiator or the DEA (nothing committed by the kernels;
+bad time or step, a non-finite input, a history that must grow (Python makes room, in new arrays,
+and registers the step again), a failure of the radiator or the DEA (nothing committed by the kernels;
 Python logs it). A failure the compiled step met is not met twice: it is left *pending* in
 ``status`` with its ``(t, h)``, and the Python step of the same ``fmi2DoStep`` reports it without
 running the kernels again (the Newton factor the failed attempt left would make a second attempt

@@ -159,17 +159,33 @@ def push_inputs(rfb, rib, arrival, value, t_sample, t_eval, u):
                        u[3 * n:4 * n], u[4 * n], u[4 * n + 1])
 
 
+@njit(cache=True)
+def drop_heard(arrival, value, count, cursor):
+    """:func:`make_room`'s first way, compiled (so that a compiled step makes room itself): drop the
+    samples no source needs any more, in place (``cursor`` shifted); returns the new count, or -1 if
+    that would free too little (nothing changed: :func:`make_room` doubles the capacity)."""
+    low = cursor[0]
+    for s in range(1, cursor.shape[0]):
+        low = min(low, cursor[s])
+    drop = max(0, low - 1)  # keep from one sample before the oldest cursor (the cubic stencil reaches c - 1)
+    if not drop > arrival.shape[0] // 4:
+        return -1
+    keep = count - drop
+    for i in range(keep):
+        for s in range(arrival.shape[1]):
+            arrival[i, s] = arrival[i + drop, s]
+            value[i, s] = value[i + drop, s]
+    for s in range(cursor.shape[0]):
+        cursor[s] -= drop
+    return keep
+
+
 def make_room(arrival, value, count, cursor):
     """Room for one more sample in a full history: drop the samples no longer needed (``cursor`` is
-    shifted in place) or, if that frees too little, double the capacity. Returns
+    shifted in place, :func:`drop_heard`) or, if that frees too little, double the capacity. Returns
     ``(arrival, value, count)``."""
-    # keep from one sample before the oldest cursor (the cubic stencil reaches c - 1)
-    drop = int(max(0, cursor.min() - 1))
-    if drop > arrival.shape[0] // 4:
-        keep = count - drop
-        arrival[:keep] = arrival[drop:count]
-        value[:keep] = value[drop:count]
-        cursor -= drop
+    keep = drop_heard(arrival, value, count, cursor)
+    if keep >= 0:
         return arrival, value, keep
     grow = arrival.shape[0]
     return (np.concatenate([arrival, np.zeros_like(arrival[:grow])]),
