@@ -25,6 +25,9 @@ and the state when it is read, ``conedea_fmu_plant.BreakdownMonitor.watch``).
 A failure of the DEA's kernels in the compiled call is not computed again by the Python path (a
 failed step may leave another Newton factor, and a second attempt could end otherwise): the call
 records it in ``pending`` (:data:`PENDING`), and the Python step reports that record.
+
+(The steps compile the integrator's and the radiator's kernels into themselves, and numba keys its
+on-disk cache on this file alone: after a change to those modules alone, clear the cache.)
 """
 
 from __future__ import annotations
