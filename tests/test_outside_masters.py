@@ -137,13 +137,13 @@ def test_libcosim_runs_the_shipped_ssp(ssp, reference):
 
 
 # ---------------------------------------------------------------------------- Ecos
-def _ecos_run(sim, parameter_set=None):
+def _ecos_run(sim, parameter_set=None, dea="dea", radiator="radiator"):
     assert sim.init(parameter_set=parameter_set) is not False
-    z, p = [sim.get_real("dea::z_disc")], [sim.get_real("radiator::p")]
+    z, p = [sim.get_real(f"{dea}::z_disc")], [sim.get_real(f"{radiator}::p")]
     for _ in range(STEPS):
         sim.step(1)  # step(n), not step_until: that can stop one step early (float time)
-        z.append(sim.get_real("dea::z_disc"))
-        p.append(sim.get_real("radiator::p"))
+        z.append(sim.get_real(f"{dea}::z_disc"))
+        p.append(sim.get_real(f"{radiator}::p"))
     assert sim.get_time() == pytest.approx(STEPS * H, rel=1e-12)
     sim.terminate()
     return np.array(z), np.array(p)
@@ -335,12 +335,6 @@ def test_ecos_runs_the_fused_speaker(fmus):
     structure.make_real_connection("driver::V", "speaker::V")
     structure.add_parameter_set("drive", {f"driver::{k}": v for k, v in DRIVE.items()})
     with EcosSimulation(structure=structure, step_size=H) as sim:
-        assert sim.init(parameter_set="drive") is not False
-        z, p = [sim.get_real("speaker::z_disc")], [sim.get_real("speaker::p")]
-        for _ in range(STEPS):
-            sim.step(1)
-            z.append(sim.get_real("speaker::z_disc"))
-            p.append(sim.get_real("speaker::p"))
-        sim.terminate()
+        z, p = _ecos_run(sim, "drive", "speaker", "speaker")
     assert z[0] == pytest.approx(z_equilibrium(), rel=1e-9)
     assert rel_rms(p, ref[1]) < 1e-3
