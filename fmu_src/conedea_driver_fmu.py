@@ -90,10 +90,10 @@ class DriverSlave(ConedeaSlave):
 
     def step(self, current_time, step_size):
         ahead = self._ahead
-        if ahead.serve(current_time, step_size, *self._block) != 0:
+        if ahead.serve(current_time, step_size, *self._block) != ahead.TAKEN:
             times, values, control, counters = self._block[:4]
             ahead.fill(times, values, control, counters, self._t0, current_time, step_size, self._drive.voltages)
-            if ahead.serve(current_time, step_size, *self._block) != 0:
+            if ahead.serve(current_time, step_size, *self._block) != ahead.TAKEN:
                 return self.error(f"{self.instance_name}: the step ({current_time!r}, {step_size!r}) s "
                                   "is not the first of the block just filled; step discarded")
         return True

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import cfunc, njit
 
-from .native import STEP_SIGNATURE, entry, table_of
+from .native import STEP_SIGNATURE, TAKEN, entry, table_of
 
 #: the largest block [communication points]
 BLOCK = 1024
@@ -40,18 +40,18 @@ COUNTERS = 5
 
 @njit(cache=True)
 def serve(t, h, times, values, control, counters, out, clock):
-    """Serve the step ``(t, h)`` [s] from the block: 0 if ``t`` is the next point the block holds,
+    """Serve the step ``(t, h)`` [s] from the block: TAKEN if ``t`` is the next point the block holds,
     ``h`` its step and ``t`` where the last step ended (``ConedeaSlave.do_step``'s tolerance): ``out``
-    is then the value there and ``clock`` ``t + h``; else 1 and nothing changes."""
+    is then the value there and ``clock`` ``t + h``; else 0 and nothing changes."""
     j = counters[NEXT]
     if not (j < counters[FILLED] and t == times[j] and h == control[0]):
-        return 1
+        return 0
     if not abs(t - clock[0]) <= 1e-3 * h + 1e-12 * abs(t):
-        return 1
+        return 0
     out[0] = values[j]
     counters[NEXT] = j + 1
     clock[0] = t + h
-    return 0
+    return TAKEN
 
 
 @cfunc(STEP_SIGNATURE, cache=True)
@@ -62,7 +62,7 @@ def serve_step(t, h, ctx):
     counters = entry(tab, 3, np.int64)
     done = serve(t, h, entry(tab, 0, np.float64), entry(tab, 1, np.float64), entry(tab, 2, np.float64),
                  counters, entry(tab, 4, np.float64), entry(tab, 5, np.float64))
-    if done == 0:
+    if done == TAKEN:
         counters[FAST] += 1
     return done
 

@@ -3,7 +3,7 @@ conedea's FMI front calls for ``fmi2DoStep`` without entering Python (:mod:`cone
 
 Each is a numba ``cfunc`` of :data:`~conedea_plant.native.STEP_SIGNATURE` around the same compiled
 body that the slave's Python ``doStep`` calls, so the two paths cannot differ: the front's call
-takes the step (returns 0) only in the usual case, and returns nonzero *without changing anything*
+takes the step (returns ``TAKEN``) only in the usual case, and returns a negative code *without changing anything*
 in every case the Python path treats specially (it then takes the call, with its log message):
 
 - the step does not begin where the last one ended, within ``ConedeaSlave.do_step``'s tolerance
@@ -37,7 +37,7 @@ from numba import cfunc, njit
 
 from . import layout as lay
 from .integrator import OK, state_segment, step, update_outputs
-from .native import STEP_SIGNATURE, entry, table_of
+from .native import STEP_SIGNATURE, TAKEN, entry, table_of
 from .rc_line import step_rc, update_outputs_rc
 from .streaming import OK as RAD_OK
 from .streaming import _NF, push_inputs
@@ -67,21 +67,21 @@ def radiator_step(t, h, ctx):
     tab = table_of(ctx)
     clock = entry(tab, 0, np.float64)
     if not _on_time(clock, t, h):
-        return 1
+        return -1
     u = entry(tab, 1, np.float64)
     for x in u:
         if not np.isfinite(x):
-            return 2
+            return -2
     rfb, rib = entry(tab, 3, np.float64), entry(tab, 4, np.int64)
     ns = (rfb.shape[0] - _NF) // 2
     arrival, value = entry(tab, 5, np.float64), entry(tab, 6, np.float64)
     rows = arrival.shape[0] // ns
     status, p = push_inputs(rfb, rib, arrival.reshape((rows, ns)), value.reshape((rows, ns)), t, t + h, u)
     if status != RAD_OK:
-        return 3
+        return -3
     entry(tab, 2, np.float64)[0] = p
     _commit(clock, t, h)
-    return 0
+    return TAKEN
 
 
 #: a failure of the compiled call: ``[1 if recorded, t, h, V, F, status, info]``
@@ -135,17 +135,17 @@ def dea_fast_step(t, h, ctx):
     tab = table_of(ctx)
     clock = entry(tab, 0, np.float64)
     if not _on_time(clock, t, h):
-        return 1
+        return -1
     inputs = entry(tab, 3, np.float64)
     f = np.float64
     status, info = dea_step(entry(tab, 1, f), entry(tab, 2, np.int64), inputs, entry(tab, 4, f), entry(tab, 5, f),
                             entry(tab, 6, f), entry(tab, 7, f), h)
     if status == INPUT_NOT_FINITE:
-        return 2
+        return -2
     if status != OK:
         pending = entry(tab, 8, np.float64)
         pending[0], pending[1], pending[2], pending[3], pending[4] = 1.0, t, h, inputs[0], inputs[1]
         pending[5], pending[6] = status, info
-        return 3
+        return -3
     _commit(clock, t, h)
-    return 0
+    return TAKEN

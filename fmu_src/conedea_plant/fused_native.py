@@ -31,10 +31,10 @@ from numba import cfunc, njit
 from . import layout as lay
 from .fused import _NSC, DEA_FAILED, DONE, HISTORY_FULL, RADIATOR_FAILED, WITH_RC, advance  # noqa: F401
 from .integrator import state_segment
-from .native import STEP_SIGNATURE, entry, table_of
+from .native import STEP_SIGNATURE, TAKEN, entry, table_of
 
 #: what :func:`slave_step` returns
-TAKEN, BAD_CALL, NOT_FINITE, FULL, RADIATOR, DEA = range(6)
+BAD_CALL, NOT_FINITE, FULL, RADIATOR, DEA = range(2, 7)  # not taken (TAKEN = 1, native)
 #: the slave's ``status`` (int64): steps taken by the compiled step (for tests), a pending failure
 #: (0/1), its status, code, info, the steps taken by either path (a stamp: what E_peak was evaluated
 #: at); ``pending_at`` (float64): the pending failure's ``(t, h)``

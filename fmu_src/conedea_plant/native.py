@@ -3,9 +3,9 @@ their arrays are.
 
 conedea's FMI front (``system/conedea/cosim/fmi_front.c``) answers ``fmi2DoStep`` itself when the
 slave has registered a *compiled step*: a C function ``int step(double t, double h, void *ctx)``
-(here a numba ``cfunc`` of :data:`STEP_SIGNATURE`) and its context ``ctx``. The function returns 0
-when it took the step ``[t, t + h]`` and committed it (outputs in the slave's arrays updated), and
-anything else when it did nothing: the front then calls the slave's Python ``doStep``, which takes
+(here a numba ``cfunc`` of :data:`STEP_SIGNATURE`) and its context ``ctx``. The function returns
+:data:`TAKEN` when it took the step ``[t, t + h]`` and committed it (outputs in the slave's arrays
+updated), and anything else when it did nothing: the front then calls the slave's Python ``doStep``, which takes
 the same step through the same compiled code, or refuses it with its log message. So the compiled
 step needs no messages and no Python objects: it runs without the GIL.
 
@@ -22,8 +22,12 @@ import numpy as np
 from numba import carray, njit, types
 from numba.core.extending import intrinsic
 
-#: the signature of a compiled step: ``(t [s], h [s], ctx) -> 0 done, else not done``
+#: the signature of a compiled step: ``(t [s], h [s], ctx) -> TAKEN, else not taken``
 STEP_SIGNATURE = types.int32(types.float64, types.float64, types.voidptr)
+#: what a compiled step returns when it took the step (the FMI front's test). Not 0: a numba cfunc
+#: whose code raised an exception prints it and returns 0, which must send the call to Python (where
+#: the same code raises again and the step is refused with the message), not pass for a step taken
+TAKEN = 1
 
 
 @intrinsic

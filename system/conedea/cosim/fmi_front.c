@@ -25,8 +25,9 @@
  *   state of another mode); fmi2Reset, a fatal status and fmi2FreeInstance drop it.
  * - a fast path for fmi2DoStep: a slave may register (conedea_fmi_fast_step, during one of its
  *   calls) a compiled step `int step(double t, double h, void *ctx)` and its context (see
- *   conedea_plant.native). fmi2DoStep calls it first; 0 means it took and committed the step, and
- *   the call answers fmi2OK without entering Python; anything else means it did nothing, and the
+ *   conedea_plant.native). fmi2DoStep calls it first; 1 (TAKEN) means it took and committed the
+ *   step, and the call answers fmi2OK without entering Python; anything else (0 also when the
+ *   compiled code raised an exception) means it did nothing, and the
  *   call goes to the slave's Python doStep as before (which takes the step the same way, or refuses
  *   it with its log message). It is dropped like the fast table, and when the slave registers NULL.
  *
@@ -50,6 +51,7 @@ typedef char fmi2Byte;
 typedef int fmi2Status; /* fmi2OK 0, fmi2Warning 1, fmi2Discard 2, fmi2Error 3, fmi2Fatal 4 */
 enum { OK = 0, DISCARD = 2, ERROR = 3, FATAL = 4 };
 enum { TERMINATED = 3 }; /* fmi2StatusKind fmi2Terminated */
+enum { STEP_TAKEN = 1 };  /* a compiled step took the step (conedea_plant.native.TAKEN) */
 
 typedef struct {
     void (*logger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
@@ -276,7 +278,7 @@ GETSET(Boolean, fmi2Boolean)
 GETSET(String, fmi2String)
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set_prior) {
-    if (c && ((Wrap *)c)->fast_step && ((Wrap *)c)->fast_step(t, h, ((Wrap *)c)->step_ctx) == 0) return OK;
+    if (c && ((Wrap *)c)->fast_step && ((Wrap *)c)->fast_step(t, h, ((Wrap *)c)->step_ctx) == STEP_TAKEN) return OK;
     BEGIN ((fmi2Status(*)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean))p_fmi2DoStep)(w->inner, t, h, no_set_prior);
     if (wants_end) w->terminated = 1
     END
