@@ -105,8 +105,9 @@ def test_the_compiled_step_gives_the_python_steps_results_bit_for_bit(case, monk
     assert _bitwise(a, b), next(k for k in range(STEPS) if not _bitwise(a[k], b[k]))
     assert any(x != 0.0 for row in b for x in row)
     assert _compiled_steps(slow) == 0
-    # every step but the one that found the radiator's history full (Python: make_room)
-    assert _compiled_steps(fast) >= STEPS - 1
+    # every step but the one that found the radiator's history full and grew it (Python: make_room;
+    # the compiled step compacts a full history itself)
+    assert _compiled_steps(fast) == STEPS - (1 if "grown" in case else 0)
     if "grown" in case:
         assert _slave_object(fast)._rad.arrival.shape[0] > 256  # and the compiled step read the new arrays
     assert not [m for m in fast.messages if "refused" in m or "discarded" in m]

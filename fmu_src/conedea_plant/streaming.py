@@ -127,15 +127,19 @@ NEEDS_ROOM = 4
 def push_packed(rfb, rib, arrival, value, t_sample, t_eval, a, S, rm, zm, z_disc, v_disc):
     """:meth:`StreamingRadiator.push` on its packed state: the sample at ``t_sample`` and ``(status,
     p(t_eval))``, committed (count, last time) only if the status is OK; otherwise nothing changes
-    (the cursors are restored). ``NEEDS_ROOM`` if the history is full."""
+    (the cursors are restored; a full history is compacted first, as :func:`make_room` would).
+    ``NEEDS_ROOM`` if the history is full and :func:`make_room` must grow it."""
     ns = (rfb.shape[0] - _NF) // 2
     count = rib[_COUNT]
     if count > 0 and not t_sample > rfb[_LAST]:
         return NOT_AFTER_LAST, 0.0
-    if count >= arrival.shape[0]:
-        return NEEDS_ROOM, 0.0
     dist, weight = rfb[_NF:_NF + ns], rfb[_NF + ns:_NF + 2 * ns]
     cursor, saved = rib[_NI:_NI + ns], rib[_NI + ns:_NI + 2 * ns]
+    if count >= arrival.shape[0]:  # full: drop what every source has heard, as make_room would
+        count = drop_heard(arrival, value, count, cursor)
+        if count < 0:
+            return NEEDS_ROOM, 0.0  # that frees too little: make_room grows it (Python)
+        rib[_COUNT] = count
     sample_sources(a, S, rm, zm, z_disc, v_disc, rfb[_H_R], rfb[_RHO0], rfb[_C0], rib[_DISC] != 0, rfb[_R_DISC],
                    rib[_OFF_AXIS] != 0, rfb[_SIN], rfb[_COS], rib[_N_PHI], dist, weight)
     for s in range(ns):
