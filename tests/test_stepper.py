@@ -397,3 +397,15 @@ def test_two_runs_in_two_threads_at_once_give_what_each_gives_alone(table1, fmu_
         t.join()
     for i in range(2):
         assert_same(alone[i], together[i])
+
+
+def test_rows_that_do_not_fit_the_block_are_refused_before_the_c_loop_writes(typed):
+    with CoSimulation(typed_system(typed)).session(H, record=NUMERIC_RECORD) as run:
+        block = np.zeros((10, len(run.names)))
+        for bad in (dict(block=block, row=5, steps=6), dict(block=block[:, :-1].copy(), row=0, steps=1),
+                    dict(block=np.zeros((10, len(run.names)), np.float32), row=0, steps=1),
+                    dict(block=np.asfortranarray(block), row=0, steps=1), dict(block=block, row=-1, steps=1)):
+            with pytest.raises(ValueError, match="do not fit the block"):
+                run._stepper.run(run.k, bad["steps"], bad["block"], bad["row"])
+        assert run.k == 0 and not block.any()
+        assert run._stepper.run(0, 4, block, 6)[0] == 4 and block[9, 0] == 4 * H

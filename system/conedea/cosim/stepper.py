@@ -6,8 +6,9 @@ At 48 kHz a communication step of the speaker chain has 20.8 us in real time. Th
 ``fmi2SetReal``, ``fmi2DoStep`` and ``fmi2GetReal`` (argument conversion, GIL release and
 re-acquisition), takes ``perf_counter`` twice, copies the links and records the row in Python: about
 1 us a call with the loop around it (``tests/benchmarks/bench_master.py --c-vs-python``: a step of two
-C FMUs whose own calls cost nanoseconds, five calls, takes about 5 us in the Python loop, 0.1 us here). ``stepper.c`` does the same on the same ctypes buffers, calling the FMUs' functions
-through their pointers, for a block of steps per ctypes call.
+C FMUs whose own calls cost nanoseconds, five calls, takes about 5 us in the Python loop, 0.1 us
+here). ``stepper.c`` does the same on the same ctypes buffers, calling the FMUs' functions through
+their pointers, for a block of steps per ctypes call.
 
 What it covers: plans whose channels are Real, Integer and Boolean (enumerations travel on the
 Integer channel), links and recorded columns alike. A plan with a String channel (a String linked or
@@ -257,8 +258,10 @@ class CStepper:
     def run(self, k: int, steps: int, block: np.ndarray, row: int) -> tuple[int, tuple[int, str, int] | None]:
         """Steps ``k .. k + steps - 1`` into ``block[row:]`` (C-contiguous float64 rows); returns the
         steps completed and, if a call failed, (component index, FMI function, status)."""
-        assert block.flags.c_contiguous and block.dtype == np.float64 and block.shape[1] == self._n_cols
-        assert 0 <= row and row + steps <= block.shape[0]
+        # the C loop writes rows[row .. row + steps): checked here, not trusted (not an assert: python -O)
+        if not (block.flags.c_contiguous and block.dtype == np.float64 and block.ndim == 2
+                and block.shape[1] == self._n_cols and 0 <= row and steps >= 0 and row + steps <= block.shape[0]):
+            raise ValueError(f"rows {row} .. {row + steps} do not fit the block {block.shape} {block.dtype}")
         fail = self._failure
         done = self._fn(ctypes.byref(self._plan), k, steps, block.ctypes.data + row * self._n_cols * 8, BUDGET,
                         ctypes.byref(fail))
