@@ -12,6 +12,12 @@ from typing import Any
 
 __version__ = "0.1.0"
 
+# numba's cached kernels compiled from other sources than these are deleted before any is loaded
+# (compiled_cache: numba keys a cache on one file, our kernels compile several into one)
+from .compiled_cache import check as _check_compiled_cache  # noqa: E402
+
+_check_compiled_cache()
+
 #: public name -> the submodule that defines it
 _LAZY = {
     "ConedeaError": "errors", "ConedeaWarning": "errors", "EquilibriumError": "errors",
