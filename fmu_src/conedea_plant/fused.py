@@ -65,6 +65,8 @@ def _packed(segments, ns, dtype):
 def _radiate(fb, ib, rfb, rib, arrival, value, count, t, dt):
     """Step 1 (the module docstring): the sample of the state at ``t``, heard at ``t + dt``; returns
     ``(status, p)``, the cursors saved for :func:`_restore_cursors` (and restored on failure)."""
+    # views without reference counts (:func:`conedea_plant.layout.borrowed`), as the DEA state's
+    rfb, rib, arrival, value = lay.borrowed(rfb), lay.borrowed(rib), lay.borrowed(arrival), lay.borrowed(value)
     ns = (rfb.shape[0] - _NSC) // 2
     dist, weight, sc = rfb[0:ns], rfb[ns:2 * ns], rfb[2 * ns:2 * ns + _NSC]
     cursor, saved = rib[_NFLAGS:_NFLAGS + ns], rib[_NFLAGS + ns:_NFLAGS + 2 * ns]

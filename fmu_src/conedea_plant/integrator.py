@@ -39,6 +39,8 @@ sharing a Newton factor, not a step and a sliver that restarts the next interval
 when the estimated distance to the solution, ``theta/(1 - theta)`` times the last correction, is below
 ``NEWTON_KAPPA`` of the tolerance; the contraction ``theta`` is carried from stage to stage, so a
 converged-looking first correction is accepted without a second residual (Hairer & Wanner IV.8).
+A stage's iteration starts from the previous stage's acceleration or, in a step over a whole interval
+after three such steps of its size, from the same stage extrapolated over them (:func:`predict_stage`).
 
 A trial step is rejected (and halved) when Newton does not converge (rate >= 1 or more than
 ``NEWTON_MAX`` iterations), a value is not finite, or an element folds over (``r_k >= r_{k-1}``) or a
@@ -68,6 +70,7 @@ from .elements import least_stress as elements_least_stress
 from .errors import ConedeaError, ParameterError
 from .kernels import assemble_energy, assemble_viscous, nodes_into
 from .layout import output_size  # noqa: F401  (re-exported: the plant_outputs array length)
+from .layout import PREDICTOR_DEPTH, keep_stages, predictor_ready  # the Newton predictor's samples
 from .layout import DeaState, state_segment, state_views, work_arrays  # noqa: F401  (re-exported)
 from .model import ConeDEA
 from .tableaux import METHOD_CODES, METHOD_NAMES, METHODS  # noqa: F401  (re-exported)
@@ -177,12 +180,28 @@ def _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_
     return False, eta_newton
 
 
+@njit(inline="always")
+def predict_stage(i, pred, Ai):
+    """Newton's starting value for the acceleration of stage ``i`` of a step that covers its interval:
+    the quadratic extrapolation ``3 A_i^(-1) - 3 A_i^(-2) + A_i^(-3)`` of the same stage of the
+    last three intervals (each one step of the same size, :func:`predictor_ready`). The stage values
+    of consecutive intervals are samples of a smooth sequence: the motion's, and the response to the
+    held input's jump at every communication point, which follows the drive; the previous stage's
+    value (the start otherwise) misses the latter, which cost a second Newton iteration per stage."""
+    N = Ai.shape[0]
+    L = pred.shape[0] // PREDICTOR_DEPTH
+    for j in range(N):
+        k = 1 + i * N + j
+        Ai[j] = 3.0 * pred[k] - 3.0 * pred[L + k] + pred[2 * L + k]
+
+
 @njit(cache=True)
 def stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, work, eta_newton, atol_q,
-                atol_v, rtol, Md, Wd, pivd):
+                atol_v, rtol, Md, Wd, pivd, pred, extrapolate):
     """Every implicit stage of one step of size ``h`` (explicit first stage; slopes in ``kq``,
     ``ka``); the last stage, the new state, is left in ``work[_YQ]``, ``work[_YV]``, ``work[_AI]``.
-    Returns ``(status, element that folded, eta_newton)``."""
+    Newton starts each stage from the previous stage's acceleration, or with ``extrapolate`` from
+    :func:`predict_stage`. Returns ``(status, element that folded, eta_newton)``."""
     Zq, Zv, Yq, Yv, Ai = work[_ZQ], work[_ZV], work[_YQ], work[_YV], work[_AI]
     N, s = q.shape[0], A.shape[0]
     for j in range(N):
@@ -198,6 +217,8 @@ def stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, work
                 sv += A[i, m] * ka[m, j]
             Zq[j] = q[j] + h * sq
             Zv[j] = v[j] + h * sv
+        if extrapolate:
+            predict_stage(i, pred, Ai)
         converged, eta_newton = _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_v,
                                         rtol, Md, Wd, pivd)
         if not converged:
@@ -289,13 +310,15 @@ def advance(st, t_span, V, F):
         elif 2.0 * h > rest:
             h = 0.5 * rest
         hg = h * g
+        whole = t == 0.0 and h == rest  # one step over the interval
         reused = jac_info[0] == 1.0 and jac_info[1] == hg and eta_newton <= REUSE_THETA / (1.0 - REUSE_THETA)
         ok = reused or newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton_ab, Md, Wd,
                                      pivd)
         status, fold, err = NEWTON_FAILED, 0, 2.0
         if ok:
             status, fold, eta_newton = stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka,
-                                                   work, eta_newton, atol_q, atol_v, rtol, Md, Wd, pivd)
+                                                   work, eta_newton, atol_q, atol_v, rtol, Md, Wd, pivd, st.pred,
+                                                   whole and predictor_ready(st.pred, h, N, s))
         if status == OK:
             err = error_norm(q, v, h, hg, st.b, st.bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q, atol_v, rtol,
                              Md, Wd, pivd)
@@ -306,6 +329,7 @@ def advance(st, t_span, V, F):
         if status == OK and err <= 1.0:
             t = t_span if h == rest else t + h
             q[:], v[:], a[:] = work[_YQ], work[_YV], work[_AI]
+            keep_stages(st.pred, h, ka, whole)
             stats[0] += 1
             h = next_step(err, h, err_exp, h_max)
             last_status = OK
@@ -320,7 +344,8 @@ def advance(st, t_span, V, F):
             if h < h_min:
                 return (NEWTON_FAILED if last_status == OK else last_status), h, last_fold
     stats[4] = eta_newton
-    acceleration_into(c, q, v, V, F, mass_W, mass_piv, st.Md_lu, st.mass_pivd, a)  # M A = f to the tolerance
+    # a: the last stage's acceleration (M a = f to Newton's tolerance; the next interval begins by
+    # evaluating it again at its own V, F, and the outputs carry the mean acceleration)
     return OK, h, 0
 
 
@@ -352,6 +377,7 @@ def step(fb, ib, dt, V, F):
             q[j], v[j], a[j] = sv[j], sv[N + j], sv[2 * N + j]
         for j in range(5):
             stats[j] = sv[3 * N + j]
+        st.pred[:] = 0.0  # the kept stages may be the failed interval's: none
         return status, info
     sc[lay.T] += dt
     sc[lay.H_NEXT] = h

@@ -178,6 +178,10 @@ class Segment:
         return self.size(n, s) if (dense or not self.dense) and (rc or not self.rc) else 0
 
 
+#: the Newton predictor (conedea_plant.integrator.predict_stage) keeps the stages of this many steps
+PREDICTOR_DEPTH = 3
+
+
 def _n_coords(n: int, s: int) -> int:
     return 2 * n - 1
 
@@ -198,7 +202,8 @@ SCALARS = (("t", "s", "time of the state"), ("h", "s", "the internal step to try
 STATE = (
     Segment("q", _n_coords, "m", "generalised coordinates, interleaved (conedea_plant.kernels)"),
     Segment("v", _n_coords, "m/s", "their rates"),
-    Segment("a", _n_coords, "m/s2", "the acceleration M^-1 f(q, v, V, F)"),
+    Segment("a", _n_coords, "m/s2", "the acceleration M^-1 f(q, v, V, F) (after an interval: its last stage's, "
+            "to Newton's tolerance)"),
     Segment("stats", lambda n, s: 5, "1",
             "accepted steps, rejected steps, Newton iterations, Jacobians, the last Newton contraction"),
     Segment("W", lambda n, s: 10 * (2 * n - 1), "1", "the factored Newton matrix (band LU, kept between steps)"),
@@ -216,6 +221,9 @@ STATE = (
     Segment("y", lambda n, s: output_size(n, charge=True), "-", "the outputs (OUTPUTS)"),
     Segment("scalars", lambda n, s: len(SCALARS), "-", "SCALARS"),
     Segment("saved", lambda n, s: 3 * (2 * n - 1) + 5, "-", "q, v, a, stats before the interval (roll-back)"),
+    Segment("pred", lambda n, s: PREDICTOR_DEPTH * (1 + s * (2 * n - 1)), "-", "the Newton predictor's "
+            "samples: for each of the last PREDICTOR_DEPTH accepted steps, newest first, its size [s] (0: none, "
+            "or not a whole interval) and its stage accelerations (s x N) [m/s2]"),
     Segment("work", lambda n, s: (2 * s + 16) * (2 * n - 1), "-", "the step's work arrays, rewritten at every "
             "interval: the stage slopes kq, ka (s x N each), the stage rows (9 x N), the Newton matrix band (7 x N)"),
     Segment("stress", lambda n, s: 3, "-", "the least stress at the end of the interval: Pa, element, direction"),
@@ -241,15 +249,15 @@ INT_STATE = (
     Segment("piv_rc", lambda n, s: 3 * n - 1, "1", "pivots of W_rc", rc=True),
 )
 (SQ, SV, SA, SSTATS, SW, SDFDQ, SJAC, SMASS_AB, SMASS_W, SA_TAB, SB, SBHAT, SH, SSIG, SOMEGA, SCAP, SY,
- SSCALARS, SSAVED, SWORK, SSTRESS, SMASS_DENSE, SMASS_DENSE_LU, SW_DENSE, SQ_EL, SV_EL, SG_EL, SW_RC, SSAVED_RC) = \
+ SSCALARS, SSAVED, SPRED, SWORK, SSTRESS, SMASS_DENSE, SMASS_DENSE_LU, SW_DENSE, SQ_EL, SV_EL, SG_EL, SW_RC, SSAVED_RC) = \
     range(len(STATE))
 IPIV, IMASS_PIV, IDOF, IPIV_DENSE, IMASS_PIV_DENSE, IPIV_RC = range(len(INT_STATE))
 #: the header: n, s, then len(STATE) + 1 float offsets, then len(INT_STATE) + 1 integer offsets
 FLOAT_OFFSETS = 2
 INT_OFFSETS = FLOAT_OFFSETS + len(STATE) + 1
 HEADER = INT_OFFSETS + len(INT_STATE) + 1
-if ([seg.name for seg in STATE][SWORK:] != ["work", "stress", "mass_dense", "mass_dense_lu", "W_dense", "Q_el", "V_el",
-                                            "g_el", "W_rc", "saved_rc"]
+if ([seg.name for seg in STATE][SPRED:] != ["pred", "work", "stress", "mass_dense", "mass_dense_lu", "W_dense",
+                                           "Q_el", "V_el", "g_el", "W_rc", "saved_rc"]
         or [seg.name for seg in INT_STATE] != ["piv", "mass_piv", "dof", "piv_dense", "mass_piv_dense", "piv_rc"]):
     raise ImportError("layout.STATE and its segment constants disagree")
 
@@ -272,12 +280,12 @@ def matrix_view(seg, rows, cols):
     return seg.reshape((rows, cols))
 
 
-def _view_codegen(ndim):
+def _view_codegen(borrow):
     def codegen(context, builder, sig, args):
         ary = make_array(sig.args[0])(context, builder, args[0])
         out = make_array(sig.return_type)(context, builder)
         itemsize = ary.itemsize
-        if ndim == 1:  # the same array without its reference
+        if borrow:  # the same array without its reference
             shape, strides = cgutils.unpack_tuple(builder, ary.shape), cgutils.unpack_tuple(builder, ary.strides)
             meminfo = cgutils.get_null_value(ary.meminfo.type)
         else:
@@ -293,12 +301,12 @@ def _view_codegen(ndim):
 
 @intrinsic
 def _borrowed(typingctx, a):
-    return a(a), _view_codegen(1)
+    return a(a), _view_codegen(True)
 
 
 @intrinsic
 def _matrix_view(typingctx, seg, rows, cols):
-    return types.Array(seg.dtype, 2, "C")(seg, rows, cols), _view_codegen(2)
+    return types.Array(seg.dtype, 2, "C")(seg, rows, cols), _view_codegen(False)
 
 
 def _contiguous_vector(a):
@@ -307,7 +315,7 @@ def _contiguous_vector(a):
 
 @overload(borrowed, jit_options={"cache": True})
 def _borrowed_compiled(a):
-    if _contiguous_vector(a):
+    if isinstance(a, types.Array):
         return lambda a: _borrowed(a)
 
 
@@ -345,7 +353,8 @@ def state_slices(ib: np.ndarray) -> dict[str, slice]:
 DeaState = namedtuple("DeaState", ["q", "v", "a", "stats", "W", "dfdq", "jac_info", "mass_ab", "mass_W",
                                    "A", "b", "bhat", "H", "Sig", "Omega", "cap", "y", "sc", "saved",
                                    "stress", "piv", "mass_piv", "dof", "n", "Md", "Md_lu", "Wd", "pivd",
-                                   "mass_pivd", "Q_el", "V_el", "g_el", "W_rc", "saved_rc", "piv_rc", "work"])
+                                   "mass_pivd", "Q_el", "V_el", "g_el", "W_rc", "saved_rc", "piv_rc", "work",
+                                   "pred"])
 
 
 @njit(inline="always")
@@ -372,7 +381,7 @@ def state_views(fb, ib):
                     matrix_view(f(SW_DENSE), d, d), ib[p[IPIV_DENSE]:p[IPIV_DENSE + 1]],
                     ib[p[IMASS_PIV_DENSE]:p[IMASS_PIV_DENSE + 1]],
                     f(SQ_EL), f(SV_EL), f(SG_EL), matrix_view(f(SW_RC), m, 13), f(SSAVED_RC),
-                    ib[p[IPIV_RC]:p[IPIV_RC + 1]], f(SWORK))
+                    ib[p[IPIV_RC]:p[IPIV_RC + 1]], f(SWORK), f(SPRED))
 
 
 @njit(inline="always")
@@ -391,3 +400,29 @@ def work_arrays(st):
     return (matrix_view(wk[:s * N], s, N), matrix_view(wk[s * N:2 * s * N], s, N),
             matrix_view(wk[2 * s * N:(2 * s + 9) * N], 9, N),
             matrix_view(wk[(2 * s + 9) * N:(2 * s + 16) * N], 7, N))
+
+
+@njit(inline="always")
+def predictor_ready(pred, h, N, s):
+    """True if the last :data:`PREDICTOR_DEPTH` intervals were each one accepted step of size ``h``
+    (their stages in ``pred``, :func:`keep_stages`): then
+    :func:`conedea_plant.integrator.predict_stage` extrapolates."""
+    for k in range(PREDICTOR_DEPTH):
+        if pred[k * (1 + s * N)] != h:
+            return False
+    return True
+
+
+@njit(inline="always")
+def keep_stages(pred, h, ka, whole):
+    """Keep an accepted step's stage accelerations for :func:`conedea_plant.integrator.predict_stage`
+    (the newest of :data:`PREDICTOR_DEPTH` slots, each ``[h, ka]``): its size ``h`` if it covered its
+    interval (``whole``), else 0 (not a sample of the sequence the predictor extrapolates)."""
+    s, N = ka.shape[0], ka.shape[1]
+    L = 1 + s * N
+    for k in range((PREDICTOR_DEPTH - 1) * L - 1, -1, -1):
+        pred[L + k] = pred[k]
+    pred[0] = h if whole else 0.0
+    for i in range(s):
+        for j in range(N):
+            pred[1 + i * N + j] = ka[i, j]
