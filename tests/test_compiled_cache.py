@@ -88,3 +88,19 @@ def test_the_core_is_checked_at_import_and_is_current():
     digest = cc.sources_hash(root)
     assert [(p / cc.STAMP).read_text() for p in places] == [digest] * len(places)
     assert cc.check(root) == 0
+
+
+def test_the_place_numba_writes_to_is_stamped_before_it_exists(tmp_path):
+    """Kernels that numba writes after the check into a folder it made are not stale at the next
+    check: NUMBA_CACHE_DIR's place when set, else __pycache__ (the user-wide one only as a fallback)."""
+    root = _core(tmp_path)
+    (root / "__pycache__").rmdir()
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "nb"), "XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    assert cc.check(root, env) == 0
+    in_tree, nb, user = cc.cache_folders(root, env)
+    assert (nb / cc.STAMP).is_file() and not in_tree.exists() and not user.exists()
+    _caches(nb)  # numba compiles into it
+    assert cc.check(root, env) == 0
+    env = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    assert cc.check(root, env) == 0
+    assert (in_tree / cc.STAMP).is_file() and not cc.cache_folders(root, env)[-1].exists()

@@ -12,7 +12,8 @@ every cached kernel there is deleted, so that numba compiles them again, and the
 The places, as numba 0.68's cache locators choose them for a source folder ``d`` (``conedea_plant``
 and each subpackage): ``d/__pycache__``; ``$NUMBA_CACHE_DIR/<name of d>_<SHA-1 of d's absolute
 path>`` if that is set; the same under the user-wide ``$XDG_CACHE_HOME/numba`` (``~/.cache/numba``),
-which numba uses when ``d`` cannot be written. A place that cannot be read or written is left alone.
+which numba uses when ``d`` cannot be written. A place that cannot be read or written is left alone;
+the place numba will write to is stamped even before it exists.
 Cost: one hash over the core's ``.py`` files (about 0.4 MB, a millisecond) per process.
 """
 
@@ -46,15 +47,21 @@ def cache_folders(source_dir: Path, environ=os.environ) -> list[Path]:
     return places
 
 
-def refresh(folder: Path, digest: str) -> int:
-    """Delete the cached kernels in ``folder`` unless its stamp says ``digest``; record it. Returns
-    how many files were deleted (0 also when the folder does not exist or cannot be changed)."""
+def refresh(folder: Path, digest: str, create: bool = False) -> int:
+    """Delete the cached kernels in ``folder`` unless its stamp says ``digest``; record it (in a
+    folder made first if ``create``). Returns how many files were deleted (0 also when the folder
+    does not exist or cannot be changed)."""
     stamp = folder / STAMP
     try:
         if stamp.read_text(encoding="ascii") == digest:
             return 0
     except OSError:
         pass
+    if create:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            return 0
     if not folder.is_dir():
         return 0
     deleted = 0
@@ -79,4 +86,16 @@ def check(root: Path | None = None, environ=os.environ) -> int:
     except OSError:
         return 0
     folders = [root] + sorted(p for p in root.iterdir() if p.is_dir() and (p / "__init__.py").is_file())
-    return sum(refresh(place, digest) for d in folders for place in cache_folders(d, environ))
+    deleted = 0
+    for d in folders:
+        places = cache_folders(d, environ)
+        # the place numba will write to is stamped even before it exists (else its first kernels,
+        # written after this check, would count as stale at the next import): $NUMBA_CACHE_DIR's if
+        # set, else __pycache__ if it can be made, else the user-wide one
+        first = [places[1]] if environ.get("NUMBA_CACHE_DIR") else [places[0], places[-1]]
+        made = False
+        for place in places:
+            wanted = place in first and not made
+            deleted += refresh(place, digest, create=wanted)
+            made = made or (wanted and (place / STAMP).is_file())
+    return deleted
