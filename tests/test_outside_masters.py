@@ -149,7 +149,8 @@ def _ecos_run(sim, parameter_set=None, dea="dea", radiator="radiator"):
     return np.array(z), np.array(p)
 
 
-def test_ecos_hand_wired(fmus, reference):
+def _ecos_chain(fmus, values: dict):
+    """Ecos on the hand-wired driver -> DEA -> radiator with the parameter set ``values``."""
     _ecospy()
     from ecospy import EcosSimulation, EcosSimulationStructure
 
@@ -159,9 +160,13 @@ def test_ecos_hand_wired(fmus, reference):
     structure.make_real_connection("driver::V", "dea::V")
     for name in SIGNALS:
         structure.make_real_connection(f"dea::{name}", f"radiator::{name}")
-    structure.add_parameter_set("drive", {f"driver::{k}": v for k, v in DRIVE.items()})
+    structure.add_parameter_set("values", values)
     with EcosSimulation(structure=structure, step_size=H) as sim:
-        z, p = _ecos_run(sim, "drive")
+        return _ecos_run(sim, "values")
+
+
+def test_ecos_hand_wired(fmus, reference):
+    z, p = _ecos_chain(fmus, {f"driver::{k}": v for k, v in DRIVE.items()})
     assert z[0] == pytest.approx(z_equilibrium(), rel=1e-9)
     assert rel_rms(p, reference[1]) < 1e-3
 
@@ -267,22 +272,11 @@ def test_libcosim_hand_wired_with_the_options_beyond_the_paper(fmus, case):
 @pytest.mark.parametrize("case", ["air_loading", "R_sq", "theta_disc"])
 def test_ecos_hand_wired_with_the_options_beyond_the_paper(fmus, case):
     """The same options as one Ecos parameter set (Real and Boolean values)."""
-    _ecospy()
-    from ecospy import EcosSimulation, EcosSimulationStructure
-
     params, options, dea, rad = _option_case(case)
     ref = _conedea_reference(fmus, params, options)
-    structure = EcosSimulationStructure()
-    for name, model in (("driver", "ConeDEADriverSine"), ("dea", "ConeDEADynamics"), ("radiator", "ConeDEARadiator")):
-        structure.add_model(name, str(fmus[model]))
-    structure.make_real_connection("driver::V", "dea::V")
-    for name in SIGNALS:
-        structure.make_real_connection(f"dea::{name}", f"radiator::{name}")
     values = {f"driver::{k}": v for k, v in DRIVE.items()}
     values |= {f"dea::{k}": v for k, v in dea.items()} | {f"radiator::{k}": v for k, v in rad.items()}
-    structure.add_parameter_set("case", values)
-    with EcosSimulation(structure=structure, step_size=H) as sim:
-        z, p = _ecos_run(sim, "case")
+    z, p = _ecos_chain(fmus, values)
     _check_option_run(fmus, z, p, ref)
 
 
