@@ -6,7 +6,7 @@ chain does with the radiator stepped before the DEA (``conedea.speaker``'s Gauss
 
 1. the radiator takes the sample of the element motion at ``t_k`` (the plant outputs of the state at
    ``t_k``), time-stamps it ``t_k`` and evaluates the pressure at ``t_k + dt``
-   (:func:`conedea_plant.streaming.push_and_evaluate`);
+   (:func:`conedea_plant.streaming.push_packed`, the radiator FMU's push on the same packed state);
 2. the DEA integrator's committed step advances the state to ``t_k + dt`` at the inputs ``V``,
    ``F`` held over the interval, with its roll-back and its tension check
    (:func:`conedea_plant.integrator.step`, the one :class:`~conedea_plant.integrator.DeaIntegrator` uses);
@@ -15,11 +15,13 @@ chain does with the radiator stepped before the DEA (``conedea.speaker``'s Gauss
    (:func:`conedea_plant.integrator.update_outputs`).
 
 The same kernels on the same doubles: the results equal the separate chain's bit for bit (tested to
-round-off). If either part fails nothing is committed: the state stays as it was before the call.
+round-off). If either part fails nothing is committed: the state stays as it was before the call
+(a DEA that fails after the radiator's push takes the push back, :func:`conedea_plant.streaming.unpush`).
 
 Why packed states: numba's dispatcher unboxes every argument of a compiled call (tens of
 nanoseconds each). The DEA's whole state is the integrator's packed pair ``fb``, ``ib``
-(:data:`conedea_plant.layout.STATE`), the radiator's fixed-size part another pair (:data:`RADIATOR`),
+(:data:`conedea_plant.layout.STATE`), the radiator's fixed-size part another pair (the one of
+:class:`~conedea_plant.streaming.StreamingRadiator`),
 its growing history two more arrays; :func:`speaker_step` calls the kernels on views of them,
 without dispatch. (It compiles the integrator's step into itself, and numba keys its on-disk cache on
 this file alone: after a change to :mod:`conedea_plant.integrator` alone, clear the cache.)
@@ -33,79 +35,46 @@ from numba import njit
 from . import layout as lay
 from .integrator import OK, DeaIntegrator, state_segment, state_views, status_text, step, update_outputs
 from .rc_line import step_rc, update_outputs_rc
-from .streaming import NOT_AFTER_LAST, OK as RAD_OK, drop_heard, make_room, push_and_evaluate, sample_sources, source_count
+from .streaming import _LAST, NEEDS_ROOM, OK as RAD_OK, StreamingRadiator, push_packed, unpush
 
-#: the radiator's fixed-size state: float segments (size as a function of the number of sources ns)
-RADIATOR = (lay.Segment("dist", lambda ns: ns, "m", "distance of every source of the last sample"),
-            lay.Segment("weight", lambda ns: ns, "Pa", "its contribution"),
-            lay.Segment("scalars", lambda ns: 6, "-", "h_r [m], rho0 [kg/m3], c0 [m/s], disc radius [m], "
-                        "sin and cos of the receptor angle"))
-#: and integer segments: the cursors of every source, and their copy before the step (roll-back)
-RADIATOR_INT = (lay.Segment("flags", lambda ns: 3, "1", "1: the disc radiates; 1: off the axis; azimuth sources n_phi"),
-                lay.Segment("cursor", lambda ns: ns, "1", "last sample of each source heard"),
-                lay.Segment("cursor_saved", lambda ns: ns, "1", "the cursors before the step"))
-_H_R, _RHO0, _C0, _R_DISC, _SIN, _COS = range(6)
-_DISC, _OFF_AXIS, _N_PHI = range(3)
-_NSC, _NFLAGS = 6, 3
 #: the block's bookkeeping, in arrays that its compiled step updates (FusedSpeaker.scalars, .counters):
-#: the time of the last sample [s] and the pressure at the end of the last interval [Pa]; the
-#: samples in the history and 1 with the RC line
-LAST_TIME, PRESSURE = range(2)
-COUNT, WITH_RC = range(2)
+#: the pressure at the end of the last interval [Pa]; 1 with the RC line (the history's count and
+#: the time of its last sample live in the radiator's packed state, :func:`conedea_plant.streaming.push_packed`)
+PRESSURE, WITH_RC = 0, 0
 #: what :func:`advance` returns first: done, a part failed (as speaker_step's part), the history is full
 DONE, RADIATOR_FAILED, DEA_FAILED, HISTORY_FULL = range(4)
 
 
-def _packed(segments, ns, dtype):
-    """A zero array of the segments' total size for ``ns`` sources."""
-    return np.zeros(sum(seg.size(ns) for seg in segments), dtype=dtype)
-
-
 @njit(inline="always")
-def _radiate(fb, ib, rfb, rib, arrival, value, count, t, dt):
-    """Step 1 (the module docstring): the sample of the state at ``t``, heard at ``t + dt``; returns
-    ``(status, p)``, the cursors saved for :func:`_restore_cursors` (and restored on failure)."""
-    # views without reference counts (:func:`conedea_plant.layout.borrowed`), as the DEA state's
-    rfb, rib, arrival, value = lay.borrowed(rfb), lay.borrowed(rib), lay.borrowed(arrival), lay.borrowed(value)
-    ns = (rfb.shape[0] - _NSC) // 2
-    dist, weight, sc = rfb[0:ns], rfb[ns:2 * ns], rfb[2 * ns:2 * ns + _NSC]
-    cursor, saved = rib[_NFLAGS:_NFLAGS + ns], rib[_NFLAGS + ns:_NFLAGS + 2 * ns]
+def _radiate(fb, ib, rfb, rib, arrival, value, t, dt):
+    """Step 1 (the module docstring): the sample of the state at ``t``, heard at ``t + dt``, pushed
+    into the radiator's packed state (:func:`conedea_plant.streaming.push_packed`, committed only if
+    OK); returns ``(status, p, last)``, ``last`` the time of the sample before (for :func:`unpush`)."""
     # the segments needed here alone (the state's other views are made by the integrator's step)
     y = state_segment(fb, ib, lay.SY)
     n = ib[0]
     o_area, o_rmid = lay.y_offset(lay.S, n), lay.y_offset(lay.R_MID, n)
     o_zmid, o_edges = lay.y_offset(lay.Z_MID, n), lay.y_offset(lay.R, n)
     z_disc, v_disc = y[lay.y_offset(lay.Z, n) + n], y[lay.y_offset(lay.VZ, n) + n]
-    sample_sources(y[0:o_area], y[o_area:o_rmid], y[o_rmid:o_zmid], y[o_zmid:o_edges], z_disc, v_disc,
-                   sc[_H_R], sc[_RHO0], sc[_C0], rib[_DISC] != 0, sc[_R_DISC], rib[_OFF_AXIS] != 0, sc[_SIN],
-                   sc[_COS], rib[_N_PHI], dist, weight)
-    for i in range(ns):
-        saved[i] = cursor[i]
-    status, p = push_and_evaluate(arrival, value, count, cursor, t, dist, weight, sc[_C0], t + dt)
-    if status != RAD_OK:
-        _restore_cursors(rfb, rib)
-    return status, p
-
-
-@njit(inline="always")
-def _restore_cursors(rfb, rib):
-    ns = (rfb.shape[0] - _NSC) // 2
-    for i in range(ns):
-        rib[_NFLAGS + i] = rib[_NFLAGS + ns + i]
+    last = rfb[_LAST]
+    status, p = push_packed(rfb, rib, arrival, value, t, t + dt, y[0:o_area], y[o_area:o_rmid], y[o_rmid:o_zmid],
+                            y[o_zmid:o_edges], z_disc, v_disc)
+    return status, p, last
 
 
 @njit(cache=True)
-def speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
+def speaker_step(fb, ib, rfb, rib, arrival, value, t, dt, V, F):
     """One communication interval (see the module docstring); returns ``(part, code, info, p)``:
-    ``part`` 0 = done, 1 = the radiator failed with ``code``, 2 = the DEA failed with ``code``
-    (``info``: the element that folded or lost tension); ``p`` the pressure at ``t + dt`` [Pa]."""
-    status, p = _radiate(fb, ib, rfb, rib, arrival, value, count, t, dt)
+    ``part`` 0 = done, 1 = the radiator failed with ``code`` (``NEEDS_ROOM``: the history must grow),
+    2 = the DEA failed with ``code`` (``info``: the element that folded or lost tension; the push is
+    undone); ``p`` the pressure at ``t + dt`` [Pa]."""
+    status, p, last = _radiate(fb, ib, rfb, rib, arrival, value, t, dt)
     if status != RAD_OK:
         return 1, status, 0, 0.0
     # 2. the DEA: the integrator's committed step (nothing changes if it fails)
     status, info = step(fb, ib, dt, V, F)
     if status != OK:
-        _restore_cursors(rfb, rib)
+        unpush(rfb, rib, last)
         return 2, status, info, 0.0
     # 3. the outputs of the new state, the charge and the mean current
     update_outputs(fb, ib, V, dt)
@@ -113,16 +82,16 @@ def speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
 
 
 @njit(cache=True)
-def speaker_step_rc(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
+def speaker_step_rc(fb, ib, rfb, rib, arrival, value, t, dt, V, F):
     """:func:`speaker_step` with the electrodes' RC line (R_sq > 0, :mod:`conedea_plant.rc_line`):
     its step (``V`` the amplifier's open-circuit voltage) and its charge. A kernel of its own: the
     paper's block does not compile the line."""
-    status, p = _radiate(fb, ib, rfb, rib, arrival, value, count, t, dt)
+    status, p, last = _radiate(fb, ib, rfb, rib, arrival, value, t, dt)
     if status != RAD_OK:
         return 1, status, 0, 0.0
     status, info = step_rc(fb, ib, dt, V, F)
     if status != OK:
-        _restore_cursors(rfb, rib)
+        unpush(rfb, rib, last)
         return 2, status, info, 0.0
     update_outputs_rc(fb, ib, dt)
     return 0, 0, 0, p
@@ -131,28 +100,20 @@ def speaker_step_rc(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F):
 @njit(cache=True)
 def advance(fb, ib, rfb, rib, arrival, value, scalars, counters, t, dt, V, F):
     """:meth:`FusedSpeaker.step`'s compiled body: one interval (:func:`speaker_step`, or
-    :func:`speaker_step_rc` with the RC line) and the bookkeeping of the history (``counters``:
-    :data:`COUNT`, :data:`WITH_RC`; ``scalars``: :data:`LAST_TIME`, :data:`PRESSURE`; a full history
+    :func:`speaker_step_rc` with the RC line; ``counters``: :data:`WITH_RC`) and its pressure
+    (``scalars``: :data:`PRESSURE`). The history's bookkeeping is the radiator's push (a full history
     drops the samples no longer needed, :func:`conedea_plant.streaming.drop_heard`). Returns
     ``(status, code, info)``: :data:`DONE`; :data:`RADIATOR_FAILED` or :data:`DEA_FAILED` with the
     part's ``code`` and ``info`` (nothing committed); :data:`HISTORY_FULL` (nothing done: the history
     must grow, :meth:`FusedSpeaker.make_room`, then call again)."""
-    count = counters[COUNT]
-    if count > 0 and not t > scalars[LAST_TIME]:
-        return RADIATOR_FAILED, NOT_AFTER_LAST, 0
-    if count >= arrival.shape[0]:
-        count = drop_heard(arrival, value, count, rib[_NFLAGS:_NFLAGS + arrival.shape[1]])
-        if count < 0:
-            return HISTORY_FULL, 0, 0
-        counters[COUNT] = count
     if counters[WITH_RC] != 0:
-        part, code, info, p = speaker_step_rc(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F)
+        part, code, info, p = speaker_step_rc(fb, ib, rfb, rib, arrival, value, t, dt, V, F)
     else:
-        part, code, info, p = speaker_step(fb, ib, rfb, rib, arrival, value, count, t, dt, V, F)
+        part, code, info, p = speaker_step(fb, ib, rfb, rib, arrival, value, t, dt, V, F)
+    if part == 1 and code == NEEDS_ROOM:
+        return HISTORY_FULL, 0, 0
     if part != 0:
         return part, code, info
-    counters[COUNT] = count + 1
-    scalars[LAST_TIME] = t
     scalars[PRESSURE] = p
     return DONE, 0, 0
 
@@ -175,49 +136,37 @@ class FusedSpeaker:
     def __init__(self, integrator: DeaIntegrator, h_r: float, rho0: float, c0: float,
                  disc: bool = False, disc_radius: float = 0.0, V: float = 0.0, capacity: int = 256,
                  theta: float = 0.0, n_phi: int = 12):
-        n = integrator.model.n
-        theta = float(theta)
-        if not (np.isfinite(theta) and 0.0 <= theta <= 0.5 * np.pi):
-            raise ValueError(f"receptor angle theta = {theta} rad violates 0 <= theta <= pi/2")
-        off_axis = theta != 0.0
-        n_phi = int(n_phi) if off_axis else 1
-        if off_axis and disc and not (np.isfinite(disc_radius) and disc_radius > 0.0):
-            raise ValueError(f"disc radius = {disc_radius} m must be > 0 for the disc's radiation off the axis")
-        ns = source_count(n, disc, off_axis, n_phi)
-        self.n, self.n_sources = n, ns
+        # the radiator's packed state and history (its checks of theta and the disc radius included)
+        self._radiator = rad = StreamingRadiator(integrator.model.n, h_r, rho0, c0, disc, disc_radius, capacity,
+                                                 theta, n_phi)
+        self.n, self.n_sources = rad.n, rad.n_sources
         self.fb, self.ib = integrator.fb.copy(), integrator.ib.copy()
-        self.rfb = _packed(RADIATOR, ns, float)
-        self.rib = _packed(RADIATOR_INT, ns, np.int64)
-        self.rfb[2 * ns:] = (h_r, rho0, c0, disc_radius, np.sin(theta), np.cos(theta))
-        self.rib[:_NFLAGS] = (1 if disc else 0, 1 if off_axis else 0, n_phi)
-        self._cursor = self.rib[_NFLAGS:_NFLAGS + ns]
-        self._cursor[:] = -1
+        self.rfb, self.rib = rad.rfb, rad.rib
         views = state_views.py_func(self.fb, self.ib)  # plain NumPy (compiled, it costs seconds a process)
         self.outputs = views.y
         self._stress = views.stress
         self._q, self._v = views.q, views.v
         #: the element voltages [V] (a view; the RC line's, R_sq > 0, else unused)
         self.element_voltages = views.V_el
-        self.h_r, self.c0 = float(h_r), float(c0)
-        self.arrival = np.zeros((capacity, ns))
-        self.value = np.zeros((capacity, ns))
+        self.h_r, self.c0 = rad.h_r, rad.c0
         self.generation = 0
-        self.scalars = np.array([-np.inf, 0.0])  # LAST_TIME, PRESSURE
-        self.counters = np.array([0, 1 if integrator.rc else 0], dtype=np.int64)  # COUNT, WITH_RC
+        self.scalars = np.array([0.0])  # PRESSURE
+        self.counters = np.array([1 if integrator.rc else 0], dtype=np.int64)  # WITH_RC
         if integrator.rc:
             update_outputs_rc(self.fb, self.ib, 0.0)
         else:
             update_outputs(self.fb, self.ib, float(V), 0.0)
 
-    count = property(lambda self: int(self.counters[COUNT]), lambda self, c: self.counters.__setitem__(COUNT, c),
-                     doc="the samples in the history")
-    last_time = property(lambda self: float(self.scalars[LAST_TIME]), doc="the time of the last sample [s]")
+    arrival = property(lambda self: self._radiator.arrival, doc="the history's arrival times [s] (capacity, n_sources)")
+    value = property(lambda self: self._radiator.value, doc="the history's contributions [Pa] (capacity, n_sources)")
+    count = property(lambda self: self._radiator.count, doc="the samples in the history")
+    last_time = property(lambda self: self._radiator.last_time, doc="the time of the last sample [s]")
     p = property(lambda self: float(self.scalars[PRESSURE]), doc="the pressure at the end of the last interval [Pa]")
 
     def make_room(self) -> None:
         """Room for one more sample in a full history (:func:`conedea_plant.streaming.make_room`)."""
         arrival = self.arrival
-        self.arrival, self.value, self.count = make_room(self.arrival, self.value, self.count, self._cursor)
+        self._radiator._make_room()
         self.generation += self.arrival is not arrival
 
     def step(self, t: float, dt: float, V: float, F: float = 0.0) -> tuple[str | None, int, int]:
@@ -251,18 +200,14 @@ class FusedSpeaker:
 
     def snapshot(self) -> tuple:
         """Everything needed to continue exactly from here (copies)."""
-        return (self.fb.copy(), self.ib.copy(), self.rfb.copy(), self.rib.copy(),
-                self.arrival[: self.count].copy(), self.value[: self.count].copy(), self.count,
-                self.arrival.shape[0], self.scalars.copy(), self.counters.copy())
+        return (self.fb.copy(), self.ib.copy(), self.rfb.copy(), self.rib.copy(), self._radiator.snapshot(),
+                self.scalars.copy(), self.counters.copy())
 
     def restore(self, snap: tuple) -> None:
         """Go back to a :meth:`snapshot` (in place: ``outputs`` stays a valid view; the history in
         new arrays)."""
-        fb, ib, rfb, rib, arrival, value, count, capacity, scalars, counters = snap
+        fb, ib, rfb, rib, radiator, scalars, counters = snap
         self.fb[:], self.ib[:], self.rfb[:], self.rib[:] = fb, ib, rfb, rib
         self.scalars[:], self.counters[:] = scalars, counters
-        self.arrival = np.zeros((capacity, self.n_sources))
-        self.value = np.zeros((capacity, self.n_sources))
-        self.arrival[:count] = arrival
-        self.value[:count] = value
+        self._radiator.restore(radiator)
         self.generation += 1

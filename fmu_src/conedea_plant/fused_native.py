@@ -29,9 +29,10 @@ import numpy as np
 from numba import cfunc, njit
 
 from . import layout as lay
-from .fused import _NSC, DEA_FAILED, DONE, HISTORY_FULL, RADIATOR_FAILED, WITH_RC, advance  # noqa: F401
+from .fused import DEA_FAILED, DONE, HISTORY_FULL, PRESSURE, RADIATOR_FAILED, WITH_RC, advance  # noqa: F401
 from .integrator import state_segment
 from .native import STEP_SIGNATURE, TAKEN, entry, table_of
+from .streaming import _NF
 
 #: what :func:`slave_step` returns
 BAD_CALL, NOT_FINITE, FULL, RADIATOR, DEA = range(2, 7)  # not taken (TAKEN = 1, native)
@@ -71,7 +72,7 @@ def slave_step(t, h, fb, ib, rfb, rib, arrival, value, scalars, counters, inputs
     if counters[WITH_RC] == 0:
         for e in range(n):
             V_el[e] = V
-    p_out[0] = scalars[1]
+    p_out[0] = scalars[PRESSURE]
     clock[0] = t + h
     clock[1] = t + h
     status[STEPS] += 1
@@ -86,7 +87,7 @@ def fused_step(t, h, ctx):
     tab = table_of(ctx)
     f, i = np.float64, np.int64
     rfb = entry(tab, 2, f)
-    ns = (rfb.shape[0] - _NSC) // 2
+    ns = (rfb.shape[0] - _NF) // 2
     arrival, value = entry(tab, 4, f), entry(tab, 5, f)
     status, pending_at = entry(tab, 14, i), entry(tab, 15, f)
     status[PENDING] = 0

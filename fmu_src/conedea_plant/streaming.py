@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from . import layout as lay
 from .elements import disc_edge_sources, ring_source_list, source_list
 
 OK, BEYOND_HISTORY, NOT_FINITE, NOT_AFTER_LAST = 0, 1, 2, 3
@@ -123,12 +124,15 @@ _NF, _NI = 7, 4
 NEEDS_ROOM = 4
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def push_packed(rfb, rib, arrival, value, t_sample, t_eval, a, S, rm, zm, z_disc, v_disc):
     """:meth:`StreamingRadiator.push` on its packed state: the sample at ``t_sample`` and ``(status,
     p(t_eval))``, committed (count, last time) only if the status is OK; otherwise nothing changes
     (the cursors are restored; a full history is compacted first, as :func:`make_room` would).
     ``NEEDS_ROOM`` if the history is full and :func:`make_room` must grow it."""
+    # views without reference counts (:func:`conedea_plant.layout.borrowed`): their slices and the
+    # kernels below cost no atomic counting (the fused block's step calls this once a step)
+    rfb, rib, arrival, value = lay.borrowed(rfb), lay.borrowed(rib), lay.borrowed(arrival), lay.borrowed(value)
     ns = (rfb.shape[0] - _NF) // 2
     count = rib[_COUNT]
     if count > 0 and not t_sample > rfb[_LAST]:
@@ -146,12 +150,29 @@ def push_packed(rfb, rib, arrival, value, t_sample, t_eval, a, S, rm, zm, z_disc
         saved[s] = cursor[s]
     status, p = push_and_evaluate(arrival, value, count, cursor, t_sample, dist, weight, rfb[_C0], t_eval)
     if status != OK:
-        for s in range(ns):
-            cursor[s] = saved[s]
+        _restore_cursors(rfb, rib)
         return status, 0.0
     rib[_COUNT] = count + 1
     rfb[_LAST] = t_sample
     return OK, p
+
+
+@njit(inline="always")
+def _restore_cursors(rfb, rib):
+    ns = (rfb.shape[0] - _NF) // 2
+    for s in range(ns):
+        rib[_NI + s] = rib[_NI + ns + s]
+
+
+@njit(cache=True, inline="always")
+def unpush(rfb, rib, last_time):
+    """Take back the last push that :func:`push_packed` committed (a caller whose own step then failed,
+    the fused block): the cursors of before it, the count, and the time of the sample before it,
+    ``last_time`` [s] (``rfb[_LAST]`` before the push). A compaction that push made stays: it drops
+    only samples no source needs."""
+    _restore_cursors(rfb, rib)
+    rib[_COUNT] -= 1
+    rfb[_LAST] = last_time
 
 
 @njit(cache=True)

@@ -58,7 +58,7 @@ def _kernels():
     def loop_speaker(fb, ib, rfb, rib, arrival, value, volts, h):
         bad = 0
         for k in range(volts.shape[0]):
-            part, code, info, p = speaker_step(fb, ib, rfb, rib, arrival, value, k, k * h, h, volts[k], 0.0)
+            part, code, info, p = speaker_step(fb, ib, rfb, rib, arrival, value, k * h, h, volts[k], 0.0)
             bad += part
         return bad
 
@@ -79,7 +79,7 @@ def _kernels():
     def loop_radiate(fb, ib, rfb, rib, arrival, value, volts, h):
         bad = 0
         for k in range(volts.shape[0]):
-            status, p = _radiate(fb, ib, rfb, rib, arrival, value, k, k * h, h)
+            status, p, last = _radiate(fb, ib, rfb, rib, arrival, value, k * h, h)
             bad += status
         return bad
 
@@ -190,9 +190,9 @@ def measure(elements: int, steps: int, rtol: float, runs: int, K: dict) -> dict:
 
     def fresh():
         arrival, value = np.zeros((steps + 1, ns)), np.zeros((steps + 1, ns))
-        rib = rib0.copy()
-        rib[3:3 + ns] = -1
-        return fb0.copy(), ib0.copy(), rfb0.copy(), rib, arrival, value
+        rfb, rib = rfb0.copy(), rib0.copy()  # the radiator's packed state, empty (streaming.StreamingRadiator)
+        rfb[0], rib[0], rib[4:4 + ns] = -np.inf, 0, -1  # last time, count, cursors
+        return fb0.copy(), ib0.copy(), rfb, rib, arrival, value
 
     def timed(fn, *args, per=steps):
         c0 = time.process_time()
