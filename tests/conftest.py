@@ -187,3 +187,49 @@ def slave_factory():
             s.close()
         except Exception:
             pass
+
+
+def radiator_inputs(k: int, h: float = 1.0 / 48000.0) -> dict:
+    """The radiator FMU's inputs at step ``k``: the element motion of a breathing cone at 1 kHz
+    (plausible magnitudes, no physics needed)."""
+    import math
+
+    n = 5
+    s = math.sin(2 * math.pi * 1000.0 * k * h)
+    values = {}
+    for j in range(1, n + 1):
+        values[f"a_n[{j}]"] = 50.0 * s * j / n
+        values[f"S[{j}]"] = 1e-4 * (1.0 + 0.1 * j)
+        values[f"r_mid[{j}]"] = 0.01 + 0.004 * j
+        values[f"z_mid[{j}]"] = 0.01 * (1.0 - j / (n + 1)) + 1e-6 * s
+    values["z_disc"] = 0.0107 + 1e-6 * s
+    values["v_disc"] = 6e-3 * math.cos(2 * math.pi * 1000.0 * k * h)
+    return values
+
+
+@pytest.fixture(scope="module")
+def blocks(tmp_path_factory):
+    """``{name: path}`` of the pythonfmu test blocks (tests/fmus/test_blocks_src.py): a sine source
+    and an integrator."""
+    from pythonfmu import FmuBuilder
+
+    from fmus.test_blocks_src import INTEGRATOR, SOURCE
+
+    out = tmp_path_factory.mktemp("blocks")
+    paths = {}
+    for name, src in (("test_sine_source", SOURCE), ("test_integrator", INTEGRATOR)):
+        script = out / f"{name}.py"
+        script.write_text(src.format(name=name))
+        paths[name] = FmuBuilder.build_FMU(script, dest=out)
+    return paths
+
+
+@pytest.fixture(scope="module")
+def typed_fmus(tmp_path_factory):
+    """The C test FMUs of every FMI 2.0 type (tests/fmus/typed_blocks.c); skipped without a compiler."""
+    from fmus.typed_blocks import build
+
+    try:
+        return build(tmp_path_factory.mktemp("typed"))
+    except FileNotFoundError as exc:
+        pytest.skip(str(exc))

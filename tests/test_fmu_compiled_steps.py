@@ -19,23 +19,10 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
+from conftest import radiator_inputs
+
 H = 1.0 / 48000.0
 STEPS = 300  # > 256: the radiator's history is full once on the way
-
-
-def _radiator_inputs(k):
-    """Element motion of a breathing cone at 1 kHz (plausible magnitudes, no physics needed)."""
-    n = 5
-    s = math.sin(2 * math.pi * 1000.0 * k * H)
-    values = {}
-    for j in range(1, n + 1):
-        values[f"a_n[{j}]"] = 50.0 * s * j / n
-        values[f"S[{j}]"] = 1e-4 * (1.0 + 0.1 * j)
-        values[f"r_mid[{j}]"] = 0.01 + 0.004 * j
-        values[f"z_mid[{j}]"] = 0.01 * (1.0 - j / (n + 1)) + 1e-6 * s
-    values["z_disc"] = 0.0107 + 1e-6 * s
-    values["v_disc"] = 6e-3 * math.cos(2 * math.pi * 1000.0 * k * H)
-    return values
 
 
 def _dea_inputs(k):
@@ -44,9 +31,9 @@ def _dea_inputs(k):
 
 #: model -> (start values, inputs of step k, the first input's name)
 CASES = {
-    "radiator, history compacted": ("ConeDEARadiator", {}, _radiator_inputs),
-    "radiator, history grown": ("ConeDEARadiator", {"h_r": 2.0}, _radiator_inputs),  # 280 steps of delay
-    "radiator off the axis": ("ConeDEARadiator", {"theta": 30.0, "disc_radiation": True}, _radiator_inputs),
+    "radiator, history compacted": ("ConeDEARadiator", {}, radiator_inputs),
+    "radiator, history grown": ("ConeDEARadiator", {"h_r": 2.0}, radiator_inputs),  # 280 steps of delay
+    "radiator off the axis": ("ConeDEARadiator", {"theta": 30.0, "disc_radiation": True}, radiator_inputs),
     "DEA": ("ConeDEADynamics", {"V": 1500.0}, _dea_inputs),
     "DEA with the RC line": ("ConeDEADynamics", {"V": 1500.0, "R_sq": 1e6, "R_s": 1e3}, _dea_inputs),
     "DEA with air loading": ("ConeDEADynamics", {"V": 1500.0, "air_loading": True}, _dea_inputs),

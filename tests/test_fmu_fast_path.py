@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from conftest import Slave
+from conftest import Slave, radiator_inputs
 
 H = 1.0 / 48000.0
 ERROR = 3
@@ -60,26 +60,11 @@ def _bitwise(a, b):
     return np.array_equal(np.array(a).view(np.int64), np.array(b).view(np.int64))
 
 
-def _radiator_inputs(k):
-    """Element motion of a breathing cone at 1 kHz (plausible magnitudes, no physics needed)."""
-    n = 5
-    s = math.sin(2 * math.pi * 1000.0 * k * H)
-    values = {}
-    for j in range(1, n + 1):
-        values[f"a_n[{j}]"] = 50.0 * s * j / n
-        values[f"S[{j}]"] = 1e-4 * (1.0 + 0.1 * j)
-        values[f"r_mid[{j}]"] = 0.01 + 0.004 * j
-        values[f"z_mid[{j}]"] = 0.01 * (1.0 - j / (n + 1)) + 1e-6 * s
-    values["z_disc"] = 0.0107 + 1e-6 * s
-    values["v_disc"] = 6e-3 * math.cos(2 * math.pi * 1000.0 * k * H)
-    return values
-
-
 CASES = {
     "ConeDEADynamics": ({"V": 1500.0}, lambda k: {"V": 1500.0 + 600.0 * math.sin(2 * math.pi * 1000.0 * k * H),
                                                   "F_ext": 1e-3 * k}),
     "ConeDEASpeaker": ({"V": 1500.0}, lambda k: {"V": 1500.0 + 600.0 * math.sin(2 * math.pi * 1000.0 * k * H)}),
-    "ConeDEARadiator": ({}, _radiator_inputs),
+    "ConeDEARadiator": ({}, radiator_inputs),
     "ConeDEADriverSine": ({}, lambda k: {}),
 }
 

@@ -3,25 +3,11 @@
 import numpy as np
 import pytest
 from fmpy.util import read_csv
-from pythonfmu import FmuBuilder
 
 import dataclasses
 
 from conedea.cosim.master import (ComponentSpec, Connection, CoSimulation, CoSimulationError, SystemDescriptionError,
                                   SystemSpec, check_system)
-
-from fmus.test_blocks_src import INTEGRATOR, SOURCE
-
-
-@pytest.fixture(scope="module")
-def blocks(tmp_path_factory):
-    out = tmp_path_factory.mktemp("fmus")
-    paths = {}
-    for name, src in (("test_sine_source", SOURCE), ("test_integrator", INTEGRATOR)):
-        script = out / f"{name}.py"
-        script.write_text(src.format(name=name))
-        paths[name] = FmuBuilder.build_FMU(script, dest=out)
-    return paths
 
 
 def chain(blocks, **integrator_start):

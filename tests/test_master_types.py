@@ -12,7 +12,6 @@ from fmpy.util import read_csv
 from conedea.cosim.master import (ComponentSpec, Connection, CoSimulation, CoSimulationError, SystemDescriptionError,
                                   SystemSpec, check_system)
 
-from fmus.typed_blocks import build
 
 H = 1e-3
 LINKS = [("y", "u"), ("count", "n"), ("odd", "b"), ("label", "s"), ("phase", "e"), ("phase", "m")]
@@ -22,11 +21,8 @@ RECORD = [("src", "y"), ("src", "count"), ("src", "odd"), ("src", "label"), ("sr
 
 
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
-    try:
-        return build(tmp_path_factory.mktemp("typed"))
-    except FileNotFoundError as exc:
-        pytest.skip(str(exc))
+def fmus(typed_fmus):
+    return typed_fmus
 
 
 def typed_system(fmus, links=LINKS, sink="TypedSink", **source_start):

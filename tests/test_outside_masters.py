@@ -103,7 +103,9 @@ def _variables(execution, index):
     return {v.name.decode(): v.reference for v in execution.slave_variables(index)}
 
 
-def test_libcosim_hand_wired(fmus, reference):
+def _libcosim_chain(fmus, dea=None, radiator=None):
+    """libcosim on the hand-wired driver -> DEA -> radiator (the drive DRIVE; ``dea``, ``radiator``:
+    initial values {name: Real or Boolean}); returns ``(z_disc, p)``."""
     _libcosim()
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimSlave import CosimLocalSlave
@@ -115,10 +117,18 @@ def test_libcosim_hand_wired(fmus, reference):
     vr = {name: _variables(ex, i) for name, i in idx.items()}
     for name, value in DRIVE.items():
         ex.real_initial_value(idx["driver"], vr["driver"][name], value)
+    for comp, values in (("dea", dea or {}), ("radiator", radiator or {})):
+        for name, value in values.items():
+            (ex.boolean_initial_value if isinstance(value, bool) else ex.real_initial_value)(
+                idx[comp], vr[comp][name], value)
     ex.connect_real_variables(idx["driver"], vr["driver"]["V"], idx["dea"], vr["dea"]["V"])
     for name in SIGNALS:
         ex.connect_real_variables(idx["dea"], vr["dea"][name], idx["radiator"], vr["radiator"][name])
-    z, p = _libcosim_run(ex, idx, vr)
+    return _libcosim_run(ex, idx, vr)
+
+
+def test_libcosim_hand_wired(fmus, reference):
+    z, p = _libcosim_chain(fmus)
     assert z[0] == pytest.approx(z_equilibrium(), rel=1e-9)
     assert rel_rms(p, reference[1][:len(p)]) < 1e-3
     assert rel_rms(z, reference[0][:len(z)]) < 1e-6
@@ -245,27 +255,9 @@ def _check_option_run(fmus, z, p, ref):
 def test_libcosim_hand_wired_with_the_options_beyond_the_paper(fmus, case):
     """The FMU parameters of issue 15 set by libcosim as initial values (Boolean and Real): its run
     equals conedea's master with the same options (Jacobi, same step)."""
-    _libcosim()
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimSlave import CosimLocalSlave
-
     params, options, dea, rad = _option_case(case)
     ref = _conedea_reference(fmus, params, options)
-    ex = CosimExecution.from_step_size(step_size=H_NS)
-    idx = {name: ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmus[model]), instance_name=name))
-           for name, model in (("driver", "ConeDEADriverSine"), ("dea", "ConeDEADynamics"),
-                               ("radiator", "ConeDEARadiator"))}
-    vr = {name: _variables(ex, i) for name, i in idx.items()}
-    for name, value in DRIVE.items():
-        ex.real_initial_value(idx["driver"], vr["driver"][name], value)
-    for comp, values in (("dea", dea), ("radiator", rad)):
-        for name, value in values.items():
-            (ex.boolean_initial_value if isinstance(value, bool) else ex.real_initial_value)(
-                idx[comp], vr[comp][name], value)
-    ex.connect_real_variables(idx["driver"], vr["driver"]["V"], idx["dea"], vr["dea"]["V"])
-    for name in SIGNALS:
-        ex.connect_real_variables(idx["dea"], vr["dea"][name], idx["radiator"], vr["radiator"][name])
-    z, p = _libcosim_run(ex, idx, vr)
+    z, p = _libcosim_chain(fmus, dea, rad)
     _check_option_run(fmus, z, p, ref)
 
 

@@ -10,7 +10,6 @@ import sys
 
 import numpy as np
 import pytest
-from pythonfmu import FmuBuilder
 
 import conedea.cosim.master as master
 from conedea.cosim import stepper
@@ -18,33 +17,12 @@ from conedea.cosim.master import ComponentSpec, Connection, CoSimulation, CoSimu
 from conedea.cosim.speaker import speaker_system
 from conedea_plant.options import Options
 
-from fmus.test_blocks_src import INTEGRATOR, SOURCE
-from fmus.typed_blocks import build
 
 H = 1e-3
 NUMERIC_LINKS = [("y", "u"), ("count", "n"), ("odd", "b"), ("phase", "e"), ("phase", "m")]
 NUMERIC_RECORD = [("src", "y"), ("src", "count"), ("src", "odd"), ("src", "phase"), ("snk", "u_sum"),
                   ("snk", "n_sum"), ("snk", "b_count"), ("snk", "e_echo"), ("snk", "b_not"), ("snk", "m_echo"),
                   ("snk", "u"), ("snk", "b"), ("src", "terminate_at")]
-
-
-@pytest.fixture(scope="module")
-def typed(tmp_path_factory):
-    try:
-        return build(tmp_path_factory.mktemp("typed"))
-    except FileNotFoundError as exc:
-        pytest.skip(str(exc))
-
-
-@pytest.fixture(scope="module")
-def blocks(tmp_path_factory):
-    out = tmp_path_factory.mktemp("blocks")
-    paths = {}
-    for name, src in (("test_sine_source", SOURCE), ("test_integrator", INTEGRATOR)):
-        script = out / f"{name}.py"
-        script.write_text(src.format(name=name))
-        paths[name] = FmuBuilder.build_FMU(script, dest=out)
-    return paths
 
 
 @pytest.fixture
@@ -107,12 +85,12 @@ def typed_system(fmus, links=NUMERIC_LINKS, **source_start):
 
 
 @pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
-def test_every_numeric_type_is_the_same_in_both_loops(typed, both, tmp_path, scheme):
+def test_every_numeric_type_is_the_same_in_both_loops(typed_fmus, both, tmp_path, scheme):
     blocks = {}
 
     def run():
         sink, out = [], tmp_path / f"run{len(blocks)}.csv"
-        res = CoSimulation(typed_system(typed)).run(0.25 + 300 * H, H, start_time=0.25, record=NUMERIC_RECORD,
+        res = CoSimulation(typed_system(typed_fmus)).run(0.25 + 300 * H, H, start_time=0.25, record=NUMERIC_RECORD,
                                                     scheme=scheme, output=out, chunk=7, sinks=[sink.append])
         blocks[len(blocks)] = ([b.copy() for b in sink], out.read_bytes())
         return res
@@ -129,9 +107,9 @@ def test_every_numeric_type_is_the_same_in_both_loops(typed, both, tmp_path, sch
 
 
 @pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
-def test_a_slave_that_terminates_ends_both_loops_alike(typed, both, tmp_path, scheme):
+def test_a_slave_that_terminates_ends_both_loops_alike(typed_fmus, both, tmp_path, scheme):
     def run():
-        sim = CoSimulation(typed_system(typed, terminate_at=25))
+        sim = CoSimulation(typed_system(typed_fmus, terminate_at=25))
         out = tmp_path / "ended.csv"
         res = sim.run(0.1, H, record=NUMERIC_RECORD, output=out, scheme=scheme, chunk=8)
         with sim.session(H, record=[("src", "count")], scheme=scheme, chunk=5) as run:
@@ -147,11 +125,11 @@ def test_a_slave_that_terminates_ends_both_loops_alike(typed, both, tmp_path, sc
     assert c[2] == "src" and c[4][:3] == (24, "src", 24 * H)
 
 
-def test_a_failed_step_is_the_same_failure_in_both_loops(typed, both, tmp_path):
+def test_a_failed_step_is_the_same_failure_in_both_loops(typed_fmus, both, tmp_path):
     """The TypedSource's refusal is logged from inside fmi2DoStep: the master's logger callback (a
     ctypes callback, which takes the GIL) runs from inside the C loop too."""
     def run():
-        CoSimulation(typed_system(typed, discard_at=12)).run(0.1, H, record=NUMERIC_RECORD,
+        CoSimulation(typed_system(typed_fmus, discard_at=12)).run(0.1, H, record=NUMERIC_RECORD,
                                                              output=tmp_path / "failed.csv", chunk=5)
 
     python, c = both(run)
@@ -162,10 +140,10 @@ def test_a_failed_step_is_the_same_failure_in_both_loops(typed, both, tmp_path):
     assert exc.result.size == 12 and (tmp_path / "failed.csv").read_text().count("\n") == 13
 
 
-def test_strings_run_in_the_python_loop(typed, both):
+def test_strings_run_in_the_python_loop(typed_fmus, both):
     """A String linked (and recorded): the C loop does not cover it; the session falls back."""
     links = NUMERIC_LINKS + [("label", "s")]
-    (_, python), (_, again) = both(lambda: CoSimulation(typed_system(typed, links)).run(
+    (_, python), (_, again) = both(lambda: CoSimulation(typed_system(typed_fmus, links)).run(
         0.02, H, record=NUMERIC_RECORD + [("snk", "s_echo")]), c=False)
     assert_same(python, again)
     assert list(again["snk.s_echo"][1:3]) == ["<step 1>", "<step 2>"]
@@ -227,7 +205,7 @@ def test_a_failing_speaker_step_is_the_same_failure_in_both_loops(table1, fmu_di
     assert c[1].component == "radiator" and any("shortest sound delay" in line for line in c[1].log)
 
 
-def test_blocks_cut_short_for_progress_give_the_same_rows(typed, both, monkeypatch):
+def test_blocks_cut_short_for_progress_give_the_same_rows(typed_fmus, both, monkeypatch):
     """A C call returns after BUDGET seconds of work (here at once: every 16 steps) so that progress
     is reported; the rows, the blocks kept and the component times are unchanged by it."""
     monkeypatch.setattr(stepper, "BUDGET", 1e-12)
@@ -235,7 +213,7 @@ def test_blocks_cut_short_for_progress_give_the_same_rows(typed, both, monkeypat
 
     def run():
         fractions.clear()
-        with CoSimulation(typed_system(typed)).session(H, record=NUMERIC_RECORD, chunk=100) as run:
+        with CoSimulation(typed_system(typed_fmus)).session(H, record=NUMERIC_RECORD, chunk=100) as run:
             rows = run.advance(1000, lambda f: fractions.append(f))
             seconds = run.component_seconds()
         return rows, list(fractions), seconds
@@ -246,7 +224,7 @@ def test_blocks_cut_short_for_progress_give_the_same_rows(typed, both, monkeypat
     assert set(c[2]) == {"src", "snk"} and all(s > 0 for s in c[2].values())
 
 
-def test_without_a_compiler_the_python_loop_runs(typed, monkeypatch, tmp_path):
+def test_without_a_compiler_the_python_loop_runs(typed_fmus, monkeypatch, tmp_path):
     monkeypatch.delenv("CONEDEA_C_STEPPER", raising=False)
     try:
         with monkeypatch.context() as m:
@@ -254,12 +232,12 @@ def test_without_a_compiler_the_python_loop_runs(typed, monkeypatch, tmp_path):
             m.setattr(stepper, "_compiler", lambda: None)
             stepper._load.cache_clear()
             assert stepper.library() == (None, "no C compiler (cc or gcc)")
-            with CoSimulation(typed_system(typed)).session(H, record=NUMERIC_RECORD) as run:
+            with CoSimulation(typed_system(typed_fmus)).session(H, record=NUMERIC_RECORD) as run:
                 assert run._stepper is None
                 assert run.advance(10)["src.count"][-1] == 10
     finally:
         stepper._load.cache_clear()
-    with CoSimulation(typed_system(typed)).session(H, record=NUMERIC_RECORD) as run:
+    with CoSimulation(typed_system(typed_fmus)).session(H, record=NUMERIC_RECORD) as run:
         assert run._stepper is not None  # with the compiler back
 
 
@@ -284,8 +262,8 @@ def test_the_cache_key_follows_the_source(tmp_path, monkeypatch):
     assert stepper._key(cc) != key
 
 
-def test_the_plan_is_dropped_before_the_components_are_freed(typed):
-    session = CoSimulation(typed_system(typed)).session(H, record=NUMERIC_RECORD)
+def test_the_plan_is_dropped_before_the_components_are_freed(typed_fmus):
+    session = CoSimulation(typed_system(typed_fmus)).session(H, record=NUMERIC_RECORD)
     with session as run:
         assert isinstance(run._stepper, stepper.CStepper)
     assert session._stepper is None and session._comps == []
@@ -300,7 +278,7 @@ def test_the_c_source_compiles_without_warnings(tmp_path):
     assert run.returncode == 0, run.stderr
 
 
-def test_an_interrupt_between_blocks_keeps_the_rows_so_far(typed, both, tmp_path):
+def test_an_interrupt_between_blocks_keeps_the_rows_so_far(typed_fmus, both, tmp_path):
     """SIGINT (its flag set, as the deferred handler does) as the third block ends: the run stops there
     with Interrupted holding every row so far (built when it is raised, no longer at every block)."""
     from conedea import interrupt
@@ -314,7 +292,7 @@ def test_an_interrupt_between_blocks_keeps_the_rows_so_far(typed, both, tmp_path
                 interrupt._active.requested = True
 
         with pytest.raises(interrupt.Interrupted) as err:
-            CoSimulation(typed_system(typed)).run(0.4, H, record=NUMERIC_RECORD, chunk=100, progress=progress,
+            CoSimulation(typed_system(typed_fmus)).run(0.4, H, record=NUMERIC_RECORD, chunk=100, progress=progress,
                                                   output=tmp_path / "cut.csv")
         return err.value.result, err.value.time, (tmp_path / "cut.csv").read_text().count("\n")
 
@@ -399,8 +377,8 @@ def test_two_runs_in_two_threads_at_once_give_what_each_gives_alone(table1, fmu_
         assert_same(alone[i], together[i])
 
 
-def test_rows_that_do_not_fit_the_block_are_refused_before_the_c_loop_writes(typed):
-    with CoSimulation(typed_system(typed)).session(H, record=NUMERIC_RECORD) as run:
+def test_rows_that_do_not_fit_the_block_are_refused_before_the_c_loop_writes(typed_fmus):
+    with CoSimulation(typed_system(typed_fmus)).session(H, record=NUMERIC_RECORD) as run:
         block = np.zeros((10, len(run.names)))
         for bad in (dict(block=block, row=5, steps=6), dict(block=block[:, :-1].copy(), row=0, steps=1),
                     dict(block=np.zeros((10, len(run.names)), np.float32), row=0, steps=1),
