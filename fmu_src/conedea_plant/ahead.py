@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import cfunc, njit
 
-from .native import STEP_SIGNATURE, TAKEN, entry, table_of
+from .native import STEP_SIGNATURE, TAKEN, entry, on_time, table_of
 
 #: the largest block [communication points]
 BLOCK = 1024
@@ -46,7 +46,7 @@ def serve(t, h, times, values, control, counters, out, clock):
     j = counters[NEXT]
     if not (j < counters[FILLED] and t == times[j] and h == control[0]):
         return 0
-    if not abs(t - clock[0]) <= 1e-3 * h + 1e-12 * abs(t):
+    if not on_time(clock[0], t, h):
         return 0
     out[0] = values[j]
     counters[NEXT] = j + 1

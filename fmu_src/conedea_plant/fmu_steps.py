@@ -37,7 +37,7 @@ from numba import cfunc, njit
 
 from . import layout as lay
 from .integrator import OK, state_segment, step, update_outputs
-from .native import STEP_SIGNATURE, TAKEN, entry, table_of
+from .native import STEP_SIGNATURE, TAKEN, entry, on_time, table_of
 from .rc_line import step_rc, update_outputs_rc
 from .streaming import OK as RAD_OK
 from .streaming import _NF, push_inputs
@@ -50,8 +50,7 @@ T_NEXT, COMPILED_STEPS = range(2)
 @njit(inline="always")
 def _on_time(clock, t, h):
     """The step ``[t, t + h]`` begins where the last one ended (``ConedeaSlave.do_step``'s test)."""
-    return (clock.shape[0] == len(CLOCK) and 0.0 < h < np.inf and -np.inf < t < np.inf
-            and abs(t - clock[T_NEXT]) <= 1e-3 * h + 1e-12 * abs(t))
+    return clock.shape[0] == len(CLOCK) and on_time(clock[T_NEXT], t, h)
 
 
 @njit(inline="always")

@@ -31,7 +31,7 @@ from numba import cfunc, njit
 from . import layout as lay
 from .fused import DEA_FAILED, DONE, HISTORY_FULL, PRESSURE, RADIATOR_FAILED, WITH_RC, advance  # noqa: F401
 from .integrator import state_segment
-from .native import STEP_SIGNATURE, TAKEN, entry, table_of
+from .native import STEP_SIGNATURE, TAKEN, entry, on_time, table_of
 from .streaming import _NF
 
 #: what :func:`slave_step` returns
@@ -50,7 +50,7 @@ def slave_step(t, h, fb, ib, rfb, rib, arrival, value, scalars, counters, inputs
     :data:`TAKEN`, or why not (:data:`BAD_CALL`, :data:`NOT_FINITE`, :data:`FULL`, :data:`RADIATOR`,
     :data:`DEA`; the part's code and info in ``status``). ``q_prev``, ``V_prev`` have room for two
     copies (the second half: the values before the step, kept until it succeeds)."""
-    if not (0.0 < h < np.inf and -np.inf < t < np.inf and abs(t - clock[0]) <= 1e-3 * h + 1e-12 * abs(t)):
+    if not on_time(clock[0], t, h):
         return BAD_CALL
     V, F = inputs[0], inputs[1]
     if not (np.isfinite(V) and np.isfinite(F)):

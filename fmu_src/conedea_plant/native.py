@@ -42,6 +42,14 @@ def _pointer(typingctx, address, dtype):
 
 
 @njit(inline="always")
+def on_time(t_next, t, h):
+    """The step ``[t, t + h]`` is a valid call that begins where the last one ended, ``t_next``:
+    ``ConedeaSlave.do_step``'s test (``h`` finite and > 0, ``t`` finite, ``|t - t_next| <= 1e-3 h +
+    1e-12 |t|``), for the compiled steps; any other call goes to the slave's Python."""
+    return 0.0 < h < np.inf and -np.inf < t < np.inf and abs(t - t_next) <= 1e-3 * h + 1e-12 * abs(t)
+
+
+@njit(inline="always")
 def table_of(ctx):
     """The pointer table at ``ctx`` (a ``void *``), as an ``int64`` array."""
     m = carray(ctx, (1,), np.int64)[0]
