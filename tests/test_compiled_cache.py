@@ -104,3 +104,63 @@ def test_the_place_numba_writes_to_is_stamped_before_it_exists(tmp_path):
     env = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
     assert cc.check(root, env) == 0
     assert (in_tree / cc.STAMP).is_file() and not cc.cache_folders(root, env)[-1].exists()
+
+
+def test_a_cache_place_that_cannot_even_be_looked_at_is_left_alone():
+    """CI's case: HOME is root's 0700 folder and the process runs as another user (here nobody, via
+    setpriv, when the tests run as root): the user-wide place cannot be stat'ed (PermissionError, not
+    False, from Path.is_dir). The check raises nothing; where no place can be written (as nobody: the
+    tree is root's too), numba is pointed at the user's own temporary folder, so that the core's kernels
+    (cache=True) can be defined, which numba would otherwise refuse ("no locator available")."""
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+
+    prefix = []
+    if os.geteuid() == 0:
+        if not shutil.which("setpriv"):
+            pytest.skip("running as root without setpriv: no user whom a 0700 folder stops")
+        prefix = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+    base = Path(tempfile.mkdtemp(prefix="conedea-cache-"))
+    try:
+        base.chmod(0o755)
+        root = _core(base)
+        for d in (root, root / "sub", root / "__pycache__", root / "sub" / "__pycache__"):
+            d.chmod(0o755)
+        home, tmp = base / "home", base / "tmp"
+        (home / ".cache" / "numba").mkdir(parents=True)
+        tmp.mkdir()
+        tmp.chmod(0o1777)
+        home.chmod(0o700 if prefix else 0o000)  # as nobody, root's 0700 stops; as a user, 000 stops the owner
+        probe = ("import os, sys\nfrom conedea_plant import compiled_cache as cc\n"
+                 "env = {'XDG_CACHE_HOME': sys.argv[2]}\n"
+                 "print(cc.check(sys.argv[1], env, fallback=False), env.get('NUMBA_CACHE_DIR'))\n"
+                 "from conedea_plant import fused, statics\n"  # kernels defined with cache=True
+                 "import numba\nprint(numba.config.CACHE_DIR == os.environ.get('NUMBA_CACHE_DIR', ''))\n")
+        env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+        env.update(HOME=str(home), TMPDIR=str(tmp))
+        run = subprocess.run(prefix + [sys.executable, "-c", probe, str(root), str(home / ".cache")],
+                             capture_output=True, text=True, timeout=300, env=env)
+        assert (run.returncode, run.stdout.splitlines()[:1]) == (0, ["0 None"]), run.stderr
+        assert run.stdout.splitlines()[1:] == ["True"], run.stderr
+        assert (root / "__pycache__" / cc.STAMP).exists() != bool(prefix)  # nobody cannot write the tree
+        if prefix:  # nobody's own folder took the core's stamps
+            own = tmp / "conedea-numba-65534"
+            assert own.stat().st_mode & 0o777 == 0o700
+            assert any((p / cc.STAMP).is_file() for p in own.iterdir())
+    finally:
+        os.chmod(base / "home", 0o700)
+        shutil.rmtree(base, ignore_errors=True)
+
+
+def test_the_private_temporary_folder_is_the_users_own(tmp_path, monkeypatch):
+    """The fallback folder is made 0700; one that is not a folder (a symlink planted by another user
+    included) is refused."""
+    monkeypatch.setattr(cc.tempfile, "gettempdir", lambda: str(tmp_path))
+    own = cc.private_temp_folder()
+    assert own == tmp_path / f"conedea-numba-{os.getuid()}" and own.stat().st_mode & 0o777 == 0o700
+    own.rmdir()
+    (tmp_path / "elsewhere").mkdir()
+    own.symlink_to(tmp_path / "elsewhere")
+    assert cc.private_temp_folder() is None

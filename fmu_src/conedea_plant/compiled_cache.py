@@ -13,7 +13,11 @@ The places, as numba 0.68's cache locators choose them for a source folder ``d``
 and each subpackage): ``d/__pycache__``; ``$NUMBA_CACHE_DIR/<name of d>_<SHA-1 of d's absolute
 path>`` if that is set; the same under the user-wide ``$XDG_CACHE_HOME/numba`` (``~/.cache/numba``),
 which numba uses when ``d`` cannot be written. A place that cannot be read or written is left alone;
-the place numba will write to is stamped even before it exists.
+the place numba will write to is stamped even before it exists. Where no place can be written (a
+read-only install run by a user whose home cannot be written, or is another user's 0700 folder), numba
+would refuse to compile (``RuntimeError: cannot cache function ...: no locator available``): the
+check then points ``NUMBA_CACHE_DIR`` (and ``numba.config.CACHE_DIR``) at a folder of the user's own in
+the temporary directory, ``conedea-numba-<uid>`` (made 0700, refused if it is not the user's).
 Cost: one hash over the core's ``.py`` files (about 0.4 MB, a millisecond) per process.
 """
 
@@ -21,6 +25,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+import stat
+import tempfile
 from pathlib import Path
 
 #: the file in each cache folder that records the hash of the sources its kernels were compiled from
@@ -62,10 +68,10 @@ def refresh(folder: Path, digest: str, create: bool = False) -> int:
             folder.mkdir(parents=True, exist_ok=True)
         except OSError:
             return 0
-    if not folder.is_dir():
-        return 0
     deleted = 0
     try:
+        if not folder.is_dir():  # (raises, not False, where a parent cannot be searched: a 0700 HOME)
+            return 0
         for f in folder.iterdir():
             if f.suffix in CACHE_SUFFIXES:
                 f.unlink(missing_ok=True)
@@ -78,15 +84,58 @@ def refresh(folder: Path, digest: str, create: bool = False) -> int:
     return deleted
 
 
-def check(root: Path | None = None, environ=os.environ) -> int:
-    """:func:`refresh` every cache folder of the core's source folders; returns the files deleted."""
+def _is_file(path: Path) -> bool:
+    try:
+        return path.is_file()
+    except OSError:
+        return False
+
+
+def check(root: Path | None = None, environ=os.environ, fallback: bool = True) -> int:
+    """:func:`refresh` every cache folder of the core's source folders; returns the files deleted.
+    With ``fallback``, where no place can be written, ``environ["NUMBA_CACHE_DIR"]`` is set to
+    :func:`private_temp_folder` (module docstring)."""
     root = Path(__file__).resolve().parent if root is None else Path(root)
     try:
         digest = sources_hash(root)
     except OSError:
         return 0
-    folders = [root] + sorted(p for p in root.iterdir() if p.is_dir() and (p / "__init__.py").is_file())
-    deleted = 0
+    try:
+        folders = [root] + sorted(p for p in root.iterdir() if p.is_dir() and (p / "__init__.py").is_file())
+    except OSError:
+        return 0
+    deleted, placed = _check(folders, digest, environ)
+    if not placed and fallback:
+        own = private_temp_folder()
+        if own is not None:
+            environ["NUMBA_CACHE_DIR"] = str(own)
+            if environ is os.environ:
+                import numba
+
+                numba.config.CACHE_DIR = str(own)
+            more, placed = _check(folders, digest, environ)
+            deleted += more
+    return deleted
+
+
+def private_temp_folder() -> Path | None:
+    """``conedea-numba-<uid>`` in the temporary directory, made 0700; None if it cannot be made or is
+    not a folder of this user's that the user can write."""
+    path = Path(tempfile.gettempdir()) / f"conedea-numba-{os.getuid()}"
+    try:
+        path.mkdir(mode=0o700, exist_ok=True)
+        st = path.lstat()
+    except OSError:
+        return None
+    if not stat.S_ISDIR(st.st_mode) or st.st_uid != os.getuid() or not os.access(path, os.W_OK | os.X_OK):
+        return None
+    return path
+
+
+def _check(folders: list[Path], digest: str, environ) -> tuple[int, bool]:
+    """Refresh every place of every folder; returns the files deleted and whether every folder had a
+    place for numba to write to."""
+    deleted, placed = 0, True
     for d in folders:
         places = cache_folders(d, environ)
         # the place numba will write to is stamped even before it exists (else its first kernels,
@@ -97,5 +146,6 @@ def check(root: Path | None = None, environ=os.environ) -> int:
         for place in places:
             wanted = place in first and not made
             deleted += refresh(place, digest, create=wanted)
-            made = made or (wanted and (place / STAMP).is_file())
-    return deleted
+            made = made or (wanted and _is_file(place / STAMP) and os.access(place, os.W_OK | os.X_OK))
+        placed = placed and made
+    return deleted, placed
