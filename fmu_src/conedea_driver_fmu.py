@@ -42,11 +42,9 @@ class DriverSlave(ConedeaSlave):
         self._v = np.zeros(1)
         self.real_output("V", lambda: self.V, "driving voltage [V]", slot=("_v", 0))
         self._drive = None
-        # the block ahead (conedea_plant.ahead): times, values, (h,), counters, then the output and clock
+        # the block ahead (conedea_plant.ahead), then the output and clock
         self._ahead = submodule(self.core, "ahead")
-        size = self._ahead.BLOCK
-        self._block = (np.zeros(size), np.zeros(size), np.zeros(1), np.zeros(self._ahead.COUNTERS, dtype=np.int64), self._v,
-                       self._clock)
+        self._block = (*self._ahead.new_block(), self._v, self._clock)  # times, steps, values, control, counters
         self._block_table = submodule(self.core, "native").PointerTable(self._block)
 
     def _declare(self, setting) -> None:
@@ -76,7 +74,7 @@ class DriverSlave(ConedeaSlave):
     def compute_initial_outputs(self):
         self._drive = self.drive_class(**self._settings())  # the drive's checks raise its DriveError
         self.V = self._drive.voltage(self._t0)
-        self._ahead.invalidate(self._block[3])
+        self._ahead.invalidate(self._block[4])
 
     def arm_fast_step(self):
         """The compiled step serves the block while the drive is good (its arrays never move)."""
@@ -91,8 +89,7 @@ class DriverSlave(ConedeaSlave):
     def step(self, current_time, step_size):
         ahead = self._ahead
         if ahead.serve(current_time, step_size, *self._block) != ahead.TAKEN:
-            times, values, control, counters = self._block[:4]
-            ahead.fill(times, values, control, counters, self._t0, current_time, step_size, self._drive.voltages)
+            ahead.fill(self._block, self._t0, current_time, step_size, self._drive.voltages)
             if ahead.serve(current_time, step_size, *self._block) != ahead.TAKEN:
                 return self.error(f"{self.instance_name}: the step ({current_time!r}, {step_size!r}) s "
                                   "is not the first of the block just filled; step discarded")
@@ -105,4 +102,4 @@ class DriverSlave(ConedeaSlave):
         for name, value in state["values"].items():
             setattr(self, name, value)
         self.V, self._drive = state["V"], state["drive"]
-        self._ahead.invalidate(self._block[3])  # filled again at the next step
+        self._ahead.invalidate(self._block[4])  # filled again at the next step

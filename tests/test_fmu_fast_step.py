@@ -118,6 +118,44 @@ def test_driver_block_gives_the_python_steps_bits(model, fmus, monkeypatch, slav
         assert (_bits([_step(s, k * H) and s.get(["V"])[0] for k in range(50)]) == _bits(V[s][:50])).all()
 
 
+def _grid(rule, count):
+    """The points and steps of a master of ``rule``: fmpy's simulate_fmu (points ``t0 + k dt``, steps
+    their differences), libcosim (integer nanoseconds: points ``n / 1e9``, steps their differences) and
+    a loop that adds its step up."""
+    if rule == "fmpy":
+        points = [0.0 + k * H for k in range(count + 1)]
+    elif rule == "libcosim":
+        points = [k * 20833 / 1e9 for k in range(count + 1)]  # (libstdc++'s duration_cast divides by 1e9)
+    else:
+        points = [0.0]
+        for _ in range(count):
+            points.append(points[-1] + H)
+    return [(a, b - a if rule != "sums" else H) for a, b in zip(points, points[1:])]
+
+
+@pytest.mark.parametrize("rule", ["fmpy", "libcosim", "sums"])
+def test_driver_block_learns_the_masters_points_and_steps(rule, fmus, monkeypatch, slave_factory, python_steps):
+    """Masters whose steps differ from one another in the last bits (fmpy, libcosim) get V(t + h) for
+    their own t + h, to the bit, and are served from the block, not by Python, once their rule is
+    learnt."""
+    from conedea_plant import drives
+
+    calls, install = python_steps
+    start = DRIVERS["ConeDEADriverSine"]
+    fast = slave_factory(fmus["ConeDEADriverSine"], start, instance_name="fast")
+    install()
+    drive = drives.FMU_DRIVES["sine"](**start)
+    steps = _grid(rule, 2600)
+    if rule != "sums":
+        assert len({h for _, h in steps}) > 1  # the steps do differ
+    V = []
+    for t, h in steps:
+        assert _step(fast, t, h)
+        V.append(fast.get(["V"])[0])
+    assert (_bits(V) == _bits([drive.voltage(t + h) for t, h in steps])).all()
+    assert calls["fast"] <= 8, calls
+
+
 @pytest.mark.parametrize("mapping", [1, 2])
 def test_vectorised_voltages_are_the_scalar_voltages(mapping, tmp_path, monkeypatch):
     """Every drive's ``voltages(array)`` (what the driver's block holds) equals ``voltage(t)`` bit for
