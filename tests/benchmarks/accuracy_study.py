@@ -10,7 +10,9 @@ nonlinear dynamics. Quantities: the disc position at 0 and 2.5 kV, the first 8 e
 1.5 kV, the SPL curve (largest dB error over 100-3000 Hz, V0 = 1.5 kV, Va = 200 V), the THD at 400
 and 2000 Hz (sine drive, V0 = 1.5 kV, Va = 600 V). Each error is against a reference that is itself
 converged: the finest of a refinement whose last doubling of n changes the quantity by less than
-0.1 % (0.01 dB for the SPL curve), the change shown beside it. Each cost is the minimum and the median
+0.1 % (0.01 dB for the SPL curve), the change shown beside it. An error is quoted only where that
+change is less than a tenth of it (the project's rule for a converged reference); a smaller error is
+written ``< 10 x change``, below what the reference resolves, and drawn hollow. Each cost is the minimum and the median
 wall time of several runs with single-threaded BLAS (set here before numpy loads). For the THD at
 2 kHz the study also measures what reaches 1 % cheapest: plain refinement, Richardson extrapolation
 of a pair (n, 2n), and the adaptive refinement of ``--accuracy``.
@@ -227,23 +229,40 @@ def study(repeats: int, quick: bool) -> dict:
             "quantities": table, "log": log}
 
 
-def pareto(path, series, error_key, label_key, title, ylabel, target=None):
-    """Error against the median wall time, one line per series ``{name: rows}``; log axes."""
+#: an error is quoted only where the reference's last refinement changed it by less than a tenth of it
+RESOLUTION = 10.0
+
+
+def floors(conv: dict) -> dict:
+    """The smallest error each reference resolves: ``RESOLUTION`` times the change of its last refinement."""
+    out = {k: RESOLUTION * v.get("change", v.get("change_db", 0.0)) for k, v in conv.items()}
+    out["thd_2000_methods"] = out["thd_2000"]
+    return out
+
+
+def pareto(path, series, error_key, label_key, title, ylabel, target=None, floor=0.0):
+    """Error against the median wall time, one line per series ``{name: rows}``; log axes. Errors below
+    ``floor`` (what the reference resolves) are drawn hollow, and the floor as a dotted line."""
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for name, rows in series.items():
         rows = [r for r in rows if r.get(error_key) is not None]
         xs = [r["seconds"] for r in rows]
         ys = [max(r[error_key], 1e-16) for r in rows]
-        ax.loglog(xs, ys, "o-", label=name)
+        (line,) = ax.loglog(xs, ys, "o-", label=name)
+        below = [(x, y) for x, y in zip(xs, ys) if y < floor]
+        if below:
+            ax.loglog(*zip(*below), "o", color=line.get_color(), markerfacecolor="white")
         for r, x, y in zip(rows, xs, ys):
             ax.annotate(str(r[label_key]), (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
     if target is not None:
         ax.axhline(target, color="grey", lw=0.8, ls="--")
+    if floor > 0:
+        ax.axhline(floor, color="black", lw=0.8, ls=":", label="resolved by the reference (hollow: below)")
     ax.set_xlabel("wall time [s] (median, single-threaded BLAS)")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
-    if len(series) > 1:
+    if len(series) > 1 or floor > 0:
         ax.legend(fontsize=8)
     save(fig, path)
 
@@ -254,8 +273,18 @@ def md_table(rows, columns):
     return out + [""]
 
 
-def _e(key):
-    return lambda r: "n/a" if r.get(key) is None else f"{r[key]:.2e}"
+def _e(key, floor=0.0, digits=2):
+    """The error ``r[key]``, or ``< floor`` where it lies below what the reference resolves."""
+    def fmt(r):
+        v = r.get(key)
+        if v is None:
+            return "n/a"
+        return f"< {floor:.1e}" if v < floor else f"{v:.{digits}e}"
+    return fmt
+
+
+def _db(key, floor, digits):
+    return lambda r: f"< {floor:.{digits}f}" if r[key] < floor else f"{r[key]:.{digits}f}"
 
 
 def _ms(r):
@@ -279,12 +308,15 @@ def _reliable(rows, key, bound):
 
 def write_docs(result: dict, docs: Path) -> None:
     q, conv = result["quantities"], result["references"]["convergence"]
+    fl = floors(conv)
     n_col = ("n", lambda r: str(r["elements"]))
     time_col = ("ms min / median", _ms)
-    pareto(docs / "accuracy_z_disc.png", {"elements": q["z_disc"]}, "error", "elements", "disc position (0 and 2.5 kV)", "relative error")
+    pareto(docs / "accuracy_z_disc.png", {"elements": q["z_disc"]}, "error", "elements", "disc position (0 and 2.5 kV)",
+           "relative error", floor=fl["z_disc"])
     pareto(docs / "accuracy_eigenfrequencies.png", {"elements": q["eigenfrequencies"]}, "error", "elements",
-           "first 8 eigenfrequencies (1.5 kV)", "largest relative error")
-    pareto(docs / "accuracy_spl.png", {"elements": q["spl"]}, "error_db", "elements", "SPL curve 100-3000 Hz", "largest error [dB]")
+           "first 8 eigenfrequencies (1.5 kV)", "largest relative error", floor=fl["eigenfrequencies"])
+    pareto(docs / "accuracy_spl.png", {"elements": q["spl"]}, "error_db", "elements", "SPL curve 100-3000 Hz",
+           "largest error [dB]", floor=fl["spl"])
     for f in ("400", "2000"):
         rows = [r for r in q[f"thd_{f}"] if r["harmonics"] == 16]
         series = {"plain refinement": rows}
@@ -292,12 +324,12 @@ def write_docs(result: dict, docs: Path) -> None:
             series = {m: [r for r in q["thd_2000_methods"] if r["method"] == m]
                       for m in ("plain", "Richardson (n, 2n)", "--accuracy")}
         pareto(docs / f"accuracy_thd_{f}.png", series, "error", "label" if f == "2000" else "elements",
-               f"THD at {f} Hz (periodic solver, 16 harmonics)", "relative error", target=1e-2)
+               f"THD at {f} Hz (periodic solver, 16 harmonics)", "relative error", target=1e-2, floor=fl[f"thd_{f}"])
     cosim = {f"{m} {r / 1e3:g} kHz": [dict(x, label=f"{x['rtol']:.0e}") for x in q["thd_cosim"]
                                       if x["method"] == m and x["sample_rate"] == r]
              for m in ("trbdf2", "esdirk3") for r in sorted({x["sample_rate"] for x in q["thd_cosim"]})}
     pareto(docs / "accuracy_thd_cosim.png", {k: v for k, v in cosim.items() if v}, "error", "label",
-           "THD at 400 Hz by co-simulation (n = 5)", "relative error")
+           "THD at 400 Hz by co-simulation (n = 5)", "relative error", floor=fl["thd_cosim"])
     lines = ["# The speed-accuracy trade, measured", "",
              f"Generated {result['generated']} by `python tests/benchmarks/accuracy_study.py` ({result['repeats']} "
              f"repeats of each point, fewer (at least 3) for points over 0.5 s; {'quick run' if result['quick'] else 'full run'}); "
@@ -307,36 +339,42 @@ def write_docs(result: dict, docs: Path) -> None:
              "until its own error estimate meets the target (below).", "",
              "## References", "",
              "Each reference is the finest run of a refinement; the last doubling of n changed it by less "
-             "than 0.1 % (0.01 dB for the SPL curve):", ""]
+             "than 0.1 % (0.01 dB for the SPL curve). An error is quoted only where the reference's last "
+             "change is less than a tenth of it: each reference resolves errors down to ten times its last "
+             "change (the last column), and a smaller error is written `< that` (below what the reference "
+             "resolves; hollow in the plots).", ""]
     lines += [f"- {line}" for line in result["log"] if line.startswith("reference")] + [""]
     lines += md_table([{"name": k, **v} for k, v in conv.items()],
                       [("quantity", lambda r: r["name"]), ("reference n", lambda r: str(r["elements"])),
                        ("change of the last doubling", lambda r: f"{r['change_db']:.4f} dB" if "change_db" in r else f"{r['change']:.1e}"),
-                       ("converged (< 0.1 %)", lambda r: "yes" if (r.get("change_db", 0) < 0.0087 and r.get("change", 0) < 1e-3) else "NO")])
+                       ("converged (< 0.1 %)", lambda r: "yes" if (r.get("change_db", 0) < 0.0087 and r.get("change", 0) < 1e-3) else "NO"),
+                       ("smallest error quoted (10 x change)", lambda r: f"{fl[r['name']]:.4f} dB" if "change_db" in r else f"{fl[r['name']]:.1e}")])
     lines += ["## Number of elements", "", "n = 1 is the single-degree-of-freedom pumping model of a truncated "
               "cone: one coordinate, the disc. Every quantity converges at second order in n (observed "
               "orders in tests/test_convergence.py, tests/test_periodic_banded.py, tests/test_modes_sparse.py).", "",
               "### Disc position at 0 and 2.5 kV", "", "![](accuracy_z_disc.png)", ""]
-    lines += md_table(q["z_disc"], [n_col, ("relative error", _e("error")), time_col])
+    lines += md_table(q["z_disc"], [n_col, ("relative error", _e("error", fl["z_disc"])), time_col])
     lines += ["### First 8 eigenfrequencies at 1.5 kV", "", "![](accuracy_eigenfrequencies.png)", ""]
-    lines += md_table(q["eigenfrequencies"], [n_col, ("largest relative error", _e("error")), time_col])
+    lines += md_table(q["eigenfrequencies"], [n_col, ("largest relative error", _e("error", fl["eigenfrequencies"])), time_col])
     lines += ["### SPL curve, largest error over 100-3000 Hz", "", "![](accuracy_spl.png)", "",
               "The largest error sits at the anti-resonance dips, which move with the modes; the mean error "
               "says more about the curve as a whole.", ""]
-    lines += md_table(q["spl"], [n_col, ("largest [dB]", lambda r: f"{r['error_db']:.3f}"),
-                                 ("mean [dB]", lambda r: f"{r['mean_error_db']:.4f}"), time_col])
+    lines += md_table(q["spl"], [n_col, ("largest [dB]", _db("error_db", fl["spl"], 3)),
+                                 ("mean [dB]", _db("mean_error_db", fl["spl"], 4)), time_col])
     for f in ("400", "2000"):
         lines += [f"### THD at {f} Hz (periodic solver, H harmonics)", "", f"![](accuracy_thd_{f}.png)", ""]
         lines += md_table(q[f"thd_{f}"], [n_col, ("H", lambda r: str(r["harmonics"])), ("THD", lambda r: f"{r['value']:.5f}"),
-                                          ("relative error", _e("error")), time_col])
+                                          ("relative error", _e("error", fl[f"thd_{f}"])), time_col])
     lines += ["### THD at 2 kHz to 1 %: plain refinement, extrapolation, adaptive refinement", "",
               "Richardson (n, 2n) is `v_2n + (v_2n - v_n)/3` (order 2); `--accuracy` doubles n from 10 until "
-              "its estimate meets the target (conedea/analysis/convergence.py). Errors below about 1.5e-4 are at "
-              "the reference's own error (its last doubling changed it by " + f"{conv['thd_2000']['change']:.1e}"
-              + ", a third of that at second order). A graded mesh and a modal reduction of the membrane were "
+              "its estimate meets the target (conedea/analysis/convergence.py). The reference's last doubling "
+              "changed it by " + f"{conv['thd_2000']['change']:.1e}" + ", so errors below "
+              + f"{fl['thd_2000']:.1e}" + " are not resolved and are written `< " + f"{fl['thd_2000']:.1e}"
+              + "`: the finest settings here are as good as the reference, and how much better is not "
+              "measured. A graded mesh and a modal reduction of the membrane were "
               "not measured (not implemented).", ""]
     lines += md_table(q["thd_2000_methods"], [("method", lambda r: r["method"]), ("settings", lambda r: r["label"]),
-                                              ("relative error", _e("error")), ("estimate", _e("estimate")), time_col])
+                                              ("relative error", _e("error", fl["thd_2000"])), ("estimate", _e("estimate")), time_col])
     methods = q["thd_2000_methods"]
     plain = _reliable([dict(r, elements=int(r["label"].split()[2])) for r in methods if r["method"] == "plain"], "error", 1e-2)
     pairs = [dict(r, elements=int(r["label"].split()[2].rstrip(","))) for r in methods if r["method"] == "Richardson (n, 2n)"]
@@ -344,7 +382,7 @@ def write_docs(result: dict, docs: Path) -> None:
             "--accuracy": _cheapest([r for r in methods if r["method"] == "--accuracy"], "error", 1e-2)}
     lines += ["Cheapest to 1 %, counting a setting only where every finer one also meets it (n = 1-3 meet it "
               "by chance: the THD at 2 kHz is not monotone in n below 80): "
-              + "; ".join(f"{m}: {b['label']}, error {b['error']:.1e}, in {b['seconds']:.2f} s (median)" if b else f"{m}: not reached"
+              + "; ".join(f"{m}: {b['label']}, error {_e('error', fl['thd_2000'], 1)(b)}, in {b['seconds']:.2f} s (median)" if b else f"{m}: not reached"
                           for m, b in best.items()) + ".", ""]
     lines += ["## Integrator, tolerance and communication step (co-simulation, n = 5, THD at 400 Hz)", "",
               "Error against the periodic solver on the same n = 5 model: what the time integration and the "
@@ -353,7 +391,7 @@ def write_docs(result: dict, docs: Path) -> None:
                  "mean acceleration over each step since)." if result.get("cosim_generated") else ""), "",
               "![](accuracy_thd_cosim.png)", ""]
     lines += md_table(q["thd_cosim"], [("rate", lambda r: f"{r['sample_rate'] / 1e3:g} kHz"), ("method", lambda r: r["method"]),
-                                       ("rtol", lambda r: f"{r['rtol']:.0e}"), ("relative error", _e("error")),
+                                       ("rtol", lambda r: f"{r['rtol']:.0e}"), ("relative error", _e("error", fl["thd_cosim"])),
                                        ("s min / median", lambda r: f"{r['seconds_min']:.2f} / {r['seconds']:.2f}")])
     lines += ["## Radiator level (SPL curve, n = 5)", ""]
     lines += md_table(q["radiator"], [("level", lambda r: r["level"]),
@@ -369,10 +407,12 @@ def write_docs(result: dict, docs: Path) -> None:
         picks = []
         for name in ("z_disc", "eigenfrequencies", "thd_400", "thd_2000"):
             r = _reliable([x for x in q[name] if x.get("harmonics", 16) == 16], "error", target)
-            picks.append(f"{name}: " + (f"n = {r['elements']}" if r else "not reached"))
+            picks.append(f"{name}: " + ("below the reference's resolution" if target < fl[name] else
+                                        f"n = {r['elements']}" if r else "not reached"))
         db = 20 * np.log10(1 + target)
         r = _reliable(q["spl"], "error_db", db)
-        picks.append(f"spl ({db:.2f} dB): " + (f"n = {r['elements']}" if r else "not reached"))
+        picks.append(f"spl ({db:.2f} dB): " + ("below the reference's resolution" if db < fl["spl"] else
+                                               f"n = {r['elements']}" if r else "not reached"))
         c = _cheapest(q["thd_cosim"], "error", target)
         if c:
             picks.append(f"THD by co-simulation: {c['sample_rate'] / 1e3:g} kHz, {c['method']}, rtol {c['rtol']:.0e}")
