@@ -4,22 +4,29 @@ both drives) on every core.
 
 Run:  python tests/benchmarks/bench_thd.py [--repeats 5]
 Targets (issue 6): a point within 0.2 s by the periodic solver; the sweep within 30 s on 2 cores.
+Single-threaded BLAS (set here before numpy loads; the sweep's processes inherit it): with two BLAS
+threads on a shared 2-core machine the periodic point took 156 ms instead of 32 ms (load average 4-5).
 """
 
 from __future__ import annotations
 
-import argparse
-import shutil
-import statistics
-import tempfile
-import time
+import os
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from conedea.analysis.distortion_cosim import thd_cosim
-from conedea.cosim.speaker import fmu_directory
-from conedea.analysis.distortion import run_sweep, thd_periodic
-from conedea_plant import default_parameters
+import argparse  # noqa: E402
+import shutil  # noqa: E402
+import statistics  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from conedea.analysis.distortion_cosim import thd_cosim  # noqa: E402
+from conedea.cosim.speaker import fmu_directory  # noqa: E402
+from conedea.analysis.distortion import run_sweep, thd_periodic  # noqa: E402
+from conedea_plant import default_parameters  # noqa: E402
 
 
 def main() -> None:
