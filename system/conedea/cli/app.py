@@ -195,6 +195,13 @@ def _foreign_error(exc: Exception) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from conedea.interrupt import terminate_as_interrupt
+
+    with terminate_as_interrupt():  # SIGTERM keeps what was computed, as SIGINT does
+        return _main(argv)
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         parser = build_parser(argv)
         args = parser.parse_args(argv)
@@ -228,9 +235,12 @@ def main(argv: list[str] | None = None) -> int:
     except ConedeaError as exc:
         print(f"conedea: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("conedea: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        from conedea.interrupt import signal_number
+
+        signum = signal_number(exc)
+        print("conedea: interrupted" + (" (SIGTERM)" if signum == 15 else ""), file=sys.stderr)
+        return 128 + signum  # the shell's status of a process ended by the signal: 130 SIGINT, 143 SIGTERM
     except Exception as exc:
         line = _foreign_error(exc)
         if line is None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import math
+import signal
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -525,8 +526,11 @@ def run_paper(params: Parameters, out: str | Path = "results", quick: bool = Fal
             for make in FIGURES:
                 if not only or make.__name__ in only:
                     figures.append(_one_figure(make, ctx))
-        except KeyboardInterrupt:
-            _report(figures, ctx, time.perf_counter() - start, interrupted=True)
+        except KeyboardInterrupt as exc:
+            from conedea.interrupt import signal_number
+
+            _report(figures, ctx, time.perf_counter() - start,
+                    interrupted="SIGTERM" if signal_number(exc) == signal.SIGTERM else "SIGINT")
             raise
         return _report(figures, ctx, time.perf_counter() - start)
 
@@ -543,11 +547,11 @@ def _one_figure(make: Callable[[Context], Figure], ctx: Context) -> Figure:
     return fig
 
 
-def _report(figures: list[Figure], ctx: Context, total: float, interrupted: bool = False) -> dict[str, Any]:
+def _report(figures: list[Figure], ctx: Context, total: float, interrupted: str = "") -> dict[str, Any]:
     out = ctx.out
     md = _markdown(figures, ctx, total)
     if interrupted:
-        md += "\n\n**Interrupted** (SIGINT): only the figures above were computed.\n"
+        md += f"\n\n**Interrupted** ({interrupted}): only the figures above were computed.\n"
     write_text(out / "report.md", md)
     write_text(out / "report.html", _html(md, out))
     summary = {"out": str(out), "seconds": total, "quick": ctx.quick, "figures": [

@@ -1,0 +1,114 @@
+"""A hostile user's sweep of the command line (this round): each test is one defect found by running
+``conedea`` with bad, extreme or odd inputs, outputs and signals, and fails on the code before its fix.
+
+The standard: bad input gets one line naming the quantity and its bound (status 2, no traceback);
+SIGINT and SIGTERM keep what was computed; no output is half-written or written where it must not be.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+from scipy.io import wavfile
+
+from conedea.cli import main
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _sigterm_self() -> None:
+    """SIGTERM to this process, if a handler is there to catch it (else it would end pytest)."""
+    if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
+        raise AssertionError("SIGTERM has its default action during the run: it would end the process at once")
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def assert_one_line_error(code, out, err, fragment):
+    """Status 2, nothing on stdout, one line on stderr naming the problem, no traceback."""
+    assert code == 2, err
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("conedea: error: ") and "Traceback" not in err
+    assert fragment in lines[0], lines[0]
+
+
+# ------------------------------------------------------------------------------ SIGTERM
+def test_sigterm_during_a_sweep_keeps_the_points_done_with_status_143(capsys, tmp_path, monkeypatch):
+    """``kill PID`` (SIGTERM) during thd-sweep: before, Python died at once (status -15, no line) and
+    the workers of its process pool were orphaned; now it stops as on SIGINT, status 143."""
+    from conedea.analysis import distortion
+
+    real, calls = distortion._point_task, []
+
+    def point(task):
+        calls.append(task[3])
+        if len(calls) == 3:
+            _sigterm_self()  # while the third point runs
+        return real(task)
+
+    monkeypatch.setattr(distortion, "_point_task", point)
+    code, out, err = run(capsys, "thd-sweep", "--points", "4", "--drives", "sine", "--workers", "1", "--out", tmp_path)
+    assert code == 143 and err.strip().splitlines()[-1] == "conedea: interrupted (SIGTERM)", err
+    kept = [json.loads(line) for line in (tmp_path / "points.jsonl").read_text().splitlines()]
+    assert [p["frequency_hz"] for p in kept] == calls[:2]
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the command's handler is gone again
+
+
+def test_sigterm_during_play_keeps_the_samples_computed_and_no_temporary_file(capsys, tmp_path, fmu_env):
+    """SIGTERM during the co-simulation of ``play``: before, the process died leaving
+    ``.out.wav.*.tmp.samples`` and no WAV; now the samples so far are in out.wav, status 143."""
+    from conedea import interrupt
+
+    rate = 8000
+    src, out = tmp_path / "in.wav", tmp_path / "out.wav"
+    wavfile.write(src, rate, (0.3 * np.sin(2 * np.pi * 440 * np.arange(60 * rate) / rate) * 32767).astype(np.int16))
+
+    def shoot():  # once the co-simulation streams (SIGTERM deferred then, so it cannot end pytest)
+        end = time.monotonic() + 120
+        while time.monotonic() < end:
+            if interrupt._active is not None and interrupt._active.blocks > 0:
+                try:
+                    _sigterm_self()
+                except AssertionError:
+                    interrupt._active.requested = True  # stop the run; the assertions below fail
+                return
+            time.sleep(0.01)
+
+    shooter = threading.Thread(target=shoot, daemon=True)
+    shooter.start()
+    try:
+        code, _, err = run(capsys, "play", src, out)
+    finally:
+        shooter.join()
+    assert code == 143 and err.strip().splitlines()[-1] == "conedea: interrupted (SIGTERM)", err
+    assert "fatal" not in err
+    got_rate, p = wavfile.read(out)
+    assert got_rate == rate and 0 < p.size < 60 * rate
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["in.wav", "out.wav"]
+
+
+def test_sigterm_during_paper_keeps_the_figures_done_in_a_report_that_names_the_signal(capsys, tmp_path, monkeypatch):
+    from conedea.report import paper
+
+    def terminated(ctx):
+        _sigterm_self()
+        time.sleep(5)  # the signal's handler raises in this frame
+
+    terminated.__name__ = "fig3"
+    monkeypatch.setattr(paper, "FIGURES", [paper.fig2, terminated, paper.fig4])
+    code, out, err = run(capsys, "paper", "--quick", "--out", tmp_path)
+    assert code == 143 and err.strip().splitlines()[-1] == "conedea: interrupted (SIGTERM)", err
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["interrupted"] is True and [f["key"] for f in summary["figures"]] == ["fig2"]
+    assert "**Interrupted** (SIGTERM)" in (tmp_path / "report.md").read_text()
