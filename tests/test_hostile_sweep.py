@@ -112,3 +112,46 @@ def test_sigterm_during_paper_keeps_the_figures_done_in_a_report_that_names_the_
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["interrupted"] is True and [f["key"] for f in summary["figures"]] == ["fig2"]
     assert "**Interrupted** (SIGTERM)" in (tmp_path / "report.md").read_text()
+
+
+# ------------------------------------------------------------------------------ outputs
+@pytest.mark.parametrize("kind", ["device", "fifo", "slash"])
+def test_an_output_that_is_a_device_a_pipe_or_a_folder_name_is_refused_before_the_work(capsys, tmp_path, kind,
+                                                                                     monkeypatch):
+    """``play in.wav /dev/null`` (here a link to it) or ``--plot`` into a named pipe: before, the
+    atomic rename replaced the device or pipe by a regular file (as root: /dev/null itself), and
+    ``play in.wav outdir/`` wrote a file named outdir. Now: one line, before any work."""
+    import conedea.cosim.master
+
+    monkeypatch.setattr(conedea.cosim.master.CoSimulation, "run", lambda *a, **k: pytest.fail("simulated in vain"))
+    src = tmp_path / "in.wav"
+    wavfile.write(src, 8000, np.zeros(80, dtype=np.int16))
+    target = tmp_path / "target"
+    if kind == "device":
+        target.symlink_to(os.devnull)
+        fragment = "it is a device, not a regular file"
+    elif kind == "fifo":
+        os.mkfifo(target)
+        fragment = "it is a named pipe, not a regular file"
+    else:
+        target = f"{tmp_path / 'outdir'}/"
+        fragment = "the name ends in a slash"
+    assert_one_line_error(*run(capsys, "play", src, target), fragment)
+    assert_one_line_error(*run(capsys, "static", "--plot", target), fragment)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["in.wav"] + ([] if kind == "slash" else ["target"]))
+    if kind == "device":
+        assert os.readlink(tmp_path / "target") == os.devnull
+    if kind == "fifo":
+        import stat
+
+        assert stat.S_ISFIFO(os.stat(tmp_path / "target").st_mode)
+
+
+def test_a_library_cannot_replace_a_device_through_the_atomic_writers(tmp_path):
+    from conedea.io import OutputError, write_text
+
+    link = tmp_path / "null"
+    link.symlink_to(os.devnull)
+    with pytest.raises(OutputError, match="it is a device"):
+        write_text(link, "x")
+    assert link.is_symlink() and list(tmp_path.iterdir()) == [link]

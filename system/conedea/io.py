@@ -27,6 +27,7 @@ import errno
 import json
 import math
 import os
+import stat
 import tempfile
 from pathlib import Path
 from typing import IO, Any, Iterator
@@ -73,13 +74,34 @@ def _probe(folder: Path, prefix: str) -> None:
         os.unlink(name)
 
 
+def _not_a_file(path: str | Path) -> str | None:
+    """Why ``path`` cannot be an output file, or None: a folder (or a name ending in a slash), or a
+    device, pipe or socket, which the atomic rename would replace by a regular file (``play x.wav
+    /dev/null`` as root would put a WAV file in place of /dev/null)."""
+    if str(path).endswith(("/", os.sep)):
+        return "the name ends in a slash (a folder), not a file name"
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return None  # no file there yet (or none that can be stat'ed: the write says why)
+    if stat.S_ISDIR(mode):
+        return "it is a folder"
+    if not stat.S_ISREG(mode):
+        kind = ("a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a named pipe" if stat.S_ISFIFO(mode)
+                else "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+        return f"it is {kind}, not a regular file (outputs are written whole to a new file and renamed into place)"
+    return None
+
+
 def check_writable(path: str | Path, what: str = "") -> Path:
     """Refuse, before any work, an output file ``path`` whose folder does not exist or cannot be
-    written (one line naming the path and why); nothing is left behind."""
+    written, or that is not a regular file (one line naming the path and why); nothing is left
+    behind."""
+    why = _not_a_file(path)
     path = Path(path)
     folder = path.parent
-    if path.is_dir():
-        raise OutputError(f"cannot write {what + ' ' if what else ''}{path}: it is a folder")
+    if why:
+        raise OutputError(f"cannot write {what + ' ' if what else ''}{path}: {why}")
     if not folder.is_dir():
         raise OutputError(f"cannot write {what + ' ' if what else ''}{path}: the folder {folder} does not exist")
     _probe(folder, f"cannot write {what + ' ' if what else ''}{path}")
@@ -115,6 +137,9 @@ class AtomicFile:
     def __init__(self, path: str | Path, mode: str | None = "w", what: str = ""):
         self.path = Path(path)
         self.what = what
+        why = _not_a_file(path)
+        if why:
+            raise OutputError(f"cannot write {what + ' ' if what else ''}{self.path}: {why}")
         try:
             self.temporary = _temporary(self.path)
         except OSError as exc:
