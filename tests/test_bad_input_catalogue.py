@@ -54,7 +54,7 @@ CLI = [
     (["static", "--set", "t0=thin"], "'thin' is not a number (SI unit m)"),
     (["static", "--set", "k_ee=1"], "did you mean k_e"),
     (["static", "--set", "n=2.5"], "n = 2.5 must be an integer"),
-    (["static", "--set", "lambda_p=0.5"], "lambda_p = 0.5 1 violates lambda_p >= 1"),
+    (["static", "--set", "lambda_p=0.5"], "lambda_p = 0.5 violates lambda_p >= 1"),
     (["static", "--set", "r_i=0.05"], "r_i = 0.05 m must be smaller than r_o = 0.036 m"),
     (["modes", "--elements", "0"], "0 must be >= 1"),
     (["modes", "--elements", "x"], "'x' is not an integer"),
@@ -285,7 +285,7 @@ SCENES = [
     (DRIVER + WANT + '[speaker]\nparams = "nowhere.toml"\n', "cannot read parameter file"),
     (DRIVER + WANT + "[speaker]\nset = { t0 = -1.0 }\n", "t0 = -1 m violates t0 > 0"),
     (DRIVER + WANT + "[speaker]\nset = 3\n", "[speaker] set = 3 must be a table"),
-    (DRIVER + WANT + "[speaker]\nelements = 0\n", "n = 0 1 violates integer n >= 1"),
+    (DRIVER + WANT + "[speaker]\nelements = 0\n", "n = 0 violates integer n >= 1"),
 ]
 
 

@@ -115,7 +115,7 @@ def test_every_bad_setting_gets_one_line_naming_quantity_and_bound(name):
                 assert len(problems) == 1, (setting, value, problems)
                 m = ONE_FORMAT.match(problems[0])
                 assert m and m["name"] == getattr(setting, by), problems[0]
-                if isinstance(value, float) and setting.unit:
+                if isinstance(value, float) and setting.unit not in ("", "1"):  # a pure number has no unit
                     assert m["unit"] == setting.unit, problems[0]
     assert not cls.problems({s.symbol: good_value(s, "symbol") for s in cls.all_settings()})
 

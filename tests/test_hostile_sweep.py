@@ -155,3 +155,56 @@ def test_a_library_cannot_replace_a_device_through_the_atomic_writers(tmp_path):
     with pytest.raises(OutputError, match="it is a device"):
         write_text(link, "x")
     assert link.is_symlink() and list(tmp_path.iterdir()) == [link]
+
+
+# ------------------------------------------------------------------------------ parameter files, --set
+@pytest.mark.parametrize("text,fragment", [
+    # a parameter's name as a section: was "unknown parameter 'x' (valid names: ...)"
+    ("[k_e]\nx = 1\n", "parameter 'k_e' has no value in"),
+    # a table without its value: was "unknown parameter 'unit'"
+    ('k_e = { unit = "N/m" }\n', 'write k_e = NUMBER or k_e = { value = NUMBER, unit = "N/m" }'),
+    # a section in a section: was applied silently (t0 = 1 m)
+    ("[geometry]\n[geometry.sub]\nt0 = 1\n", "section [sub] in"),
+])
+def test_a_parameter_file_of_odd_shape_is_one_line_saying_what_to_write(capsys, tmp_path, text, fragment):
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    assert_one_line_error(*run(capsys, "static", "--params", path), fragment)
+
+
+def test_a_parameter_file_with_a_byte_order_mark_is_read(capsys, tmp_path):
+    """An editor's UTF-8 byte-order mark: was 'not valid TOML: Invalid statement (at line 1, column 1)'."""
+    path = tmp_path / "p.toml"
+    path.write_bytes(b"\xef\xbb\xbfk_e = 80\n")
+    code, out, err = run(capsys, "static", "--params", path, "--json")
+    plain = tmp_path / "q.toml"
+    plain.write_text("k_e = 80\n")
+    assert code == 0 and json.loads(out) == json.loads(run(capsys, "static", "--params", plain, "--json")[1])
+
+
+@pytest.mark.parametrize("command", [["static", "--params"], ["simulate"]])
+def test_a_toml_input_that_never_ends_is_refused_not_read_forever(capsys, command):
+    """``--params /dev/zero`` and ``simulate /dev/zero`` read forever before."""
+    assert_one_line_error(*run(capsys, *command, "/dev/zero"), "is larger than 1 MB")
+
+
+@pytest.mark.parametrize("argv,fragment", [
+    (["--params", ""], "the parameter file's name is empty"),  # was Table 1, silently
+    (["--set", "t0=1e-5", "--set", "t0=2e-5"], "parameter 't0' is set twice (t0=1e-5 and t0=2e-5)"),  # last won
+    (["--set", "n=3", "--elements", "4"], "parameter 'n' is set twice (n=3 and n=4)"),
+    # every digit, not the float 100000000000000004764729344
+    (["--set", "n=99999999999999999999999999"], "n = 99999999999999999999999999 elements exceeds the budget"),
+    (["--set", "n=inf"], "n = inf is not finite"),
+    (["--set", "n=0"], "n = 0 violates integer n >= 1"),  # was "n = 0 1 violates"
+])
+def test_set_and_params_odd_values(capsys, argv, fragment):
+    assert_one_line_error(*run(capsys, "static", *argv), fragment)
+
+
+def test_a_scene_with_infinitely_many_elements_names_them(capsys, tmp_path):
+    """[speaker] elements = 1e400 (TOML's inf): was 'numerical failure: cannot convert float
+    infinity to integer'."""
+    scene = tmp_path / "s.toml"
+    scene.write_text('[driver]\nkind = "sine"\nbias = 1500.0\namplitude = 600.0\nfrequency = 400.0\n'
+                     '[results]\nwant = ["static"]\n[speaker]\nelements = 1e400\n')
+    assert_one_line_error(*run(capsys, "simulate", scene, "--out", tmp_path / "o"), "n = inf is not finite")

@@ -68,7 +68,7 @@ def test_imd_command_json_and_plot(capsys, tmp_path):
     (["--f2", "2000"], "f2 / f1 = 8 is an integer: the side-bands f2 +- k f1 fall on harmonics of f1"),
     (["--f2", "400"], "f2 = 400.0 Hz violates f2 > 2 f1 = 500 Hz"),
     (["--f2", "200"], "f1 = 250.0 Hz violates f1 < f2 = 200.0 Hz"),
-    (["--ratio", "0"], "ratio = 0.0 1 violates ratio > 0"),
+    (["--ratio", "0"], "ratio = 0.0 violates ratio > 0"),
     (["--bias", "0"], "bias = 0.0 V violates bias > 0 (the IMD needs the tone f2)"),
 ])
 def test_bad_two_tone_settings_are_refused_in_one_line(capsys, argv, fragment):

@@ -15,6 +15,7 @@ violated bounds, each naming the quantity, its value and the bound.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import difflib
 import math
@@ -191,7 +192,8 @@ def _check_values(values: Mapping[str, Any]) -> list[str]:
             problems.append(f"{spec.name} = {x} must be an integer ({spec.bound})")
             continue
         if not spec.check(x):
-            problems.append(f"{spec.name} = {x:g} {spec.unit} violates {spec.bound}")
+            unit = f" {spec.unit}" if spec.unit != "1" else ""  # a pure number has none
+            problems.append(f"{spec.name} = {x:g}{unit} violates {spec.bound}")
         elif spec.name == "n" and x > MAX_ELEMENTS:
             problems.append(f"n = {x} elements exceeds the budget of {MAX_ELEMENTS} (memory and time grow "
                             "with n)")
@@ -201,13 +203,22 @@ def _check_values(values: Mapping[str, Any]) -> list[str]:
     return problems
 
 
-def _flatten(table: Mapping[str, Any], source: str) -> tuple[dict[str, Any], list[str]]:
+def _flatten(table: Mapping[str, Any], source: str, top: bool = True) -> tuple[dict[str, Any], list[str]]:
     """Flatten reader-only sections and strip units; return values and unit problems."""
     flat: dict[str, Any] = {}
     problems: list[str] = []
     for key, item in table.items():
+        if isinstance(item, dict) and "value" not in item and key in SPEC_BY_NAME:
+            spec = SPEC_BY_NAME[key]
+            problems.append(f"parameter '{key}' has no value in {source} (a table [{key}] or {{ ... }} without "
+                            f"'value'): write {key} = NUMBER or {key} = {{ value = NUMBER, unit = \"{spec.unit}\" }}")
+            continue
         if isinstance(item, dict) and "value" not in item:
-            sub, sub_problems = _flatten(item, source)
+            if not top:
+                problems.append(f"section [{key}] in {source} is inside another section: sections (e.g. "
+                                "[geometry]) hold parameters, not further sections")
+                continue
+            sub, sub_problems = _flatten(item, source, top=False)
             for k in sub:
                 if k in flat:
                     problems.append(f"parameter '{k}' is given twice in {source}")
@@ -251,18 +262,32 @@ def parameters_from_mapping(values: Mapping[str, Any], source: str = "the parame
 BASE_SETS = ("table1",)
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
+#: the largest TOML file read (a parameter set or a scene is a few kB): a larger one, or a device
+#: such as /dev/zero that never ends, is refused instead of read into memory
+MAX_TOML_BYTES = 1 << 20
+
+
+def read_toml(path: Path, what: str, error: Callable[[str], Exception] = ParameterError) -> dict[str, Any]:
+    """The TOML file ``path`` (``what``: "parameter file", "scene file") as a table; a file that
+    cannot be read, is not UTF-8 (a byte-order mark is allowed), exceeds :data:`MAX_TOML_BYTES` or
+    is not TOML raises ``error(message)`` with one line naming it."""
     try:
-        text = path.read_text(encoding="utf-8")
+        with open(path, "rb") as f:
+            data = f.read(MAX_TOML_BYTES + 1)
     except OSError as exc:
-        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror or exc}") from None
+        raise error(f"cannot read {what} {path}: {exc.strerror or exc}") from None
+    if len(data) > MAX_TOML_BYTES:
+        raise error(f"{what} {path} is larger than {MAX_TOML_BYTES / 2**20:g} MB: not a {what} "
+                    "(a few kB of TOML)") from None
+    try:
+        text = data.decode("utf-8-sig")  # an editor's byte-order mark is no error
     except UnicodeDecodeError as exc:
-        raise ParameterError(f"parameter file {path} is not UTF-8 text (byte {exc.start}: "
-                             f"{exc.object[exc.start:exc.start + 1]!r})") from None
+        raise error(f"{what} {path} is not UTF-8 text (byte {exc.start}: "
+                    f"{exc.object[exc.start:exc.start + 1]!r})") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"parameter file {path} is not valid TOML: {exc}") from None
+        raise error(f"{what} {path} is not valid TOML: {exc}") from None
 
 
 def load_parameters(path: str | Path, _seen: tuple[Path, ...] = ()) -> Parameters:
@@ -273,8 +298,10 @@ def load_parameters(path: str | Path, _seen: tuple[Path, ...] = ()) -> Parameter
     one, itself an overlay); ``base = "none"`` asks for a complete set. A file with only
     ``k_e = 80`` is Table 1 with a stiffer spring.
     """
+    if not str(path).strip():
+        raise ParameterError("the parameter file's name is empty")
     path = Path(path)
-    data = _read_toml(path)
+    data = read_toml(path, "parameter file")
     base = data.pop("base", "table1")
     if not isinstance(base, str) or not base.strip():
         raise ParameterError(f"base = {base!r} in {path} must be \"table1\", \"none\" or the path of a parameter file")
@@ -312,11 +339,15 @@ def parse_override(text: str) -> tuple[str, float]:
         raise ParameterError(f"override '{text}' is not of the form NAME=VALUE")
     if name not in SPEC_BY_NAME:
         raise ParameterError(f"unknown parameter '{name}'{_suggest(name)}")
+    spec = SPEC_BY_NAME[name]
+    if spec.integer:
+        with contextlib.suppress(ValueError):
+            return name, int(value)  # every digit of a large integer, not a float's approximation
     try:
         number = float(value)
     except ValueError:
-        raise ParameterError(f"override '{text}': '{value.strip()}' is not a number (SI unit {SPEC_BY_NAME[name].unit})") from None
-    if SPEC_BY_NAME[name].integer and number == int(number):
+        raise ParameterError(f"override '{text}': '{value.strip()}' is not a number (SI unit {spec.unit})") from None
+    if spec.integer and math.isfinite(number) and number == int(number):
         return name, int(number)
     return name, number
 
@@ -325,12 +356,17 @@ def apply_overrides(params: Parameters, overrides: list[str]) -> Parameters:
     """Apply ``NAME=VALUE`` overrides; every problem (parse and bounds) is reported at once."""
     values = params.as_dict()
     problems: list[str] = []
+    given: dict[str, str] = {}
     for text in overrides:
         try:
             name, number = parse_override(text)
         except ParameterError as exc:
             problems += exc.problems
             continue
+        if name in given:
+            problems.append(f"parameter '{name}' is set twice ({given[name]} and {text.strip()}): give it once")
+            continue
+        given[name] = text.strip()
         values[name] = number
     problems += _check_values(values)
     if problems:

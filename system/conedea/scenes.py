@@ -57,7 +57,6 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -67,7 +66,7 @@ import numpy as np
 from conedea_plant import ConeDEA, ConedeaError, ConedeaWarning, Parameters, default_parameters, drives, load_parameters
 from conedea_plant.options import DEFAULT, OptionError, Options
 from conedea_plant.options import option as option_spec
-from conedea_plant.parameters import apply_overrides
+from conedea_plant.parameters import apply_overrides, read_toml
 
 from conedea.budget import MAX_FREQUENCY_HZ, MAX_POINTS, MAX_STEPS, MAX_VALUES, MIN_FREQUENCY_HZ
 from conedea.io import check_outputs_not_inputs, dumps, ensure_folder, file_identity, locked, write_text
@@ -140,14 +139,7 @@ class Scene:
 def load_scene(path: str | Path) -> Scene:
     """Read and check a scene file; every problem is reported at once."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SceneError([f"cannot read scene file {path}: {exc.strerror or exc}"]) from None
-    except UnicodeDecodeError as exc:
-        raise SceneError([f"scene file {path} is not UTF-8 text (byte {exc.start})"]) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError([f"scene file {path} is not valid TOML: {exc}"]) from None
+    data = read_toml(path, "scene file", lambda message: SceneError([message]))
     return scene_from_mapping(data, base=path.parent, source=str(path))
 
 

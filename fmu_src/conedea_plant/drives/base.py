@@ -95,7 +95,7 @@ class Setting:
             if self.bound == "finite" or (x > 0 if self.bound == "> 0" else x >= 0):
                 return None
             value = x
-        shown = f"{value!r} {self.unit}" if isinstance(value, float) and self.unit else repr(value)
+        shown = f"{value!r} {self.unit}" if isinstance(value, float) and self.unit not in ("", "1") else repr(value)
         return f"{name} = {shown} violates {self.bound_text(name, by)}"
 
     def missing(self, by: str = "key") -> str:

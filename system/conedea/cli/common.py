@@ -169,7 +169,7 @@ def speaker_options(parser: argparse.ArgumentParser, accuracy: bool = True, plot
 
 
 def speaker_parameters(args: argparse.Namespace) -> Parameters:
-    params = load_parameters(args.params) if args.params else default_parameters()
+    params = load_parameters(args.params) if args.params is not None else default_parameters()
     overrides = list(args.overrides)
     if args.elements is not None:
         overrides.append(f"n={args.elements}")
