@@ -50,13 +50,18 @@ compression, as on the static branch; checked at the end of every interval, i.e.
 communication points, by :func:`least_stress`).
 
 The inputs ``V`` and ``F`` are held constant over an interval (zero-order hold).
+
+The driver of all this (step control, the factor's reuse, rejections, the predictor's bookkeeping) is
+:func:`conedea_plant.esdirk.advance`, which the electrodes' RC line (:mod:`conedea_plant.rc_line`)
+runs too; this module's stage problem (``line = None``, its hooks below) solves for the accelerations.
 """
 
 from __future__ import annotations
 
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from . import layout as lay
 from .air_time import dense_lu_solve, dense_newton_matrix, factor_solve, load_dense_mass, mass_matvec
@@ -70,33 +75,19 @@ from .elements import least_stress as elements_least_stress
 from .errors import ConedeaError, ParameterError
 from .kernels import assemble_energy, assemble_viscous, nodes_into
 from .layout import output_size  # noqa: F401  (re-exported: the plant_outputs array length)
-from .layout import PREDICTOR_DEPTH, keep_stages, predictor_ready  # the Newton predictor's samples
+from . import esdirk
+from .esdirk import (ATOL_LENGTH_FRACTION, FAC_MAX, FOLDED, LOST_TENSION, MAX_STEPS_PER_INTERVAL,  # noqa: F401
+                     NEWTON_FAILED, NEWTON_KAPPA, NEWTON_MAX, NOT_FINITE, OK, REUSE_THETA, TOO_MANY_STEPS,
+                     VELOCITY_FREQUENCY, advance, next_step, plant_constants, predict_stage, retry_step)
+from .esdirk import AI, EQ, EV, RES, TMP, YQ, YV, ZQ, ZV
 from .layout import DeaState, state_segment, state_views, work_arrays  # noqa: F401  (re-exported)
 from .model import ConeDEA
 from .tableaux import METHOD_CODES, METHOD_NAMES, METHODS  # noqa: F401  (re-exported)
 
-#: status codes of :func:`advance`
-OK, NEWTON_FAILED, FOLDED, NOT_FINITE, TOO_MANY_STEPS, LOST_TENSION = 0, 1, 2, 3, 4, 5
-
-NEWTON_MAX = 8
-FAC_MAX = 2.0  # largest step growth per accepted step
-REUSE_THETA = 0.1  # the Newton factor is reused while the iteration contracts faster than this
-NEWTON_KAPPA = 0.05  # Newton stops at kappa times the error tolerance (Hairer & Wanner's choice)
-MAX_STEPS_PER_INTERVAL = 1_000_000
 RTOL_RANGE = (1e-14, 0.1)  # the relative tolerances accepted: round-off below, no accuracy above
-ATOL_LENGTH_FRACTION = 1e-3  # atol of positions: rtol * 1e-3 (r_o - r_i), a 20 um vibration here
-VELOCITY_FREQUENCY = 1000.0  # [Hz]: atol of velocities = atol of positions * 2 pi * 1 kHz
 
 
 # ----------------------------------------------------------------------------- the packed state (numba)
-@njit(inline="always")
-def plant_constants(st):
-    """The arguments of :func:`conedea_plant.dynamics.force` after ``(q, v, V, F)``, from the state."""
-    sc = st.sc
-    return (st.n, sc[lay.R_O], sc[lay.R_I], st.H, st.Sig, st.Omega, st.cap, sc[lay.LAMBDA_P], sc[lay.C10],
-            sc[lay.C20], sc[lay.C30], sc[lay.K_E], sc[lay.L_E], sc[lay.ETA], sc[lay.B_ZN], st.dof)
-
-
 @njit(inline="always")
 def _force(c, q, v, V, F, out):
     force(q, v, V, F, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12], c[13],
@@ -136,15 +127,11 @@ def newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton
     return ok
 
 
-#: rows of the work array of one step: the stage's Z, Y (positions, rates), acceleration, residual
-_ZQ, _ZV, _YQ, _YV, _AI, _RES, _TMP, _EQ, _EV = range(9)
-
-
 @njit(cache=True)
 def _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_v, rtol, Md, Wd, pivd):
-    """The simplified Newton iteration of one stage (its acceleration ``work[_AI]``); returns
+    """The simplified Newton iteration of one stage (its acceleration ``work[AI]``); returns
     ``(converged, eta_newton)`` (the contraction estimate carried to the next stage)."""
-    Zq, Zv, Yq, Yv, Ai, res, tmp = work[_ZQ], work[_ZV], work[_YQ], work[_YV], work[_AI], work[_RES], work[_TMP]
+    Zq, Zv, Yq, Yv, Ai, res, tmp = work[ZQ], work[ZV], work[YQ], work[YV], work[AI], work[RES], work[TMP]
     N = Yq.shape[0]
     prev = 0.0
     for it in range(NEWTON_MAX):
@@ -180,29 +167,14 @@ def _newton(c, V, F, hg, mass_ab, W, piv, stats, work, eta_newton, atol_q, atol_
     return False, eta_newton
 
 
-@njit(inline="always")
-def predict_stage(i, pred, Ai):
-    """Newton's starting value for the acceleration of stage ``i`` of a step that covers its interval:
-    the quadratic extrapolation ``3 A_i^(-1) - 3 A_i^(-2) + A_i^(-3)`` of the same stage of the
-    last three intervals (each one step of the same size, :func:`predictor_ready`). The stage values
-    of consecutive intervals are samples of a smooth sequence: the motion's, and the response to the
-    held input's jump at every communication point, which follows the drive; the previous stage's
-    value (the start otherwise) misses the latter, which cost a second Newton iteration per stage."""
-    N = Ai.shape[0]
-    L = pred.shape[0] // PREDICTOR_DEPTH
-    for j in range(N):
-        k = 1 + i * N + j
-        Ai[j] = 3.0 * pred[k] - 3.0 * pred[L + k] + pred[2 * L + k]
-
-
 @njit(cache=True)
 def stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, work, eta_newton, atol_q,
                 atol_v, rtol, Md, Wd, pivd, pred, extrapolate):
     """Every implicit stage of one step of size ``h`` (explicit first stage; slopes in ``kq``,
-    ``ka``); the last stage, the new state, is left in ``work[_YQ]``, ``work[_YV]``, ``work[_AI]``.
+    ``ka``); the last stage, the new state, is left in ``work[YQ]``, ``work[YV]``, ``work[AI]``.
     Newton starts each stage from the previous stage's acceleration, or with ``extrapolate`` from
     :func:`predict_stage`. Returns ``(status, element that folded, eta_newton)``."""
-    Zq, Zv, Yq, Yv, Ai = work[_ZQ], work[_ZV], work[_YQ], work[_YV], work[_AI]
+    Zq, Zv, Yq, Yv, Ai = work[ZQ], work[ZV], work[YQ], work[YV], work[AI]
     N, s = q.shape[0], A.shape[0]
     for j in range(N):
         kq[0, j] = v[j]
@@ -238,7 +210,7 @@ def stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, work
 def error_norm(q, v, h, hg, b, bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q, atol_v, rtol, Md, Wd, pivd):
     """The weighted RMS norm of the local error estimate ``h sum (b_i - bhat_i) k_i`` filtered by
     ``(I - h g J)^-1`` (Hosea & Shampine): ``ev' = LU^-1 (M ev + h g df/dq eq)``, ``eq' = eq + h g ev'``."""
-    eq, ev, tmp, res, Yq, Yv = work[_EQ], work[_EV], work[_TMP], work[_RES], work[_YQ], work[_YV]
+    eq, ev, tmp, res, Yq, Yv = work[EQ], work[EV], work[TMP], work[RES], work[YQ], work[YV]
     N, s = q.shape[0], b.shape[0]
     for j in range(N):
         sq = 0.0
@@ -263,90 +235,49 @@ def error_norm(q, v, h, hg, b, bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q
     return np.sqrt(err / (2 * N))
 
 
-@njit(inline="always")
-def next_step(err, h, err_exp, h_max):
-    """Step control after an accepted step: ``h min(2, max(0.2, 0.9 err^-err_exp))``, <= ``h_max``."""
-    fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(0.2, 0.9 * err ** (-err_exp)))
-    return min(h * fac, h_max)
+# ----------------------------------------------------------------------------- the paper's stage problem
+# (conedea_plant.esdirk's hooks for line = None: the stage unknowns are the accelerations)
+def _paper(line):
+    return isinstance(line, types.NoneType)
 
 
-@njit(inline="always")
-def retry_step(status, err, h, err_exp):
-    """Step control after a rejected step: by the error estimate, or halved after a failure."""
-    fac = max(0.2, 0.9 * err ** (-err_exp)) if status == OK else 0.5
-    return h * min(fac, 0.9)
+@overload(esdirk.start, jit_options={"cache": True})
+def _start(line, st, c, V, F):
+    if _paper(line):
+        return lambda line, st, c, V, F: acceleration_into(c, st.q, st.v, V, F, st.mass_W, st.mass_piv, st.Md_lu,
+                                                           st.mass_pivd, st.a)
 
 
-@njit(cache=True)
-def advance(st, t_span, V, F):
-    """Integrate the state ``st`` (:class:`DeaState`) over ``t_span`` [s] at constant ``V``, ``F`` (in
-    place), starting with the internal step ``H_NEXT``. Returns ``(status, h_next, info)``: ``info``
-    is the element that folded (status FOLDED) or 0. The Newton factor (``W``, ``piv``, ``dfdq``,
-    ``jac_info``) is reused while the step is the same and Newton contracts fast (``theta <
-    REUSE_THETA``), refreshed otherwise or when Newton fails with it. ``stats`` accumulates accepted
-    and rejected steps, Newton iterations and Jacobians and keeps the last contraction estimate."""
-    q, v, a, stats, jac_info, W, piv, dfdq = st.q, st.v, st.a, st.stats, st.jac_info, st.W, st.piv, st.dfdq
-    mass_ab, mass_W, mass_piv, A, sc = st.mass_ab, st.mass_W, st.mass_piv, st.A, st.sc
-    c = plant_constants(st)
-    N, s = q.shape[0], A.shape[0]
-    g, err_exp, h_max, rtol = A[1, 1], sc[lay.ERR_EXP], sc[lay.H_MAX], sc[lay.RTOL]
-    atol_q = rtol * ATOL_LENGTH_FRACTION * (sc[lay.R_O] - sc[lay.R_I])
-    atol_v = atol_q * 2.0 * np.pi * VELOCITY_FREQUENCY
-    h_min = 1e-14 * max(t_span, 1e-9)
-    kq, ka, work, newton_ab = work_arrays(st)
-    # theta / (1 - theta) of the last Newton iteration, kept across stages and intervals
-    eta_newton = stats[4] if stats[4] > 0.0 else 1e3
-    t, steps, last_fold, last_status = 0.0, 0, 0, OK
-    Md, Wd, pivd = st.Md, st.Wd, st.pivd
-    acceleration_into(c, q, v, V, F, mass_W, mass_piv, st.Md_lu, st.mass_pivd, a)  # V, F may have changed
-    h = min(sc[lay.H_NEXT], h_max, t_span)
-    while t < t_span:
-        steps += 1
-        if steps > MAX_STEPS_PER_INTERVAL:
-            return TOO_MANY_STEPS, h, 0
-        rest = t_span - t
-        if h >= 0.99 * rest:
-            h = rest
-        elif 2.0 * h > rest:
-            h = 0.5 * rest
-        hg = h * g
-        whole = t == 0.0 and h == rest  # one step over the interval
-        reused = jac_info[0] == 1.0 and jac_info[1] == hg and eta_newton <= REUSE_THETA / (1.0 - REUSE_THETA)
-        ok = reused or newton_matrix(c, q, v, V, hg, mass_ab, W, piv, dfdq, jac_info, stats, newton_ab, Md, Wd,
-                                     pivd)
-        status, fold, err = NEWTON_FAILED, 0, 2.0
-        if ok:
-            status, fold, eta_newton = stage_solve(c, q, v, a, V, F, h, hg, A, mass_ab, W, piv, stats, kq, ka,
-                                                   work, eta_newton, atol_q, atol_v, rtol, Md, Wd, pivd, st.pred,
-                                                   whole and predictor_ready(st.pred, h, N, s))
-        if status == OK:
-            err = error_norm(q, v, h, hg, st.b, st.bhat, mass_ab, dfdq, W, piv, kq, ka, work, atol_q, atol_v, rtol,
-                             Md, Wd, pivd)
-            if not np.isfinite(err):
-                status = NOT_FINITE
-        if fold != 0:
-            last_fold = fold
-        if status == OK and err <= 1.0:
-            t = t_span if h == rest else t + h
-            q[:], v[:], a[:] = work[_YQ], work[_YV], work[_AI]
-            keep_stages(st.pred, h, ka, whole)
-            stats[0] += 1
-            h = next_step(err, h, err_exp, h_max)
-            last_status = OK
-        elif status == NEWTON_FAILED and reused:
-            jac_info[0] = 0.0  # an old factor: refresh it and try the same step again
-            eta_newton = 1e3
-        else:
-            stats[1] += 1
-            if status != OK:
-                last_status = status
-            h = retry_step(status, err, h, err_exp)
-            if h < h_min:
-                return (NEWTON_FAILED if last_status == OK else last_status), h, last_fold
-    stats[4] = eta_newton
-    # a: the last stage's acceleration (M a = f to Newton's tolerance; the next interval begins by
-    # evaluating it again at its own V, F, and the outputs carry the mean acceleration)
-    return OK, h, 0
+@overload(esdirk.factor, jit_options={"cache": True})
+def _factor(line, st, c, V, hg, newton_ab):
+    if _paper(line):
+        return lambda line, st, c, V, hg, newton_ab: newton_matrix(c, st.q, st.v, V, hg, st.mass_ab, st.W, st.piv,
+                                                                   st.dfdq, st.jac_info, st.stats, newton_ab, st.Md,
+                                                                   st.Wd, st.pivd)
+
+
+@overload(esdirk.stages, jit_options={"cache": True})
+def _stages(line, st, c, V, F, h, hg, kq, ka, work, eta, atol_q, atol_v, rtol, extrapolate):
+    if _paper(line):
+        def impl(line, st, c, V, F, h, hg, kq, ka, work, eta, atol_q, atol_v, rtol, extrapolate):
+            return stage_solve(c, st.q, st.v, st.a, V, F, h, hg, st.A, st.mass_ab, st.W, st.piv, st.stats, kq, ka,
+                               work, eta, atol_q, atol_v, rtol, st.Md, st.Wd, st.pivd, st.pred, extrapolate)
+        return impl
+
+
+@overload(esdirk.error, jit_options={"cache": True})
+def _error(line, st, h, hg, kq, ka, work, atol_q, atol_v, rtol):
+    if _paper(line):
+        def impl(line, st, h, hg, kq, ka, work, atol_q, atol_v, rtol):
+            return error_norm(st.q, st.v, h, hg, st.b, st.bhat, st.mass_ab, st.dfdq, st.W, st.piv, kq, ka, work,
+                              atol_q, atol_v, rtol, st.Md, st.Wd, st.pivd)
+        return impl
+
+
+@overload(esdirk.accept, jit_options={"cache": True})
+def _accept(line, st, h, whole):
+    if _paper(line):
+        return lambda line, st, h, whole: None  # q, v, a and the stage accelerations are the driver's
 
 
 @njit(cache=True)
@@ -363,7 +294,7 @@ def step(fb, ib, dt, V, F):
         sv[j], sv[N + j], sv[2 * N + j] = q[j], v[j], a[j]
     for j in range(5):
         sv[3 * N + j] = stats[j]
-    status, h, info = advance(st, dt, V, F)
+    status, h, info = advance(st, None, dt, V, F)  # the paper's stage problem (hooks below)
     if status == OK and sc[lay.CHECK_TENSION] != 0.0:
         scratch = work_arrays(st)[3]
         r, z = scratch[0, :st.n + 1], scratch[1, :st.n + 1]
