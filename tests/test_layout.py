@@ -98,7 +98,7 @@ def test_packed_state_segments_follow_the_table(model5):
     sl = layout.state_slices(line.ib)
     for seg in layout.STATE:
         assert sl[seg.name].stop - sl[seg.name].start == (0 if seg.dense else seg.size(n, s)), seg.name
-    assert line.fb.size == sl["saved_rc"].stop
+    assert line.fb.size == sl["work_rc"].stop
     assert state_views(line.fb, line.ib).W_rc.shape == (3 * n - 1, 13)
     views = state_views(it.fb, it.ib)
     np.testing.assert_array_equal(views.q, eq.q)

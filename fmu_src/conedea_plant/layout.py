@@ -238,6 +238,9 @@ STATE = (
     Segment("W_rc", lambda n, s: 13 * (3 * n - 1), "1", "the coupled Newton matrix (mechanics and line), band LU",
             rc=True),
     Segment("saved_rc", lambda n, s: 2 * n, "-", "Q_el, V_el before the interval (roll-back)", rc=True),
+    Segment("pred_rc", lambda n, s: PREDICTOR_DEPTH * (1 + s * n), "-", "the predictor's samples of the stage "
+            "voltages, as pred's: per slot the step's size [s] and its stage voltages (s x n) [V]", rc=True),
+    Segment("work_rc", lambda n, s: (2 * s + 11) * n + 3, "-", "the line's work arrays (rc_work_arrays)", rc=True),
 )
 #: the integer array: the header (n, s and the offsets of both arrays), then these segments
 INT_STATE = (
@@ -249,15 +252,15 @@ INT_STATE = (
     Segment("piv_rc", lambda n, s: 3 * n - 1, "1", "pivots of W_rc", rc=True),
 )
 (SQ, SV, SA, SSTATS, SW, SDFDQ, SJAC, SMASS_AB, SMASS_W, SA_TAB, SB, SBHAT, SH, SSIG, SOMEGA, SCAP, SY,
- SSCALARS, SSAVED, SPRED, SWORK, SSTRESS, SMASS_DENSE, SMASS_DENSE_LU, SW_DENSE, SQ_EL, SV_EL, SG_EL, SW_RC, SSAVED_RC) = \
-    range(len(STATE))
+ SSCALARS, SSAVED, SPRED, SWORK, SSTRESS, SMASS_DENSE, SMASS_DENSE_LU, SW_DENSE, SQ_EL, SV_EL, SG_EL, SW_RC, SSAVED_RC,
+ SPRED_RC, SWORK_RC) = range(len(STATE))
 IPIV, IMASS_PIV, IDOF, IPIV_DENSE, IMASS_PIV_DENSE, IPIV_RC = range(len(INT_STATE))
 #: the header: n, s, then len(STATE) + 1 float offsets, then len(INT_STATE) + 1 integer offsets
 FLOAT_OFFSETS = 2
 INT_OFFSETS = FLOAT_OFFSETS + len(STATE) + 1
 HEADER = INT_OFFSETS + len(INT_STATE) + 1
 if ([seg.name for seg in STATE][SPRED:] != ["pred", "work", "stress", "mass_dense", "mass_dense_lu", "W_dense",
-                                           "Q_el", "V_el", "g_el", "W_rc", "saved_rc"]
+                                           "Q_el", "V_el", "g_el", "W_rc", "saved_rc", "pred_rc", "work_rc"]
         or [seg.name for seg in INT_STATE] != ["piv", "mass_piv", "dof", "piv_dense", "mass_piv_dense", "piv_rc"]):
     raise ImportError("layout.STATE and its segment constants disagree")
 
@@ -354,7 +357,7 @@ DeaState = namedtuple("DeaState", ["q", "v", "a", "stats", "W", "dfdq", "jac_inf
                                    "A", "b", "bhat", "H", "Sig", "Omega", "cap", "y", "sc", "saved",
                                    "stress", "piv", "mass_piv", "dof", "n", "Md", "Md_lu", "Wd", "pivd",
                                    "mass_pivd", "Q_el", "V_el", "g_el", "W_rc", "saved_rc", "piv_rc", "work",
-                                   "pred"])
+                                   "pred", "pred_rc", "work_rc"])
 
 
 @njit(inline="always")
@@ -381,7 +384,7 @@ def state_views(fb, ib):
                     matrix_view(f(SW_DENSE), d, d), ib[p[IPIV_DENSE]:p[IPIV_DENSE + 1]],
                     ib[p[IMASS_PIV_DENSE]:p[IMASS_PIV_DENSE + 1]],
                     f(SQ_EL), f(SV_EL), f(SG_EL), matrix_view(f(SW_RC), m, 13), f(SSAVED_RC),
-                    ib[p[IPIV_RC]:p[IPIV_RC + 1]], f(SWORK), f(SPRED))
+                    ib[p[IPIV_RC]:p[IPIV_RC + 1]], f(SWORK), f(SPRED), f(SPRED_RC), f(SWORK_RC))
 
 
 @njit(inline="always")

@@ -23,8 +23,10 @@ eliminating ``V = Q / C(q)`` would couple ``Q_k'`` to the coordinates of element
 I_k - V_k grad C_k . q'``) has the same bandwidth but couples to the velocities and conserves charge
 only to the tolerance.
 
-Stages (ESDIRK of :mod:`conedea_plant.integrator`, same tableau, same step control): the stage
-unknowns are the acceleration ``A`` (N) and the element voltages ``U`` (n);
+Stages (the ESDIRK of :mod:`conedea_plant.integrator`, run by the same driver,
+:func:`conedea_plant.esdirk.advance`, with this module's stage problem :class:`RcWork`: the same
+tableau, step control, factor reuse and Newton predictor, which extrapolates the stage voltages as
+the accelerations): the stage unknowns are the acceleration ``A`` (N) and the element voltages ``U`` (n);
 ``Yq = Zq + h g Zv + (h g)^2 A``, ``Yv = Zv + h g A``, ``YQ = ZQ + h g I(U)`` and
 
     R_m = M A - f(Yq, Yv; U, F) = 0,      R_e = C(Yq) U - ZQ - h g I(U) = 0
@@ -56,18 +58,22 @@ fused block call the paper's :func:`conedea_plant.integrator.step` (bit-identica
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit
+from collections import namedtuple
 
+import numpy as np
+from numba import njit, types
+from numba.extending import overload
+
+from . import esdirk
 from . import layout as lay
 from .banded import band_lu_solve
 from .dynamics import force, geometry_code, output_acceleration, plant_outputs
 from .elements import band_matvec_into, element_capacitance, element_stretches, true_stresses
-from .integrator import (FOLDED, NEWTON_FAILED, NEWTON_KAPPA, NEWTON_MAX, NOT_FINITE, OK, LOST_TENSION,
-                         REUSE_THETA, MAX_STEPS_PER_INTERVAL, TOO_MANY_STEPS, ATOL_LENGTH_FRACTION,
-                         VELOCITY_FREQUENCY, next_step, plant_constants, retry_step, state_views)
+from .esdirk import (AI, FOLDED, LOST_TENSION, NEWTON_FAILED, NEWTON_KAPPA, NEWTON_MAX, NOT_FINITE, OK, YQ, YV,
+                     advance, plant_constants, predict_stage)
 from .errors import ParameterError
 from .kernels import assemble_energy, assemble_viscous
+from .layout import keep_stages, matrix_view, state_views
 
 #: the coupled Newton matrix's bandwidth (each element's voltage beside its outer edge)
 BW = 4
@@ -222,16 +228,38 @@ def rc_newton_matrix(c, q, v, U, g, hg, mass_ab, W, piv, dfdq, jac_info, stats, 
 
 
 # ----------------------------------------------------------------------------- one stage, one step
-#: rows of the line's work array: ZQ, the stage voltages U, currents I, capacitances, cap U^2,
+#: rows of the line's work array ``we``: ZQ, the stage voltages U, currents I, capacitances, cap U^2,
 #: the step-start voltages' error terms
 _ZQ, _U, _I, _CS, _CAPV, _EQ = range(6)
+
+#: the line's stage problem for :func:`conedea_plant.esdirk.advance` (its ``line``): the work arrays,
+#: views of the state's ``work_rc`` segment (:func:`rc_work_arrays`): the stage currents ``kQ`` and
+#: voltages ``kU`` (s x n each, ``kU`` kept for the predictor), the rows ``we`` (6 x n), the new charges
+#: ``YQ`` (n), the charges' absolute tolerances ``atol_Q`` (n), the coupled right-hand side ``x`` (3n - 1)
+#: and one element's capacitance gradient ``grad`` (4)
+RcWork = namedtuple("RcWork", ["kQ", "kU", "we", "YQ", "atol_Q", "x", "grad"])
+
+
+@njit(inline="always")
+def rc_work_arrays(st):
+    """:class:`RcWork` in the state's ``work_rc`` segment (no allocation per interval)."""
+    n, s, w = st.n, st.A.shape[0], st.work_rc
+    o = 2 * s * n
+    x0 = o + 8 * n
+    return RcWork(matrix_view(w[:s * n], s, n), matrix_view(w[s * n:o], s, n), matrix_view(w[o:o + 6 * n], 6, n),
+                  w[o + 6 * n:o + 7 * n], w[o + 7 * n:x0], w[x0:x0 + 3 * n - 1], w[x0 + 3 * n - 1:x0 + 3 * n + 3])
 
 
 @njit(cache=True)
 def _rc_newton(c, g, V_a, F, hg, mass_ab, W, piv, stats, work, we, x, grad, eta_newton, atol_q, atol_v,
                atol_V, rtol):
     """The simplified Newton iteration of one stage: ``work[4]`` (A) and ``we[_U]`` (U); returns
-    ``(converged, eta_newton)``."""
+    ``(converged, eta_newton)``. Unlike the mechanics' it accepts no first correction, however small:
+    the factor, reused over many intervals, is that of other element voltages (the electrostatic
+    stiffness goes with ``U^2``, which swings by tens of percent over a period of the drive), so the
+    contraction carried from earlier stages may be stale; the second iteration measures it (and a
+    slow one refreshes the factor). Accepting the first (with the predictor's small corrections)
+    left a drift of the disc's mean position 5 times that of the second (tests/benchmarks/rc_accuracy.py)."""
     Zq, Zv, Yq, Yv, Ai, res, tmp = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
     ZQ, U, I, Cs, capv = we[_ZQ], we[_U], we[_I], we[_CS], we[_CAPV]
     n, r_o, r_i, H, Sig, lam_p, cap, dof = c[0], c[1], c[2], c[3], c[4], c[7], c[6], c[15]
@@ -274,18 +302,22 @@ def _rc_newton(c, g, V_a, F, hg, mass_ab, W, piv, stats, work, we, x, grad, eta_
             if rate >= 1.0:
                 return False, eta_newton
             eta_newton = max(rate / (1.0 - rate), 1e-2)
-        if eta_newton * norm <= NEWTON_KAPPA:
+        if it > 0 and eta_newton * norm <= NEWTON_KAPPA:  # (no first correction: the docstring)
             return True, eta_newton
         prev = norm
     return False, eta_newton
 
 
 @njit(cache=True)
-def rc_stage_solve(c, g, q, v, a, Q, Vel, V_a, F, h, hg, A, mass_ab, W, piv, stats, kq, ka, kQ, work, we,
-                   YQ, x, grad, eta_newton, atol_q, atol_v, atol_V, rtol):
-    """Every implicit stage of one step of size ``h``: the last stage, the new state, is left in
-    ``work[2..4]`` (q, v, a), ``YQ`` and ``we[_U]``. Returns ``(status, element that folded, eta_newton)``."""
-    Zq, Zv, Yq, Yv, Ai = work[0], work[1], work[2], work[3], work[4]
+def rc_stage_solve(st, line, c, V_a, F, h, hg, kq, ka, work, eta_newton, atol_q, atol_v, rtol, extrapolate):
+    """Every implicit stage of one step of size ``h`` (``line``: :class:`RcWork`): the last stage, the
+    new state, is left in ``work``'s rows ``YQ, YV, AI`` (q, v, a), ``line.YQ`` and ``line.we[_U]``.
+    Newton starts each stage from the previous stage's unknowns, or with ``extrapolate`` from
+    :func:`conedea_plant.esdirk.predict_stage` (accelerations and voltages). Returns ``(status,
+    element that folded, eta_newton)``."""
+    q, v, a, Q, Vel, g, A = st.q, st.v, st.a, st.Q_el, st.V_el, st.g_el, st.A
+    kQ, kU, we, YQ_el = line.kQ, line.kU, line.we, line.YQ
+    Zq, Zv, Yq, Yv, Ai = work[0], work[1], work[YQ], work[YV], work[AI]
     ZQ, U, I = we[_ZQ], we[_U], we[_I]
     N, n, s = q.shape[0], Q.shape[0], A.shape[0]
     for j in range(N):
@@ -296,6 +328,7 @@ def rc_stage_solve(c, g, q, v, a, Q, Vel, V_a, F, h, hg, A, mass_ab, W, piv, sta
     for e in range(n):
         kQ[0, e] = I[e]
         U[e] = Vel[e]
+        kU[0, e] = Vel[e]
     for i in range(1, s):
         for j in range(N):
             sq = 0.0
@@ -310,8 +343,11 @@ def rc_stage_solve(c, g, q, v, a, Q, Vel, V_a, F, h, hg, A, mass_ab, W, piv, sta
             for m in range(i):
                 sQ += A[i, m] * kQ[m, e]
             ZQ[e] = Q[e] + h * sQ
-        converged, eta_newton = _rc_newton(c, g, V_a, F, hg, mass_ab, W, piv, stats, work, we, x, grad,
-                                           eta_newton, atol_q, atol_v, atol_V, rtol)
+        if extrapolate:
+            predict_stage(i, st.pred, Ai)
+            predict_stage(i, st.pred_rc, U)
+        converged, eta_newton = _rc_newton(c, g, V_a, F, hg, st.mass_ab, st.W_rc, st.piv_rc, st.stats, work, we,
+                                           line.x, line.grad, eta_newton, atol_q, atol_v, rtol * ATOL_VOLTAGE, rtol)
         if not converged:
             return NEWTON_FAILED, 0, eta_newton
         for j in range(N):
@@ -322,7 +358,8 @@ def rc_stage_solve(c, g, q, v, a, Q, Vel, V_a, F, h, hg, A, mass_ab, W, piv, sta
         ladder_currents(g, V_a, U, I)
         for e in range(n):
             kQ[i, e] = I[e]
-            YQ[e] = ZQ[e] + hg * I[e]
+            kU[i, e] = U[e]
+            YQ_el[e] = ZQ[e] + hg * I[e]
         fold = geometry_code(Yq, c[0], c[1], c[2])
         if fold != 0:
             return (FOLDED if fold > 0 else NOT_FINITE), fold, eta_newton
@@ -330,9 +367,11 @@ def rc_stage_solve(c, g, q, v, a, Q, Vel, V_a, F, h, hg, A, mass_ab, W, piv, sta
 
 
 @njit(cache=True)
-def rc_error_norm(c, q, v, Q, Vel, YQ, h, hg, b, bhat, mass_ab, dfdq, W, piv, kq, ka, kQ, work, we, x, grad,
-                  atol_q, atol_v, atol_Q, rtol):
+def rc_error_norm(st, line, c, h, hg, kq, ka, work, atol_q, atol_v, rtol):
     """The weighted RMS norm of the filtered local error estimate of ``(q, v, Q)`` (module docstring)."""
+    q, v, Q, Vel, b, bhat, mass_ab, dfdq, W, piv = st.q, st.v, st.Q_el, st.V_el, st.b, st.bhat, st.mass_ab, \
+        st.dfdq, st.W_rc, st.piv_rc
+    kQ, we, x, grad, atol_Q, YQ = line.kQ, line.we, line.x, line.grad, line.atol_Q, line.YQ
     eq, ev, tmp, res, Yq, Yv = work[7], work[8], work[6], work[5], work[2], work[3]
     eQ = we[_EQ]
     n, r_o, r_i, H, Sig, lam_p, cap, dof = c[0], c[1], c[2], c[3], c[4], c[7], c[6], c[15]
@@ -389,73 +428,55 @@ def _acceleration(c, q, v, U, F, capv, mass_W, mass_piv, a):
     band_lu_solve(mass_W, mass_piv, a)
 
 
-@njit(cache=True)
-def advance_rc(st, t_span, V_a, F):
-    """:func:`conedea_plant.integrator.advance` with the RC line: integrate ``(q, v, Q_el)`` over
-    ``t_span`` [s] at the amplifier's open-circuit voltage ``V_a`` [V] and the disc force ``F`` [N]
-    (held); the same step control, Newton factor reuse and statistics."""
-    q, v, a, stats, jac_info, dfdq, sc = st.q, st.v, st.a, st.stats, st.jac_info, st.dfdq, st.sc
-    Q, Vel, g, W, piv = st.Q_el, st.V_el, st.g_el, st.W_rc, st.piv_rc
-    mass_ab, A = st.mass_ab, st.A
-    c = plant_constants(st)
-    N, n, s = q.shape[0], Q.shape[0], A.shape[0]
-    gam, err_exp, h_max, rtol = A[1, 1], sc[lay.ERR_EXP], sc[lay.H_MAX], sc[lay.RTOL]
-    atol_q = rtol * ATOL_LENGTH_FRACTION * (sc[lay.R_O] - sc[lay.R_I])
-    atol_v = atol_q * 2.0 * np.pi * VELOCITY_FREQUENCY
-    atol_V = rtol * ATOL_VOLTAGE
-    atol_Q = np.empty(n)
-    for e in range(n):
-        atol_Q[e] = atol_V * st.cap[e]
-    h_min = 1e-14 * max(t_span, 1e-9)
-    kq, ka, kQ = np.empty((s, N)), np.empty((s, N)), np.empty((s, n))
-    work, we, YQ, x, grad = np.empty((9, N)), np.empty((6, n)), np.empty(n), np.empty(N + n), np.empty(4)
-    eta_newton = stats[4] if stats[4] > 0.0 else 1e3
-    t, steps, last_fold, last_status = 0.0, 0, 0, OK
-    _acceleration(c, q, v, Vel, F, we[_CAPV], st.mass_W, st.mass_piv, a)  # F may have changed
-    h = min(sc[lay.H_NEXT], h_max, t_span)
-    while t < t_span:
-        steps += 1
-        if steps > MAX_STEPS_PER_INTERVAL:
-            return TOO_MANY_STEPS, h, 0
-        rest = t_span - t
-        if h >= 0.99 * rest:
-            h = rest
-        hg = h * gam
-        reused = jac_info[0] == 1.0 and jac_info[1] == hg and eta_newton <= REUSE_THETA / (1.0 - REUSE_THETA)
-        ok = reused or rc_newton_matrix(c, q, v, Vel, g, hg, mass_ab, W, piv, dfdq, jac_info, stats, we[_CAPV],
-                                        grad)
-        status, fold, err = NEWTON_FAILED, 0, 2.0
-        if ok:
-            status, fold, eta_newton = rc_stage_solve(c, g, q, v, a, Q, Vel, V_a, F, h, hg, A, mass_ab, W, piv,
-                                                      stats, kq, ka, kQ, work, we, YQ, x, grad, eta_newton,
-                                                      atol_q, atol_v, atol_V, rtol)
-        if status == OK:
-            err = rc_error_norm(c, q, v, Q, Vel, YQ, h, hg, st.b, st.bhat, mass_ab, dfdq, W, piv, kq, ka, kQ,
-                                work, we, x, grad, atol_q, atol_v, atol_Q, rtol)
-            if not np.isfinite(err):
-                status = NOT_FINITE
-        if fold != 0:
-            last_fold = fold
-        if status == OK and err <= 1.0:
-            t = t_span if h == rest else t + h
-            q[:], v[:], a[:] = work[2], work[3], work[4]
-            Q[:], Vel[:] = YQ, we[_U]
-            stats[0] += 1
-            h = next_step(err, h, err_exp, h_max)
-            last_status = OK
-        elif status == NEWTON_FAILED and reused:
-            jac_info[0] = 0.0
-            eta_newton = 1e3
-        else:
-            stats[1] += 1
-            if status != OK:
-                last_status = status
-            h = retry_step(status, err, h, err_exp)
-            if h < h_min:
-                return (NEWTON_FAILED if last_status == OK else last_status), h, last_fold
-    stats[4] = eta_newton
-    _acceleration(c, q, v, Vel, F, we[_CAPV], st.mass_W, st.mass_piv, a)
-    return OK, h, 0
+# ----------------------------------------------------------------------------- the line's stage problem
+# (conedea_plant.esdirk's hooks for line = RcWork: the element voltages join the accelerations)
+def _line(line):
+    return isinstance(line, types.BaseNamedTuple) and line.instance_class is RcWork
+
+
+@overload(esdirk.start, jit_options={"cache": True})
+def _start(line, st, c, V, F):
+    if _line(line):
+        def impl(line, st, c, V, F):
+            atol_V = st.sc[lay.RTOL] * ATOL_VOLTAGE
+            for e in range(st.n):
+                line.atol_Q[e] = atol_V * st.cap[e]
+            _acceleration(c, st.q, st.v, st.V_el, F, line.we[_CAPV], st.mass_W, st.mass_piv, st.a)
+        return impl
+
+
+@overload(esdirk.factor, jit_options={"cache": True})
+def _factor(line, st, c, V, hg, newton_ab):
+    if _line(line):
+        return lambda line, st, c, V, hg, newton_ab: rc_newton_matrix(
+            c, st.q, st.v, st.V_el, st.g_el, hg, st.mass_ab, st.W_rc, st.piv_rc, st.dfdq, st.jac_info, st.stats,
+            line.we[_CAPV], line.grad)
+
+
+@overload(esdirk.stages, jit_options={"cache": True})
+def _stages(line, st, c, V, F, h, hg, kq, ka, work, eta, atol_q, atol_v, rtol, extrapolate):
+    if _line(line):
+        def impl(line, st, c, V, F, h, hg, kq, ka, work, eta, atol_q, atol_v, rtol, extrapolate):
+            return rc_stage_solve(st, line, c, V, F, h, hg, kq, ka, work, eta, atol_q, atol_v, rtol, extrapolate)
+        return impl
+
+
+@overload(esdirk.error, jit_options={"cache": True})
+def _error(line, st, h, hg, kq, ka, work, atol_q, atol_v, rtol):
+    if _line(line):
+        def impl(line, st, h, hg, kq, ka, work, atol_q, atol_v, rtol):
+            return rc_error_norm(st, line, plant_constants(st), h, hg, kq, ka, work, atol_q, atol_v, rtol)
+        return impl
+
+
+@overload(esdirk.accept, jit_options={"cache": True})
+def _accept(line, st, h, whole):
+    if _line(line):
+        def impl(line, st, h, whole):
+            st.Q_el[:] = line.YQ
+            st.V_el[:] = line.we[_U]
+            keep_stages(st.pred_rc, h, line.kU, whole)
+        return impl
 
 
 @njit(cache=True)
@@ -493,7 +514,7 @@ def step_rc(fb, ib, dt, V_a, F):
         sv[3 * N + j] = stats[j]
     for e in range(n):
         sv_rc[e], sv_rc[n + e] = Q[e], Vel[e]
-    status, h, info = advance_rc(st, dt, V_a, F)
+    status, h, info = advance(st, rc_work_arrays(st), dt, V_a, F)  # the line's stage problem
     if status == OK and sc[lay.CHECK_TENSION] != 0.0:
         _least_stress_rc(q, Vel, st, stress)
         if not stress[0] > 0.0:
@@ -505,6 +526,8 @@ def step_rc(fb, ib, dt, V_a, F):
             stats[j] = sv[3 * N + j]
         for e in range(n):
             Q[e], Vel[e] = sv_rc[e], sv_rc[n + e]
+        st.pred[:] = 0.0  # the kept stages may be the failed interval's: none
+        st.pred_rc[:] = 0.0
         return status, info
     sc[lay.T] += dt
     sc[lay.H_NEXT] = h

@@ -7,7 +7,7 @@ Step cost: CPU time of one in-process communication step (``DeaIntegrator.step``
 + the charge outputs) at 48 kHz, a 1 kHz sine of 600 V about 1500 V, rtol 1e-4 (the FMU's default),
 with ``R_sq`` = 0 and 1e5 ohm/sq; the runs alternate (off, on, off, ...) so that the ratio is
 measured side by side; medians over ``--runs`` runs of ``--steps`` steps (process time), with the
-Newton iterations and factorisations per step.
+Newton iterations, factorisations and internal steps (accepted and rejected) per step.
 
 ``--thd``: the CPU time of one THD point by the periodic solver (1500 V, 600 V, 400 Hz; 16
 harmonics) with and without the line, at the ``--thd-n`` sizes (both banded, O(n H^3) per Newton step).
@@ -95,12 +95,14 @@ def main() -> None:
     ap.add_argument("--thd-n", type=int, nargs="+", default=[5])
     args = ap.parse_args()
     print(paper_path())
-    print("| n | R_sq = 0 [us/step] | R_sq = 1e5 [us/step] | ratio | Newton its/step off, on | factors/step off, on |")
-    print("|---|---|---|---|---|---|")
+    print("| n | R_sq = 0 [us/step] | R_sq = 1e5 [us/step] | ratio | Newton its/step off, on | factors/step off, on "
+          "| internal steps/step off, on |")
+    print("|---|---|---|---|---|---|---|")
     for n in args.n:
         r = step_costs(n, args.runs, args.steps)
         print(f"| {n} | {r['off_us']:.1f} | {r['on_us']:.1f} | {r['ratio']:.2f} | {r['newton'][0]:.2f}, "
-              f"{r['newton'][1]:.2f} | {r['jacobians'][0]:.3f}, {r['jacobians'][1]:.3f} |")
+              f"{r['newton'][1]:.2f} | {r['jacobians'][0]:.3f}, {r['jacobians'][1]:.3f} | {r['steps'][0]:.2f}, "
+              f"{r['steps'][1]:.2f} |")
     if args.thd:
         print("\n| n | THD point, R_sq = 0 [s] | R_sq = 1e5 [s] | ratio | THD off, on |")
         print("|---|---|---|---|---|")
