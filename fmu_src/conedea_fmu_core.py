@@ -15,6 +15,13 @@ bundled copy otherwise:
 2. else an installed one (found on ``sys.path`` without ``resources/``): used if its hash matches;
 3. else the bundled copy, imported as ``conedea_plant``.
 
+The bundled copy is imported from a copy of it at a stable path, ``$XDG_CACHE_HOME/conedea/core/<hash>``
+(``~/.cache``; else ``conedea-core-<uid>`` in the temporary directory; made once per core, checked
+against the hash at every load, made again if it differs), so that numba's cache of its kernels
+outlives the extraction folder: the first load compiles them (about a minute for the DEA FMU), later
+loads of any FMU with that core read them back (``tests/benchmarks/bench_fmu_load.py``). Where no such
+folder can be written, the extracted ``resources/conedea_plant`` itself is imported, as before.
+
 Thread safety: the core is imported once per process, under a lock (numba's own import is not
 thread-safe: two instances created in two threads at once failed with ``module 'numba' has no
 attribute 'core'``).
@@ -26,8 +33,11 @@ import hashlib
 import importlib
 import importlib.util
 import json
+import os
+import shutil
 import site
 import sys
+import tempfile
 import threading
 from pathlib import Path
 
@@ -96,6 +106,40 @@ def _import_alias(bundled: Path, alias: str):
     return module
 
 
+def stable_copy(bundled: Path, expected: str, roots: list[Path] | None = None) -> Path:
+    """A copy of the bundled core at a path that outlives the FMU's extraction folder (the module
+    docstring): the first of ``roots`` (default: the user's cache, then the temporary directory)
+    where ``<root>/<expected>/conedea_plant`` holds a core of hash ``expected`` or can be made to;
+    ``bundled`` itself if none can."""
+    if roots is None:
+        cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+        roots = [cache / "conedea" / "core", Path(tempfile.gettempdir()) / f"conedea-core-{os.getuid()}"]
+    for root in roots:
+        target = root / expected / CORE
+        try:
+            if target.is_dir() and core_hash(target) == expected:
+                return target
+            root.mkdir(parents=True, exist_ok=True)
+            staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=root))
+            shutil.copytree(bundled, staging / CORE, ignore=shutil.ignore_patterns("__pycache__"))
+            if core_hash(staging / CORE) != expected:
+                raise OSError("the bundled core does not match its recorded hash")
+            if target.parent.exists():
+                if target.is_dir() and core_hash(target) == expected:  # made by another process meanwhile
+                    shutil.rmtree(staging, ignore_errors=True)
+                    return target
+                shutil.rmtree(target.parent, ignore_errors=True)  # a damaged copy: replaced
+            try:
+                os.rename(staging, target.parent)  # atomic: another process sees all of it or none
+            except OSError:  # another process made it first
+                shutil.rmtree(staging, ignore_errors=True)
+            if target.is_dir() and core_hash(target) == expected:
+                return target
+        except OSError:
+            continue
+    return bundled
+
+
 def load_core(resources: str | Path):
     """The ``conedea_plant`` module to use (see the module docstring); returns ``(module, origin)``.
     Imported once per process, under a lock."""
@@ -116,7 +160,7 @@ def _load_core(resources: str | Path):
         if _matches(module, expected):
             result = (module, f"the imported {_package_dir(module)}")
         else:
-            result = (_import_alias(bundled, f"{CORE}_{expected[:12]}"),
+            result = (_import_alias(stable_copy(bundled, expected), f"{CORE}_{expected[:12]}"),
                       "the bundled copy (the imported conedea_plant differs)")
     else:
         saved = list(sys.path)
@@ -130,11 +174,16 @@ def _load_core(resources: str | Path):
         finally:
             sys.path[:] = saved
         if result is None:
+            bundled = stable_copy(bundled, expected)
             for name in [m for m in sys.modules if m == CORE or m.startswith(CORE + ".")]:
                 del sys.modules[name]
             importlib.invalidate_caches()
-            module = importlib.import_module(CORE)
-            result = (module, "the bundled copy")
+            sys.path.insert(0, str(bundled.parent))
+            try:
+                module = importlib.import_module(CORE)
+            finally:
+                sys.path.remove(str(bundled.parent))
+            result = (module, "the bundled copy" + ("" if bundled.parent == resources else f" at {bundled}"))
     _CORES[expected] = result
     return result
 
