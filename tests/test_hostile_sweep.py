@@ -208,3 +208,33 @@ def test_a_scene_with_infinitely_many_elements_names_them(capsys, tmp_path):
     scene.write_text('[driver]\nkind = "sine"\nbias = 1500.0\namplitude = 600.0\nfrequency = 400.0\n'
                      '[results]\nwant = ["static"]\n[speaker]\nelements = 1e400\n')
     assert_one_line_error(*run(capsys, "simulate", scene, "--out", tmp_path / "o"), "n = inf is not finite")
+
+
+# ------------------------------------------------------------------------------ hangs and budgets
+def test_limits_with_a_tolerance_finer_than_a_double_ends_at_adjacent_doubles(capsys):
+    """``limits --tolerance 1e-300`` hung: the continuation's step fell below the voltage's
+    resolution, so that V + dV == V was taken as a step forever."""
+    code, out, err = run(capsys, "limits", "--tolerance", "1e-300", "--json")
+    assert code == 0, err
+    res = json.loads(out)
+    V = res["limit_voltage_V"]
+    assert 0 < res["tolerance_V"] <= 4 * np.spacing(V)
+    coarse = json.loads(run(capsys, "limits", "--json")[1])  # the default 0.5 V bracket holds it
+    assert abs(V - coarse["limit_voltage_V"]) <= coarse["tolerance_V"]
+
+
+def test_a_circumferential_order_beyond_the_membrane_model_is_refused(capsys):
+    """``modes --order 99999999999999999999`` printed modes at 5e21 Hz, status 0."""
+    assert_one_line_error(*run(capsys, "modes", "--order", "99999999999999999999"),
+                          "circumferential order m = 99999999999999999999 violates m <= 2 pi r_i / t0 = 2073")
+
+
+def test_thd_at_a_frequency_whose_pressure_history_would_not_fit_is_refused_before_the_work(capsys):
+    """``thd --frequency 1e8`` ran 79 s and failed allocating 39.5 GiB (the retarded pressure's
+    history spans the sound's 2.9 ms delay in samples of a 10 ns period); its warning suggested
+    --elements 132284, beyond the budget of 100000 elements."""
+    code, out, err = run(capsys, "thd", "--frequency", "1e8")
+    assert code == 2 and out == "" and "Traceback" not in err
+    warning, error = err.strip().splitlines()
+    assert "no number of elements within the budget of 100000 resolves it" in warning
+    assert error.startswith("conedea: error: frequency = 1e+08 Hz: the pressure needs") and "bound of 2 GB" in error

@@ -171,16 +171,27 @@ def _edge_matrices(model: ConeDEA, q0: np.ndarray, V0: float, m: int):
     return K, M, g_rim
 
 
-def check_order(m) -> int:
+def highest_order(params) -> int:
+    """The largest circumferential order a membrane model describes: the wavelength
+    ``2 pi r_i / m`` at the disc's rim (the smallest radius) no shorter than the thickness ``t0``;
+    beyond it bending, which a membrane has not, would govern."""
+    return int(2.0 * np.pi * params.r_i / params.t0)
+
+
+def check_order(m, params=None) -> int:
     if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 0:
         raise OrderError(f"circumferential order m = {m} must be an integer >= 0")
+    if params is not None and m > highest_order(params):
+        raise OrderError(f"circumferential order m = {m} violates m <= 2 pi r_i / t0 = {highest_order(params)} "
+                         "(a shorter wavelength at the disc's rim than the membrane's thickness: bending, which "
+                         "the membrane model has not, would govern)")
     return int(m)
 
 
 def order_matrices(model: ConeDEA, q0: np.ndarray, V0: float, m: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Stiffness ``K``, mass ``M`` (dense, N_m x N_m) and coordinate names of order ``m`` about the
     axisymmetric equilibrium ``q0`` at the bias ``V0`` [V] (see the module docstring)."""
-    m = check_order(m)
+    m = check_order(m, model.params)
     p = model.params
     K_edges, M_edges, g_rim = _edge_matrices(model, q0, V0, m)
     T, names = edge_map(model, m)

@@ -62,6 +62,36 @@ class PeriodicError(ConedeaError, RuntimeError):
     """No periodic steady state was found (the drive is too strong, or the series too short)."""
 
 
+#: the most memory [bytes] the pressure of a steady state may take: its history covers the sound's
+#: longest delay, ``h_r / c0`` (2.9 ms), in samples of the period, so it grows with the frequency
+#: (1e8 Hz asked for 40 GB); beyond this bound the frequency is refused before the work
+PRESSURE_MEMORY_BUDGET = 2.0e9
+#: samples per period of the pressure (:meth:`PeriodicSolution.pressure`)
+PRESSURE_SAMPLES = 512
+
+
+def pressure_history(model: ConeDEA, frequency: float, samples_per_period: int = PRESSURE_SAMPLES) -> tuple[int, int]:
+    """The periods before ``t = 0`` and the samples of the motion's history the retarded pressure at
+    ``frequency`` [Hz] needs."""
+    p = model.params
+    periods_before = int(np.ceil(longest_sound_delay(p.r_o, p.h_r, p.l_e, p.c0) / (1.0 / frequency))) + 1
+    return periods_before, (periods_before + 2) * samples_per_period
+
+
+def check_pressure_memory(model: ConeDEA, frequency: float, harmonics_count: int,
+                          samples_per_period: int = PRESSURE_SAMPLES) -> None:
+    """Refuse a pressure whose history would not fit :data:`PRESSURE_MEMORY_BUDGET` (one line)."""
+    periods, samples = pressure_history(model, frequency, samples_per_period)
+    # the basis of the series (2H + 1 columns), the coordinates and accelerations (N each) and four
+    # element histories (n each), in doubles, at every sample
+    need = 8.0 * samples * (2 * harmonics_count + 1 + 2 * model.N + 4 * model.n)
+    if need > PRESSURE_MEMORY_BUDGET:
+        top = frequency * PRESSURE_MEMORY_BUDGET / need
+        raise PeriodicError(f"frequency = {frequency:g} Hz: the pressure needs the motion over the sound's delay of "
+                            f"{periods} periods ({samples:.3g} samples, {need / 1e9:.3g} GB), more than the bound of "
+                            f"{PRESSURE_MEMORY_BUDGET / 1e9:g} GB: ask for at most about {top:.3g} Hz")
+
+
 @dataclass(frozen=True)
 class PeriodicSolution:
     """A periodic steady state ``q(t) = E(t) C``."""
@@ -107,12 +137,12 @@ class PeriodicSolution:
         j, k = np.unravel_index(int(np.argmax(E)), E.shape)
         return float(E[j, k]), int(k) + 1, float(t[j])
 
-    def pressure(self, samples_per_period: int = 512, disc: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    def pressure(self, samples_per_period: int = PRESSURE_SAMPLES, disc: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """On-axis pressure [Pa] over one period ``t in [0, T)``, exact retarded times."""
         p = self.model.params
         T = 1.0 / self.frequency
-        delay = longest_sound_delay(p.r_o, p.h_r, p.l_e, p.c0)
-        periods_before = int(np.ceil(delay / T)) + 1
+        check_pressure_memory(self.model, self.frequency, self.harmonics_count, samples_per_period)
+        periods_before = pressure_history(self.model, self.frequency, samples_per_period)[0]
         dt = T / samples_per_period
         k = np.arange(-periods_before * samples_per_period, 2 * samples_per_period)
         t_hist = k * dt
@@ -176,6 +206,7 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
         raise PeriodicError(f"time_points = {m} must be >= 2 H + 1 = {2 * H + 1}")
     if linear_solver not in LINEAR_SOLVERS:
         raise PeriodicError(f"unknown linear solver '{linear_solver}' (choose {', '.join(LINEAR_SOLVERS)})")
+    check_pressure_memory(model, frequency, H)  # before the work: the pressure follows every solve
     t = np.arange(m) / (m * frequency)
     V = np.asarray(voltage(t), dtype=float)
     if V.shape != t.shape or not np.all(np.isfinite(V)):

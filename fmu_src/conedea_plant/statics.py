@@ -188,7 +188,9 @@ def continuation(model: ConeDEA, q_start: np.ndarray, s_start: float, s_end: flo
                 result = None
         if result is None:
             ds *= 0.5
-            if abs(ds) < 1e-7 * min(abs(span), max(abs(s - s_start), first)):
+            # the smallest step: relative to the path, and a few doubles at s at least (a step s + ds
+            # that rounds to s would repeat forever: limits --tolerance 1e-300 hung there)
+            if abs(ds) < max(1e-7 * min(abs(span), max(abs(s - s_start), first)), 4.0 * np.spacing(abs(s))):
                 if reason is None:
                     problem = model.geometry_problem(guess)
                     reason = (problem if problem else
@@ -271,7 +273,7 @@ def limit_point(model: ConeDEA, F: float = 0.0, v_max: float = 1e6, tolerance: f
 
     The continuation in V (:func:`equilibrium`) stops where the branch ends and names the voltage it
     reached; bisection between that voltage and the first one refused then pins the limit to
-    ``tolerance`` [V].
+    ``tolerance`` [V], or to adjacent doubles for a finer one (the result's ``tolerance`` says which).
     """
     try:
         eq = equilibrium(model, v_max, F)
@@ -292,6 +294,8 @@ def limit_point(model: ConeDEA, F: float = 0.0, v_max: float = 1e6, tolerance: f
             break
     while hi - lo.voltage > tolerance:
         mid = 0.5 * (lo.voltage + hi)
+        if not lo.voltage < mid < hi:  # adjacent doubles: a tolerance finer than the voltage's resolution
+            break
         try:
             lo = equilibrium(model, mid, F, start=lo)
         except EquilibriumError as exc:
@@ -309,7 +313,7 @@ def breakdown_voltage(model: ConeDEA, limit: LimitPoint, F: float = 0.0, toleran
     if not np.isfinite(E_b) or field(limit.last) < E_b:
         return None
     lo, hi = equilibrium(model, 0.0, F), limit.last.voltage
-    while hi - lo.voltage > tolerance:
+    while hi - lo.voltage > tolerance and lo.voltage < 0.5 * (lo.voltage + hi) < hi:  # (as limit_point)
         mid = equilibrium(model, 0.5 * (lo.voltage + hi), F, start=lo)
         if field(mid) < E_b:
             lo = mid

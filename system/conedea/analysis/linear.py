@@ -70,6 +70,7 @@ from conedea_plant import ConeDEA, ConedeaWarning
 from conedea_plant.air_loading import AirLoad, air_load, modes_in_air
 from conedea_plant.electrodes import ElectrodeLine, has_resistance
 from conedea_plant.linear import LinearModel, Modes, linearize, modes
+from conedea_plant.parameters import MAX_ELEMENTS
 from conedea_plant.radiator import normal_projection, pressure_kernel, radiator_geometry, spl
 
 from conedea.analysis.transfer import (MAX_SS2TF_STATES, AnalysisInputError, ModalForm,  # noqa: F401  (re-exported)
@@ -414,9 +415,12 @@ class LinearPlant:
         n = self.model.n
         # the highest eigenfrequency grows about linearly with n (756 n Hz at n = 5, 926 n Hz at n = 200)
         n_needed = math.ceil(n * f_max / f_top)
+        refine = (f"refine with --elements {n_needed} or more" if n_needed <= MAX_ELEMENTS else
+                  f"no number of elements within the budget of {MAX_ELEMENTS} resolves it (at most about "
+                  f"{f_top * MAX_ELEMENTS / n:.3g} Hz)")
         return (f"frequencies up to {f_max:.6g} Hz exceed the highest resolved frequency {f_top:.6g} Hz "
                 f"(the highest eigenfrequency of the n = {n} element model): the response above it is not "
-                f"the membrane's; refine with --elements {n_needed} or more")
+                f"the membrane's; {refine}")
 
     def warn_if_unresolved(self, frequency_hz) -> None:
         """Issue an :class:`UnresolvedFrequencyWarning` if :meth:`resolution_problem` finds one."""
