@@ -13,18 +13,34 @@ from conedea_plant.statics import equilibrium
 
 
 def test_choice_is_the_cheapest_row_that_meets_the_target():
+    """Meeting a target: the row's error, or what the reference resolves if that is larger, is at most
+    the target (an error below the reference's resolution is not known to be that small)."""
+    conv = table()["references"]["convergence"]
     for quantity, key in (("z_disc", "error"), ("eigenfrequencies", "error"), ("thd", "error")):
+        refs = [conv["thd_400"], conv["thd_2000"]] if quantity == "thd" else [conv[quantity]]
+        floor = 10 * max(r["change"] for r in refs)  # ten times the reference's last change
         for target in (1e-1, 1e-2, 1e-3):
             rows = table()["quantities"][quantity]
-            ok = [r for r in rows if r[key] <= target]
+            ok = [r for r in rows if r[key] <= target and floor <= target]
             if not ok:
-                with pytest.raises(AccuracyError, match="no measured setting reaches"):
+                with pytest.raises(AccuracyError, match="no measured setting (reaches|is known to reach)"):
                     choose(quantity, target)
                 continue
             row = choose(quantity, target)
             assert row[key] <= target and row["seconds"] == min(r["seconds"] for r in ok)
+            assert row["resolved_error"] == max(row[key], floor)
     with pytest.raises(AccuracyError, match="must be a relative error"):
         choose("z_disc", 2.0)
+
+
+def test_a_target_finer_than_the_reference_resolves_is_refused():
+    """THD at 2 kHz: the reference's last doubling changed it by 4.4e-4, so errors under 4.4e-3 are not
+    resolved; rows measured below 3e-3 exist, but a target of 3e-3 is refused, naming the resolution."""
+    change = table()["references"]["convergence"]["thd_2000"]["change"]
+    assert 3e-3 < 10 * change
+    assert min(r["error"] for r in table()["quantities"]["thd"]) < 3e-3
+    with pytest.raises(AccuracyError, match=f"resolves errors down to {10 * change:.3g} only"):
+        choose("thd", 3e-3)
 
 
 def test_the_table_is_current_for_the_disc_position(table1):

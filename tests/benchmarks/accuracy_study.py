@@ -38,6 +38,7 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[2]
 sys.path[:0] = [str(ROOT / "system"), str(ROOT / "fmu_src")]
 
+from conedea.analysis.accuracy import floors  # noqa: E402
 from conedea.analysis.distortion_cosim import thd_cosim  # noqa: E402
 from conedea.analysis.linear import LinearPlant  # noqa: E402
 from conedea.report.plots import plt, save  # noqa: E402
@@ -227,17 +228,6 @@ def study(repeats: int, quick: bool) -> dict:
             "references": {"z_disc_m": ref_z.tolist(), "eigenfrequencies_hz": ref_f.tolist(),
                            "thd": {str(k): v for k, v in ref_thd.items()}, "convergence": refs},
             "quantities": table, "log": log}
-
-
-#: an error is quoted only where the reference's last refinement changed it by less than a tenth of it
-RESOLUTION = 10.0
-
-
-def floors(conv: dict) -> dict:
-    """The smallest error each reference resolves: ``RESOLUTION`` times the change of its last refinement."""
-    out = {k: RESOLUTION * v.get("change", v.get("change_db", 0.0)) for k, v in conv.items()}
-    out["thd_2000_methods"] = out["thd_2000"]
-    return out
 
 
 def pareto(path, series, error_key, label_key, title, ylabel, target=None, floor=0.0):
