@@ -102,6 +102,6 @@ def test_small_signal_pressure_off_axis_matches_the_directivity(lin, f):
     # input hold, above): 0.1 dB. Off the axis the retarded times' 4-point Lagrange interpolation of
     # more sources (the rings' azimuths, the disc's edge wave, whose weights cancel) adds at most
     # ~0.02 (w H)^4 = 5e-4 of a source at 3 kHz: the difference at theta stays that on the axis
-    # within 0.015 dB (measured 0.008 dB, tests/benchmarks/directivity_time_domain.py).
+    # within 0.015 dB (tests/benchmarks/directivity_time_domain.py prints the offsets; docs/options.md quotes them).
     assert np.max(np.abs(diff)) < 0.1
     assert np.max(np.abs(diff[1:] - diff[0])) < 0.015
