@@ -8,7 +8,8 @@ tests/test_modes_sparse.py): every quantity converges at second order in n, so
 - the SPL curve from n = 800 (the last doubling changes it by about 0.04 dB at the anti-resonances);
 - the THD and the SPL of the fundamental from the Richardson extrapolation ``v_2n + (v_2n - v_n)/3``
   of n = 80 and 160 (quick: at fewer points), whose estimate ``|v_2n - v_n| / 3`` is reported with it
-  (at 2 kHz the THD of n = 80, 160 extrapolates to within 0.05 % of n = 1280).
+  (at 2 kHz the THD of n = 80, 160 extrapolates to within what the n = 1280 reference resolves,
+  4.4e-3 relative: docs/accuracy.md).
 """
 
 from __future__ import annotations
