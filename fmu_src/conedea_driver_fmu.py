@@ -55,7 +55,8 @@ class DriverSlave(ConedeaSlave):
             kind, convert = String, str
         else:
             self.parameter(name, float(setting.default), setting.fmu_description(), setting.unit or None)
-            self.limits(name, minimum=0.0 if setting.bound in ("> 0", ">= 0") else None,
+            self.limits(name, minimum=0.0 if setting.bound in ("> 0", ">= 0") else
+                        (None if setting.limit is None else -setting.limit), maximum=setting.limit,
                         nominal=abs(float(setting.default)) or None)
             return
         setattr(self, name, setting.default)

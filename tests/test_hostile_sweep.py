@@ -238,3 +238,42 @@ def test_thd_at_a_frequency_whose_pressure_history_would_not_fit_is_refused_befo
     warning, error = err.strip().splitlines()
     assert "no number of elements within the budget of 100000 resolves it" in warning
     assert error.startswith("conedea: error: frequency = 1e+08 Hz: the pressure needs") and "bound of 2 GB" in error
+
+
+def test_a_periodic_balance_too_large_for_memory_is_refused_before_the_work(capsys):
+    """``thd --harmonics 300`` ran 75 s to a peak of 13.8 GB (the harmonics option allows 4096;
+    1000 failed allocating 119 GiB), ``thd --elements 10000`` asks for 3.5 GB: refused in one line."""
+    assert_one_line_error(*run(capsys, "thd", "--harmonics", "300", "--frequency", "1000"),
+                          "harmonics = 300 with n = 5 elements: the Newton system of the periodic steady state needs")
+    assert_one_line_error(*run(capsys, "thd", "--elements", "10000"), "more than the bound of 2 GB")
+
+
+# ------------------------------------------------------------------------------ drive settings
+@pytest.mark.parametrize("argv,fragment", [
+    # were "voltage V = inf and force F = 0.0 must be finite" and "the voltage function must return
+    # finite values, one per time"
+    (["thd", "--amplitude", "1e308"], "amplitude = 1e+308 V violates amplitude <= 1e+06 V"),
+    (["imd", "--amplitude", "1e308"], "amplitude = 1e+308 V violates amplitude <= 1e+06 V"),
+    (["imd", "--ratio", "1e308"], "ratio = 1e+308 violates ratio <= 1e+06"),
+    (["thd", "--bias", "1e7"], "bias = 10000000.0 V violates bias <= 1e+06 V"),
+    (["spl", "--amplitude", "1e308", "--points", "3"], "Va = 1e+308 V violates Va <= 1e+06 V"),  # was status 0, inf
+    # was a 300-digit integer
+    (["thd", "--harmonics", "1e308"], "harmonics = 1e308 violates 1 <= harmonics <= 4096"),
+])
+def test_absurd_drive_settings_name_the_setting_and_its_bound(capsys, argv, fragment):
+    assert_one_line_error(*run(capsys, *argv), fragment)
+
+
+def test_a_start_time_whose_phase_overflows_is_refused(capsys, tmp_path):
+    """t_start = -1e308 ended in 'driver: initialisation failed: ValueError: math domain error',
+    t_start = 1e308 in overflow warnings."""
+    from conedea_plant import drives
+
+    for t_start in (-1e308, 1e308):
+        with pytest.raises(drives.DriveError, match=r"t_start = .*e\+308 s violates \|t_start\| <= 1e\+09 s"):
+            drives.Sine(V0=1500.0, Va=600.0, f=400.0, t_start=t_start)
+    scene = tmp_path / "s.toml"
+    scene.write_text('[driver]\nkind = "sine"\nbias = 1500.0\namplitude = 600.0\nfrequency = 400.0\n'
+                     't_start = -1e308\n[results]\nwant = ["pressure"]\n[simulation]\nduration = 0.001\n')
+    assert_one_line_error(*run(capsys, "simulate", scene, "--out", tmp_path / "o"),
+                          "[driver] t_start = -1e+308 s violates |t_start| <= 1e+09 s")

@@ -110,10 +110,18 @@ class Option:
                 return False
             raise OptionError(f"{self.name} = {text!r} is not allowed; {self.allowed()}")
         if self.kind in (int, float) and self.values is None:
+            if self.kind is int:
+                try:
+                    return self.check(int(text))  # every digit, as given
+                except ValueError:
+                    pass
             try:
                 number = float(text)
             except ValueError:
                 raise OptionError(f"{self.name} = {text!r} is not a number; {self.allowed()}") from None
+            if self.kind is int and number.is_integer() and abs(number) > 2**53:
+                # beyond the exact integers of a double: the value as given, not its 300 digits
+                raise OptionError(f"{self.name} = {text} violates {self._bounds(self.name)}")
             return self.check(int(number) if self.kind is int and number.is_integer() else number)
         return self.check(text)
 

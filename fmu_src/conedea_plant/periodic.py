@@ -62,10 +62,12 @@ class PeriodicError(ConedeaError, RuntimeError):
     """No periodic steady state was found (the drive is too strong, or the series too short)."""
 
 
-#: the most memory [bytes] the pressure of a steady state may take: its history covers the sound's
-#: longest delay, ``h_r / c0`` (2.9 ms), in samples of the period, so it grows with the frequency
-#: (1e8 Hz asked for 40 GB); beyond this bound the frequency is refused before the work
-PRESSURE_MEMORY_BUDGET = 2.0e9
+#: the most memory [bytes] a steady state may take (as the modes' bound): the Newton system grows as
+#: ``m K^2`` in the harmonics (``K = 2H + 1``; 300 harmonics took 13.8 GB) and as ``K^2 N`` in the
+#: elements, the pressure's history with the frequency (it covers the sound's longest delay,
+#: ``h_r / c0`` = 2.9 ms, in samples of the period: 1e8 Hz asked for 40 GB); beyond this bound the
+#: request is refused before the work
+MEMORY_BUDGET = 2.0e9
 #: samples per period of the pressure (:meth:`PeriodicSolution.pressure`)
 PRESSURE_SAMPLES = 512
 
@@ -80,16 +82,29 @@ def pressure_history(model: ConeDEA, frequency: float, samples_per_period: int =
 
 def check_pressure_memory(model: ConeDEA, frequency: float, harmonics_count: int,
                           samples_per_period: int = PRESSURE_SAMPLES) -> None:
-    """Refuse a pressure whose history would not fit :data:`PRESSURE_MEMORY_BUDGET` (one line)."""
+    """Refuse a pressure whose history would not fit :data:`MEMORY_BUDGET` (one line)."""
     periods, samples = pressure_history(model, frequency, samples_per_period)
     # the basis of the series (2H + 1 columns), the coordinates and accelerations (N each) and four
     # element histories (n each), in doubles, at every sample
     need = 8.0 * samples * (2 * harmonics_count + 1 + 2 * model.N + 4 * model.n)
-    if need > PRESSURE_MEMORY_BUDGET:
-        top = frequency * PRESSURE_MEMORY_BUDGET / need
+    if need > MEMORY_BUDGET:
+        top = frequency * MEMORY_BUDGET / need
         raise PeriodicError(f"frequency = {frequency:g} Hz: the pressure needs the motion over the sound's delay of "
                             f"{periods} periods ({samples:.3g} samples, {need / 1e9:.3g} GB), more than the bound of "
-                            f"{PRESSURE_MEMORY_BUDGET / 1e9:g} GB: ask for at most about {top:.3g} Hz")
+                            f"{MEMORY_BUDGET / 1e9:g} GB: ask for at most about {top:.3g} Hz")
+
+
+def check_newton_memory(model: ConeDEA, harmonics_count: int, time_points: int, dense: bool) -> None:
+    """Refuse a balance whose Newton system would not fit :data:`MEMORY_BUDGET` (one line naming
+    the harmonics and the elements): the projected products ``G`` (``2 m K^2`` doubles, twice while
+    built), the summed force terms and the band of the matrix (``19 K^2 N``, banded) or the whole
+    matrix (``(K N)^2``, dense), the force derivatives (``14 m N``)."""
+    K, N, m = 2 * harmonics_count + 1, model.N, time_points
+    need = 8.0 * (4.0 * m * K * K + (float(K * N) ** 2 if dense else 19.0 * K * K * N) + 14.0 * m * N)
+    if need > MEMORY_BUDGET:
+        raise PeriodicError(f"harmonics = {harmonics_count} with n = {model.n} elements: the Newton system of the "
+                            f"periodic steady state needs {need / 1e9:.3g} GB, more than the bound of "
+                            f"{MEMORY_BUDGET / 1e9:g} GB: ask for fewer harmonics or elements")
 
 
 @dataclass(frozen=True)
@@ -206,7 +221,9 @@ def periodic_steady_state(model: ConeDEA, voltage: VoltageFunction, frequency: f
         raise PeriodicError(f"time_points = {m} must be >= 2 H + 1 = {2 * H + 1}")
     if linear_solver not in LINEAR_SOLVERS:
         raise PeriodicError(f"unknown linear solver '{linear_solver}' (choose {', '.join(LINEAR_SOLVERS)})")
-    check_pressure_memory(model, frequency, H)  # before the work: the pressure follows every solve
+    # before the work: the Newton system, and the pressure that follows every solve
+    check_newton_memory(model, H, m, air_loading and not has_resistance(model.params))
+    check_pressure_memory(model, frequency, H)
     t = np.arange(m) / (m * frequency)
     V = np.asarray(voltage(t), dtype=float)
     if V.shape != t.shape or not np.all(np.isfinite(V)):

@@ -71,6 +71,8 @@ class Setting:
     description: str
     bound: str = "> 0"  # "> 0", ">= 0", "finite", "mapping" or "file"
     required: bool = False
+    limit: float | None = None  # the largest magnitude of a number (None: any finite one)
+    limit_reason: str = ""
 
     def bound_text(self, name: str, by: str = "symbol") -> str:
         if self.bound == "mapping":
@@ -93,10 +95,18 @@ class Setting:
         elif is_number(value):
             x = float(value)
             if self.bound == "finite" or (x > 0 if self.bound == "> 0" else x >= 0):
-                return None
+                if self.limit is None or abs(x) <= self.limit:
+                    return None
+                unit = f" {self.unit}" if self.unit not in ("", "1") else ""
+                return f"{name} = {x!r}{unit} violates {self.limit_text(name)}"
             value = x
         shown = f"{value!r} {self.unit}" if isinstance(value, float) and self.unit not in ("", "1") else repr(value)
         return f"{name} = {shown} violates {self.bound_text(name, by)}"
+
+    def limit_text(self, name: str) -> str:
+        unit = f" {self.unit}" if self.unit not in ("", "1") else ""
+        return (f"|{name}| <= {self.limit:g}{unit}" if self.bound == "finite" else f"{name} <= {self.limit:g}{unit}") \
+            + (f" ({self.limit_reason})" if self.limit_reason else "")
 
     def missing(self, by: str = "key") -> str:
         name = getattr(self, by)
@@ -115,9 +125,18 @@ class Setting:
         return self.description + bound
 
 
-BIAS = Setting("bias", "V0", "V", 1500.0, "bias voltage", ">= 0", required=True)
-AMPLITUDE = Setting("amplitude", "Va", "V", 600.0, "amplitude", ">= 0", required=True)
-T_START = Setting("t_start", "t_start", "s", 0.0, "start time of the waveform; the bias V0 alone before it", "finite")
+#: the largest bias or amplitude [V]: far beyond any membrane's breakdown and its static limit (a few
+#: kV), and small enough that V^2 and the sums of the drives stay finite (1e308 V made them inf)
+MAX_VOLTAGE = 1e6
+#: the largest |t_start| [s] (about 32 years): beyond, the drive's phase 2 pi f (t - t_start) overflows
+MAX_START_TIME = 1e9
+_VOLTAGE_REASON = "beyond any membrane's breakdown"
+BIAS = Setting("bias", "V0", "V", 1500.0, "bias voltage", ">= 0", required=True, limit=MAX_VOLTAGE,
+               limit_reason=_VOLTAGE_REASON)
+AMPLITUDE = Setting("amplitude", "Va", "V", 600.0, "amplitude", ">= 0", required=True, limit=MAX_VOLTAGE,
+                    limit_reason=_VOLTAGE_REASON)
+T_START = Setting("t_start", "t_start", "s", 0.0, "start time of the waveform; the bias V0 alone before it", "finite",
+                  limit=MAX_START_TIME)
 MAPPING = Setting("mapping", "mapping", "", SINE, "signal to voltage", "mapping")
 FREQUENCY = Setting("frequency", "f", "Hz", 400.0, "frequency", "> 0", required=True)
 

@@ -50,7 +50,8 @@ class TwoTone(Drive):
     title = "two tones, V = V0 + Va1 sin(2 pi f1 (t - t_start)) + Va2 sin(2 pi f2 (t - t_start)), Va1 = ratio Va2, Va1 + Va2 = Va"
     settings = (Setting("f1", "f1", "Hz", 250.0, "frequency of the low tone (the larger amplitude Va1)", required=True),
                 Setting("f2", "f2", "Hz", 2125.0, "frequency of the high tone (amplitude Va2 = Va1 / ratio)", required=True),
-                Setting("ratio", "ratio", "1", 4.0, "amplitude ratio Va1 / Va2 of the low to the high tone"))
+                Setting("ratio", "ratio", "1", 4.0, "amplitude ratio Va1 / Va2 of the low to the high tone",
+                        limit=1e6, limit_reason="beyond, the high tone is below a millionth of Va"))
     fmu_model = "ConeDEADriverTwoTone"
 
     f1: float

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from conedea_plant.drives.base import AMPLITUDE
 from conedea_plant.directivity import DirectivityError, check_angles, directivity_index, pressure_kernel_at
 from conedea_plant.radiator import spl
 
@@ -65,6 +66,8 @@ def directivity(plant: LinearPlant, frequency_hz, angles_deg, amplitude: float, 
     log-spaced frequencies from 20 Hz (or lower) to the highest frequency asked for."""
     if not (np.isfinite(amplitude) and amplitude > 0.0):
         raise AnalysisInputError(f"the voltage amplitude Va = {amplitude} V must be finite and > 0")
+    if AMPLITUDE.problem(amplitude):  # the drives' bound on a voltage
+        raise AnalysisInputError(AMPLITUDE.problem(amplitude))
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
     omega = _omega(f)
     angles = np.atleast_1d(np.asarray(angles_deg, dtype=float))

@@ -68,6 +68,7 @@ import scipy.linalg as sla
 
 from conedea_plant import ConeDEA, ConedeaWarning
 from conedea_plant.air_loading import AirLoad, air_load, modes_in_air
+from conedea_plant.drives.base import AMPLITUDE
 from conedea_plant.electrodes import ElectrodeLine, has_resistance
 from conedea_plant.linear import LinearModel, Modes, linearize, modes
 from conedea_plant.parameters import MAX_ELEMENTS
@@ -437,6 +438,8 @@ class LinearPlant:
         """
         if not (np.isfinite(amplitude) and amplitude > 0.0):
             raise AnalysisInputError(f"the voltage amplitude Va = {amplitude} V must be finite and > 0")
+        if AMPLITUDE.problem(amplitude):  # the drives' bound on a voltage
+            raise AnalysisInputError(AMPLITUDE.problem(amplitude))
         f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
         omega = _omega(f)
         self.warn_if_unresolved(f)

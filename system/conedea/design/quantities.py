@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from conedea_plant import ConeDEA, ConedeaError, Parameters
+from conedea_plant.drives.base import AMPLITUDE, BIAS
 from conedea_plant.linear import linearize, modes
 from conedea_plant.statics import Equilibrium, equilibrium
 
@@ -53,6 +54,9 @@ class QuantitySpec:
             raise DesignError(f"the bias V0 = {self.bias} V must be finite and >= 0")
         if not (np.isfinite(self.amplitude) and self.amplitude > 0.0):
             raise DesignError(f"the amplitude Va = {self.amplitude} V must be finite and > 0")
+        for setting, value in ((BIAS, self.bias), (AMPLITUDE, self.amplitude)):  # the drives' bound on a voltage
+            if setting.problem(value):
+                raise DesignError(setting.problem(value))
         if self.name in ("spl", "thd"):
             if not self.frequencies:
                 raise DesignError(f"the quantity '{self.name}' needs at least one frequency")
