@@ -277,3 +277,76 @@ def test_a_start_time_whose_phase_overflows_is_refused(capsys, tmp_path):
                      't_start = -1e308\n[results]\nwant = ["pressure"]\n[simulation]\nduration = 0.001\n')
     assert_one_line_error(*run(capsys, "simulate", scene, "--out", tmp_path / "o"),
                           "[driver] t_start = -1e+308 s violates |t_start| <= 1e+09 s")
+
+
+# ------------------------------------------------------------------------------ WAV inputs
+def _pcm24(path, rate, frames: np.ndarray, cut: int = 0) -> np.ndarray:
+    """A 24-bit PCM WAV of ``frames`` (int32 in the 24-bit range, (frames, channels)), its last
+    ``cut`` bytes cut off; the values scipy's whole read gives (left-justified int32)."""
+    import struct
+
+    frames = np.atleast_2d(frames.T).T
+    channels = frames.shape[1]
+    x = frames.astype(np.int32).ravel()
+    data = np.stack([x & 255, (x >> 8) & 255, (x >> 16) & 255], axis=1).astype(np.uint8).tobytes()
+    fmt = struct.pack("<HHIIHH", 1, channels, rate, 3 * channels * rate, 3 * channels, 24)
+    body = b"WAVE" + b"fmt " + struct.pack("<I", 16) + fmt + b"data" + struct.pack("<I", len(data)) + data
+    blob = b"RIFF" + struct.pack("<I", len(body)) + body
+    path.write_bytes(blob[: len(blob) - cut])
+    return (frames * 256).astype(np.int32)
+
+
+def test_a_24_bit_wav_is_streamed_in_windows_with_the_values_scipy_reads(tmp_path, monkeypatch):
+    """24-bit PCM was read whole into memory (AudioSignal), unlike the other formats; a 24-bit file
+    cut short inside a sample was refused with numpy's 'cannot reshape array of size 449 into
+    shape (3)'. Now both stream through the window (here 64 frames) with scipy's values."""
+    from conedea_plant.drives import wav
+
+    monkeypatch.setattr(wav, "WINDOW", 64)
+    rng = np.random.default_rng(1)
+    frames = rng.integers(-(2**23), 2**23, size=(1000, 2))
+    left_justified = _pcm24(tmp_path / "a.wav", 8000, frames)
+    signal = wav.read_wav(tmp_path / "a.wav")
+    assert isinstance(signal, wav.WavSignal) and signal.size == 1000
+    expected = wav._normalised(left_justified)
+    assert np.array_equal(signal.samples, expected)
+    tau = np.sort(rng.uniform(0, signal.duration, 300))  # interpolation across the windows
+    assert np.array_equal(signal.values(tau), wav.AudioSignal(expected, 8000.0).values(tau))
+    _pcm24(tmp_path / "cut.wav", 8000, frames, cut=7)  # 7 bytes: the last frame (6) and one byte
+    cut = wav.read_wav(tmp_path / "cut.wav")
+    assert cut.size == 998 and np.array_equal(cut.samples, expected[:998])
+
+
+@pytest.mark.parametrize("kind,fragment", [
+    ("header", "is not a readable WAV file: its format chunk is cut short"),  # was "unpack requires a buffer"
+    ("device", "is not a regular file (a device or a pipe)"),  # was "does not exist"
+])
+def test_a_wav_input_cut_in_its_header_or_a_device_says_so(capsys, tmp_path, kind, fragment):
+    src = tmp_path / "in.wav"
+    if kind == "header":
+        wavfile.write(src, 8000, np.zeros(80, dtype=np.int16))
+        src.write_bytes(src.read_bytes()[:20])
+    else:
+        src.symlink_to("/dev/zero")
+    assert_one_line_error(*run(capsys, "play", src, tmp_path / "out.wav"), fragment)
+
+
+def test_play_at_a_sample_rate_below_the_sound_delay_is_refused_before_simulating(capsys, tmp_path, monkeypatch):
+    """A 100 Hz WAV: every step (10 ms) is longer than the sound's 2.9 ms way to the receptor; it
+    failed in the FMU's first doStep with a message naming neither the input nor its rate."""
+    import conedea.cosim.master
+
+    monkeypatch.setattr(conedea.cosim.master.CoSimulation, "run", lambda *a, **k: pytest.fail("simulated in vain"))
+    src = tmp_path / "in.wav"
+    wavfile.write(src, 100, np.zeros(80, dtype=np.int16))
+    assert_one_line_error(*run(capsys, "play", src, tmp_path / "out.wav"),
+                          "the input's sample rate 100 Hz is too low")
+
+
+def test_a_scene_shorter_than_one_step_is_refused(capsys, tmp_path):
+    """duration = 1e-9 s ran no step and wrote a one-sample WAV, status 0."""
+    scene = tmp_path / "s.toml"
+    scene.write_text('[driver]\nkind = "sine"\nbias = 1500.0\namplitude = 600.0\nfrequency = 400.0\n'
+                     '[results]\nwant = ["pressure"]\n[simulation]\nduration = 1e-9\n')
+    assert_one_line_error(*run(capsys, "simulate", scene, "--out", tmp_path / "o"),
+                          "[simulation] duration = 1e-09 s is shorter than one communication step")

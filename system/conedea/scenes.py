@@ -299,7 +299,10 @@ def _simulation(data: dict[str, Any], want, n: int, options: Options, problems: 
         steps = sim["duration"] * sim["sample_rate"]
         columns = 1 + 2 * ("disc_motion" in want) + 4 * (n + 1) * ("node_motion" in want) \
             + 3 * ("current" in want) + ("pressure" in want)
-        if steps > MAX_STEPS:
+        if steps < 1:  # not one step: the run would record its start alone
+            problems.append(f"[simulation] duration = {sim['duration']:g} s is shorter than one communication step "
+                            f"(1 / sample_rate = {1 / sim['sample_rate']:.4g} s)")
+        elif steps > MAX_STEPS:
             problems.append(f"[simulation] duration x sample_rate = {steps:.4g} communication steps exceeds the "
                             f"budget of {MAX_STEPS:.4g} (shorten the duration or lower the rate)")
         elif steps * columns > MAX_VALUES:

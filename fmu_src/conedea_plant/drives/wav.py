@@ -4,13 +4,18 @@ onto the voltage like Eq. 21 or Eq. 22 (setting ``mapping``); the bias ``V0`` al
 
 Memory does not grow with the file: :class:`WavSignal` reads it through a window of
 :data:`WINDOW` frames, moved forward as the drive's time goes on (the checks of the whole file,
-peak and finiteness, read it in windows too). 24-bit PCM, which has no fixed-size NumPy type, is
-read whole into memory (:class:`AudioSignal`), as any signal given as an array.
+peak and finiteness, read it in windows too). The data chunk's place and layout come from scipy's
+memory map, or, where scipy maps none (24-bit PCM, which has no fixed-size NumPy type, and a data
+chunk cut short), from the RIFF chunks themselves (:func:`_riff_layout`); 24-bit samples are
+widened to left-justified 32-bit integers block by block, the values scipy gives. Only a format
+neither reads (e.g. 12-bit PCM) is read whole by scipy into memory (:class:`AudioSignal`), as any
+signal given as an array.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from pathlib import Path
 
@@ -138,6 +143,8 @@ class WavSignal(AudioSignal):
         if raw.size != count * self.channels:
             raise DriveError(f"{self.source} changed while it was read (frame {first + raw.size // self.channels} "
                              f"of {self.frames} is missing)")
+        if self.dtype == PCM24:
+            raw = _widen_pcm24(raw)
         return _normalised(raw.reshape(count, self.channels) if self.channels > 1 else raw)
 
     def _at(self, j: int) -> float:
@@ -161,6 +168,62 @@ class WavSignal(AudioSignal):
         return self._window[j - self._start]
 
 
+#: a 24-bit PCM sample as read from the file (three bytes, little-endian)
+PCM24 = np.dtype("V3")
+
+
+def _widen_pcm24(raw: np.ndarray) -> np.ndarray:
+    """24-bit samples (:data:`PCM24`) as left-justified int32 (the sample times 256), as scipy reads them."""
+    b = raw.view(np.uint8).reshape(-1, 3).astype(np.int32)
+    return (b[:, 0] << 8) | (b[:, 1] << 16) | (b[:, 2] << 24)
+
+
+#: WAVE format tags: PCM, IEEE float, and the extensible form (its sub-format's first two bytes)
+_PCM, _FLOAT, _EXTENSIBLE = 1, 3, 0xFFFE
+
+
+def _riff_layout(path: Path, source: str) -> tuple[int, np.dtype, int, int, float] | None:
+    """``(offset, dtype, frames, channels, rate)`` of the data chunk of the RIFF/WAVE file ``path``
+    from its chunks (frames: the whole frames there, for a chunk cut short), or None for a format
+    read whole (not 8, 16, 24, 32 or 64-bit PCM or float); a header cut short raises DriveError."""
+    import struct
+
+    with open(path, "rb") as f:
+        size = os.fstat(f.fileno()).st_size
+        head = f.read(12)
+        if len(head) < 12 or head[:4] != b"RIFF" or head[8:12] != b"WAVE":
+            return None  # scipy says what it is not
+        fmt = None
+        while True:
+            chunk = f.read(8)
+            if len(chunk) < 8:
+                raise DriveError(f"{source} is not a readable WAV file: it ends before its data chunk")
+            tag, length = chunk[:4], struct.unpack("<I", chunk[4:])[0]
+            if tag == b"fmt ":
+                body = f.read(length)
+                if len(body) < 16:
+                    raise DriveError(f"{source} is not a readable WAV file: its format chunk is cut short")
+                code, channels, rate, _, align, bits = struct.unpack("<HHIIHH", body[:16])
+                if code == _EXTENSIBLE and len(body) >= 26:
+                    code = struct.unpack("<H", body[24:26])[0]
+                fmt = (code, channels, rate, align, bits)
+                f.seek(length % 2, os.SEEK_CUR)
+                continue
+            if tag == b"data":
+                break
+            f.seek(length + length % 2, os.SEEK_CUR)
+        offset = f.tell()
+    if fmt is None:
+        raise DriveError(f"{source} is not a readable WAV file: no format chunk before its data")
+    code, channels, rate, align, bits = fmt
+    kinds = {(_PCM, 8): "u1", (_PCM, 16): "<i2", (_PCM, 24): PCM24, (_PCM, 32): "<i4", (_PCM, 64): "<i8",
+             (_FLOAT, 32): "<f4", (_FLOAT, 64): "<f8"}
+    if (code, bits) not in kinds or channels < 1 or align != channels * bits // 8:
+        return None
+    frames = min(length, max(size - offset, 0)) // align
+    return offset, np.dtype(kinds[code, bits]), frames, channels, float(rate)
+
+
 def read_wav(path: str | Path) -> AudioSignal:
     """Read a WAV file into a normalised :class:`AudioSignal`, with errors naming the file."""
     from scipy.io import wavfile
@@ -170,16 +233,25 @@ def read_wav(path: str | Path) -> AudioSignal:
     path = Path(path)
     if path.is_dir():
         raise DriveError(f"audio file '{path}' is a folder, not a WAV file")
-    if not path.is_file():
+    if not path.exists():
         raise DriveError(f"audio file '{path}' does not exist")
+    if not path.is_file():
+        raise DriveError(f"audio file '{path}' is not a regular file (a device or a pipe), not a WAV file")
     source = f"audio file '{path}'"
     try:
         with warnings.catch_warnings():  # scipy warns of chunks it skips; the samples are checked below
             warnings.simplefilter("ignore", wavfile.WavFileWarning)
             try:  # the data chunk's place and layout only (a memory map, dropped at once)
                 rate, mapped = wavfile.read(str(path), mmap=True)
-            except Exception:  # 24-bit PCM, or a data chunk cut short: read whole (what is there)
-                rate, mapped = wavfile.read(str(path))
+            except Exception:  # 24-bit PCM, or a data chunk cut short: its layout from the chunks
+                layout = _riff_layout(path, source)
+                if layout is not None:
+                    if layout[2] == 0:
+                        raise DriveError(f"{source} has no samples") from None
+                    return WavSignal(path, *layout, source)
+                rate, mapped = wavfile.read(str(path))  # another format: read whole
+    except DriveError:
+        raise
     except Exception as exc:  # scipy raises ValueError or others for a bad RIFF/WAVE file
         raise DriveError(f"{source} is not a readable WAV file: {exc}") from None
     if mapped.size == 0:

@@ -140,6 +140,10 @@ def run_play(args, params):
     drive = Wav.from_keys({"bias": args.bias, "amplitude": args.amplitude, "mapping": args.drive,
                            "file": str(Path(args.input).resolve())})
     rate, samples = drive.signal.sample_rate, drive.signal.size
+    if 1.0 / rate >= params.h_r / params.c0:  # no pressure can arrive within a step: every step is refused
+        raise UsageError(f"the input's sample rate {rate:g} Hz is too low: a step of 1/rate = {1.0 / rate:.4g} s exceeds "
+                         f"the sound's delay h_r/c0 = {params.h_r / params.c0:.4g} s to the receptor (the rate must "
+                         f"exceed c0/h_r = {params.c0 / params.h_r:.4g} Hz; resample the input)")
     name, values = drive.name, drive.values()
     del drive  # its samples: the driver FMU holds its own copy, this one would only add to the memory
     for problem in input_wav_warnings(args.input):
