@@ -350,3 +350,18 @@ def test_a_scene_shorter_than_one_step_is_refused(capsys, tmp_path):
                      '[results]\nwant = ["pressure"]\n[simulation]\nduration = 1e-9\n')
     assert_one_line_error(*run(capsys, "simulate", scene, "--out", tmp_path / "o"),
                           "[simulation] duration = 1e-09 s is shorter than one communication step")
+
+
+# ------------------------------------------------------------------------------ sweeps
+@pytest.mark.parametrize("argv,fragment", [
+    # was "numerical failure: Python int too large to convert to C int"; 1000 would start 1000 processes
+    (["thd-sweep", "--workers", "99999999999999", "--points", "2"], "processes exceed the budget of"),
+    (["paper", "--workers", "99999999999999"], "processes exceed the budget of"),
+    # every point computed twice and recorded twice
+    (["thd-sweep", "--drives", "sine,sine", "--points", "2"], "--drives: sine given twice"),
+    # was an allocation of 745 GiB
+    (["design", "--points", "99999999999", "--vary", "k_e"], "99999999999 points exceed the budget of 100000"),
+])
+def test_sweep_requests_beyond_reason_are_refused_before_the_work(capsys, tmp_path, argv, fragment):
+    assert_one_line_error(*run(capsys, *argv, "--out", tmp_path / "out"), fragment)
+    assert not (tmp_path / "out").exists()

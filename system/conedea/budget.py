@@ -9,6 +9,8 @@ memory does not grow with the number of steps (the co-simulation streams its row
 
 from __future__ import annotations
 
+import os
+
 from conedea_plant import ConedeaError
 
 #: frequency points of one curve (spl, bode, thd-sweep) or points of a force-displacement curve
@@ -24,6 +26,16 @@ MAX_VALUES = 250_000_000
 #: resolved band (a few kHz at n = 5, docs/accuracy.md) lies well inside and is warned about apart
 MIN_FREQUENCY_HZ = 1e-3
 MAX_FREQUENCY_HZ = 1e8
+
+
+#: worker processes per core of this machine (--workers): each is a Python with NumPy, SciPy and
+#: numba loaded (about 100 MB) and more than a few per core only wait for each other
+WORKERS_PER_CORE = 4
+
+
+def max_workers() -> int:
+    """The most worker processes a command starts on this machine."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
 
 
 class BudgetError(ConedeaError, ValueError):

@@ -14,7 +14,7 @@ from conedea_plant import ConedeaError, Parameters, default_parameters, load_par
 from conedea_plant.options import OPTIONS, OptionError, Options, option
 from conedea_plant.parameters import apply_overrides
 
-from conedea.budget import MAX_FREQUENCY_HZ, MAX_POINTS, MIN_FREQUENCY_HZ
+from conedea.budget import MAX_FREQUENCY_HZ, MAX_POINTS, MIN_FREQUENCY_HZ, WORKERS_PER_CORE, max_workers
 
 
 class UsageError(ConedeaError, ValueError):
@@ -87,6 +87,15 @@ def point_count(text: str) -> int:
     value = positive_int(text)
     if value > MAX_POINTS:
         raise argparse.ArgumentTypeError(f"{value} points exceed the budget of {MAX_POINTS}")
+    return value
+
+
+def worker_count(text: str) -> int:
+    """A number of worker processes (>= 1, within :func:`conedea.budget.max_workers`)."""
+    value = positive_int(text)
+    if value > max_workers():
+        raise argparse.ArgumentTypeError(f"{value} processes exceed the budget of {max_workers()} ({WORKERS_PER_CORE} "
+                                          "per core of this machine)")
     return value
 
 

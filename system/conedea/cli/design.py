@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 
-from conedea.cli.common import UsageError, command, finite_float, frequency_hz, positive_int
+from conedea.cli.common import UsageError, command, finite_float, frequency_hz, point_count, positive_int, worker_count
 
 
 def _band(p: argparse.ArgumentParser, points: int = 200) -> None:
@@ -13,7 +13,7 @@ def _band(p: argparse.ArgumentParser, points: int = 200) -> None:
                    help="a frequency [Hz] (repeatable; replaces the --fmin/--fmax/--points band)")
     p.add_argument("--fmin", type=frequency_hz, default=20.0, help="lowest frequency [Hz] (default 20)")
     p.add_argument("--fmax", type=frequency_hz, default=3000.0, help="highest frequency [Hz] (default 3000)")
-    p.add_argument("--points", type=positive_int, default=points, help=f"log-spaced frequencies (default {points})")
+    p.add_argument("--points", type=point_count, default=points, help=f"log-spaced frequencies (default {points})")
 
 
 def _level(p: argparse.ArgumentParser) -> None:
@@ -23,7 +23,7 @@ def _level(p: argparse.ArgumentParser) -> None:
 
 
 def _parallel(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--workers", type=positive_int, default=None, help="parallel processes (default: every core)")
+    p.add_argument("--workers", type=worker_count, default=None, help="parallel processes (default: every core)")
     p.add_argument("--dask", metavar="tcp://HOST:PORT", default=None, help="run the evaluations on a Dask cluster")
 
 
@@ -189,7 +189,7 @@ def _design_args(p):
     p.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI", help="bounds, SI (default p0/5 .. 5 p0)")
     p.add_argument("--fmin", type=frequency_hz, default=100.0, help="lowest frequency of the band [Hz] (default 100)")
     p.add_argument("--fmax", type=frequency_hz, default=3000.0, help="highest frequency of the band [Hz] (default 3000)")
-    p.add_argument("--points", type=positive_int, default=60, help="log-spaced SPL frequencies (default 60)")
+    p.add_argument("--points", type=point_count, default=60, help="log-spaced SPL frequencies (default 60)")
     p.add_argument("--iterations", type=positive_int, default=30, help="optimiser iterations at most (default 30)")
     p.add_argument("--out", default=None, metavar="DESIGN.toml", help="write the optimised parameter set here")
     _level(p)

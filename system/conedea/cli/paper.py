@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from conedea.cli.common import command, positive_int
+from conedea.cli.common import command, worker_count
 
 
 def _args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="results", help="folder of the figures, data and report (default results/)")
     p.add_argument("--quick", action="store_true", help="coarser sweeps: the whole report in well under a minute")
-    p.add_argument("--workers", type=positive_int, default=None, help="parallel processes (default: every core)")
+    p.add_argument("--workers", type=worker_count, default=None, help="parallel processes (default: every core)")
     p.add_argument("--only", default=None, help="comma-separated figures (fig2,fig3,fig4,fig5,fig6,fig7,sound)")
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 
 from conedea.results import ThdResult, ThdSweepResult
-from conedea.cli.common import UsageError, command, finite_float, frequency_hz, point_count, positive_int
+from conedea.cli.common import UsageError, command, finite_float, frequency_hz, point_count, positive_int, worker_count
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -85,7 +85,7 @@ def _sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--points", type=point_count, default=60, help="frequencies, log-spaced (default 60)")
     p.add_argument("--drives", default="sine,sqrt", help="comma-separated drives (default sine,sqrt)")
     p.add_argument("--out", default="results/thd-sweep", help="folder of the resumable per-point results")
-    p.add_argument("--workers", type=positive_int, default=None, help="parallel processes (default: every core)")
+    p.add_argument("--workers", type=worker_count, default=None, help="parallel processes (default: every core)")
     p.add_argument("--dask", metavar="tcp://HOST:PORT", default=None, help="run the points on a Dask cluster")
 
 
@@ -114,6 +114,9 @@ def run_thd_sweep(args, params):
     unknown = [d for d in drive_names if d not in DRIVES]
     if unknown or not drive_names:
         raise UsageError(f"--drives: unknown drive(s) {', '.join(unknown) or '(none given)'} (choose from {', '.join(DRIVES)})")
+    twice = sorted({d for d in drive_names if drive_names.count(d) > 1})
+    if twice:  # each point would be computed and recorded once per mention
+        raise UsageError(f"--drives: {', '.join(twice)} given twice (each drive once, e.g. sine,sqrt)")
     ensure_folder(args.out)  # before any work (the modes of the warning below already take a while)
     freqs = np.geomspace(args.fmin, args.fmax, args.points) if args.points > 1 else np.array([args.fmin])
     _warn_if_unresolved(params, args.bias, float(np.max(freqs)))
