@@ -365,3 +365,38 @@ def test_a_scene_shorter_than_one_step_is_refused(capsys, tmp_path):
 def test_sweep_requests_beyond_reason_are_refused_before_the_work(capsys, tmp_path, argv, fragment):
     assert_one_line_error(*run(capsys, *argv, "--out", tmp_path / "out"), fragment)
     assert not (tmp_path / "out").exists()
+
+
+# ------------------------------------------------------------------------------ benchmark scripts
+HELP_PROBE = """
+import contextlib, io, runpy, sys
+bad = []
+import os
+sys.path.insert(0, os.path.dirname(sys.argv[1]))  # as running a script puts its folder first
+for path in sys.argv[1:]:
+    sys.argv = [path, "--help"]
+    out = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+            runpy.run_path(path, run_name="__main__")
+        bad.append(f"{path}: ran without printing its usage")
+    except SystemExit as exc:
+        if exc.code not in (0, None) or "usage:" not in out.getvalue():
+            bad.append(f"{path}: status {exc.code}: {out.getvalue()[-200:]}")
+    except BaseException as exc:
+        bad.append(f"{path}: {type(exc).__name__}: {exc}")
+print("\\n".join(bad))
+"""
+
+
+def test_every_benchmark_script_prints_its_usage_on_help_without_running():
+    """``bench_memory.py --help`` raised 'could not convert string to float', bench_cli_startup.py
+    'invalid literal for int()', chain_outputs.py and reference_fmus.py took --help for a path,
+    air_rational_study.py and imd_agreement.py ran their study (44 s and 5 s)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    scripts = sorted(str(p) for p in (Path(__file__).parent / "benchmarks").glob("*.py"))
+    run = subprocess.run([sys.executable, "-c", HELP_PROBE, *scripts], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0 and run.stdout.strip() == "", run.stdout + run.stderr

@@ -22,6 +22,7 @@ fitted, against the full quadrature, and the least eigenvalue of ``Re Z_r`` on 1
 
 from __future__ import annotations
 
+import argparse
 import numpy as np
 
 from conedea_plant import ConeDEA, default_parameters
@@ -117,4 +118,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

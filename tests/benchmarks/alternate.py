@@ -21,3 +21,10 @@ def off_on_step_costs(its, runners, runs: int, steps: int) -> dict:
     per = [(it.state.stats - b) / (runs * steps) for it, b in zip(its, before)]
     return {"off_us": med[0], "on_us": med[1], "ratio": med[1] / med[0], "newton": [p[2] for p in per],
             "jacobians": [p[3] for p in per], "steps": [p[0] + p[1] for p in per]}
+
+
+if __name__ == "__main__":  # a helper module, nothing to run: --help says so
+    import argparse
+
+    argparse.ArgumentParser(description=__doc__ + " Run bench_air_time.py or bench_rc_line.py.").parse_args()
+    print(__doc__)

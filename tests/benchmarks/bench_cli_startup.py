@@ -8,6 +8,7 @@ loaded machine inflates much less than the wall time) and the wall time conedea 
 
 from __future__ import annotations
 
+import argparse
 import os
 import resource
 import statistics
@@ -53,4 +54,6 @@ def main(repeats: int = 7) -> None:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 7)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("repeats", type=int, nargs="?", default=7, help="runs of each command (default 7)")
+    main(parser.parse_args().repeats)

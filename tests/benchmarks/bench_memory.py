@@ -9,6 +9,7 @@ its WAV and, with ``--plot``, its figure. Usage:
 
 from __future__ import annotations
 
+import argparse
 import resource
 import subprocess
 import sys
@@ -63,4 +64,7 @@ def main(durations: list[float]) -> None:
 
 
 if __name__ == "__main__":
-    main([float(x) for x in sys.argv[1:]] or [5.0, 20.0, 80.0])
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("seconds", type=float, nargs="*", default=[5.0, 20.0, 80.0],
+                        help="durations of sound [s] (default 5 20 80)")
+    main(parser.parse_args().seconds)

@@ -14,6 +14,7 @@ its own ``XDG_CACHE_HOME`` and ``NUMBA_CACHE_DIR``.
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 import tempfile
@@ -26,6 +27,11 @@ STEPS = 2000  # > 256: the radiator's history is full and compacted on the way
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("tree", help="a checkout of conedea")
+    parser.add_argument("out", help="the .npy file of the rows")
+    parser.add_argument("R_sq", nargs="?", help="the electrodes' sheet resistance [ohm/sq] (default: none)")
+    parser.parse_args()
     tree = Path(sys.argv[1]).resolve()
     sys.path[:0] = [str(tree), str(tree / "tests"), str(tree / "fmu_src"), str(tree / "system")]
     import build_fmu

@@ -8,6 +8,7 @@ Run:  python tests/benchmarks/imd_agreement.py
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
@@ -43,4 +44,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

@@ -21,6 +21,7 @@ Checks, each printed with its figures (exit status 1 if one fails):
 
 from __future__ import annotations
 
+import argparse
 import csv
 import sys
 import tempfile
@@ -87,10 +88,9 @@ def check_feedthrough(fmu: Path) -> bool:
 
 
 def main(argv: list[str]) -> int:
-    if len(argv) != 1:
-        print(__doc__)
-        return 2
-    folder = Path(argv[0])
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("folder", help="the folder of the built Reference FMUs (build2/fmus)")
+    folder = Path(parser.parse_args(argv).folder)
     ok = all([check_same_as_fmpy(folder / f"{name}.fmu", *setting) for name, setting in CASES.items()])
     with tempfile.TemporaryDirectory() as tmp:
         ok &= check_stair(folder / "Stair.fmu", Path(tmp))
