@@ -26,7 +26,11 @@ paper's step compiles none of the line's kernels, and the line's step runs the s
 - ``error(line, st, h, hg, kq, ka, work, atol_q, atol_v, rtol)``: the weighted RMS norm of the
   filtered local error estimate;
 - ``accept(line, st, h, whole)``: commit the problem's own unknowns of the accepted step and keep
-  its stages for the predictor (the driver commits ``q, v, a`` and keeps ``ka``).
+  its stages for the predictor (the driver commits ``q, v, a`` and keeps ``ka``);
+- for :func:`committed`, the interval's roll-back and tension check: ``keep(line, st)`` and
+  ``restore(line, st)`` the problem's own unknowns (and kept stages) beside ``q, v, a, stats``;
+  ``least_stress(line, st, V)`` the end state's least stress into ``st.stress`` (stress, element,
+  direction).
 
 The Newton predictor (:func:`predict_stage`, :func:`conedea_plant.layout.keep_stages`,
 :func:`conedea_plant.layout.predictor_ready`) is the same code for every kept quantity: the stage
@@ -118,6 +122,18 @@ def accept(line, st, h, whole):
     raise TypeError(_HOOK.format(line))
 
 
+def keep(line, st):
+    raise TypeError(_HOOK.format(line))
+
+
+def restore(line, st):
+    raise TypeError(_HOOK.format(line))
+
+
+def least_stress(line, st, V):
+    raise TypeError(_HOOK.format(line))
+
+
 @njit(cache=True)
 def advance(st, line, t_span, V, F):
     """Integrate the state ``st`` (:class:`~conedea_plant.layout.DeaState`) over ``t_span`` [s] at
@@ -185,3 +201,36 @@ def advance(st, line, t_span, V, F):
     # a: the last stage's acceleration (M a = f to Newton's tolerance; the next interval begins by
     # evaluating it again at its own V, F, and the outputs carry the mean acceleration)
     return OK, h, 0
+
+
+@njit(inline="always")  # into each step: a call would pass the state's views again (~5 % of a step)
+def committed(st, line, dt, V, F):
+    """One communication interval of the packed state ``st``, committed only if it succeeds:
+    :func:`advance` over ``dt`` [s], then (with ``check_tension``) refuse an end state with a stress
+    <= 0 (the least stress is left in the ``stress`` segment). On failure the state (``q``, ``v``,
+    ``a``, ``stats``, the problem's own unknowns, ``t``, ``h``) is as before the call (the Newton
+    factor may have changed: a stale one is only slower) and no stages are kept for the predictor.
+    Returns ``(status, info)``."""
+    q, v, a, stats, sv, stress, sc = st.q, st.v, st.a, st.stats, st.saved, st.stress, st.sc
+    N = q.shape[0]
+    for j in range(N):
+        sv[j], sv[N + j], sv[2 * N + j] = q[j], v[j], a[j]
+    for j in range(5):
+        sv[3 * N + j] = stats[j]
+    keep(line, st)
+    status, h, info = advance(st, line, dt, V, F)
+    if status == OK and sc[lay.CHECK_TENSION] != 0.0:
+        least_stress(line, st, V)
+        if not stress[0] > 0.0:
+            status, info = LOST_TENSION, int(stress[1])
+    if status != OK:
+        for j in range(N):
+            q[j], v[j], a[j] = sv[j], sv[N + j], sv[2 * N + j]
+        for j in range(5):
+            stats[j] = sv[3 * N + j]
+        restore(line, st)
+        st.pred[:] = 0.0  # the kept stages may be the failed interval's: none
+        return status, info
+    sc[lay.T] += dt
+    sc[lay.H_NEXT] = h
+    return OK, 0

@@ -78,7 +78,8 @@ from .layout import output_size  # noqa: F401  (re-exported: the plant_outputs a
 from . import esdirk
 from .esdirk import (ATOL_LENGTH_FRACTION, FAC_MAX, FOLDED, LOST_TENSION, MAX_STEPS_PER_INTERVAL,  # noqa: F401
                      NEWTON_FAILED, NEWTON_KAPPA, NEWTON_MAX, NOT_FINITE, OK, REUSE_THETA, TOO_MANY_STEPS,
-                     VELOCITY_FREQUENCY, advance, next_step, plant_constants, predict_stage, retry_step)
+                     VELOCITY_FREQUENCY, advance, committed, next_step, plant_constants, predict_stage,
+                     retry_step)
 from .esdirk import AI, EQ, EV, RES, TMP, YQ, YV, ZQ, ZV
 from .layout import DeaState, state_segment, state_views, work_arrays  # noqa: F401  (re-exported)
 from .model import ConeDEA
@@ -280,39 +281,39 @@ def _accept(line, st, h, whole):
         return lambda line, st, h, whole: None  # q, v, a and the stage accelerations are the driver's
 
 
+@overload(esdirk.keep, jit_options={"cache": True})
+def _keep(line, st):
+    if _paper(line):
+        return lambda line, st: None  # q, v, a, stats are the driver's
+
+
+@overload(esdirk.restore, jit_options={"cache": True})
+def _restore(line, st):
+    if _paper(line):
+        return lambda line, st: None
+
+
+@overload(esdirk.least_stress, jit_options={"cache": True})
+def _least_stress(line, st, V):
+    if _paper(line):
+        def impl(line, st, V):
+            sc, stress, scratch = st.sc, st.stress, work_arrays(st)[3]
+            r, z = scratch[0, :st.n + 1], scratch[1, :st.n + 1]
+            nodes_into(st.q, st.n, sc[lay.R_O], sc[lay.R_I], r, z)
+            stress[0], stress[1], stress[2] = elements_least_stress(
+                r, z, V, st.H, st.Sig, sc[lay.LAMBDA_P], sc[lay.C10], sc[lay.C20], sc[lay.C30], sc[lay.EPS_T0])
+        return impl
+
+
 @njit(cache=True)
 def step(fb, ib, dt, V, F):
-    """One communication interval of the packed state, committed only if it succeeds: advance
-    ``dt`` [s], then (with ``check_tension``) refuse an end state with a stress <= 0 (the least
-    stress is left in the ``stress`` segment). On failure the state (``q``, ``v``, ``a``, ``stats``,
-    ``t``, ``h``) is as before the call (the Newton factor may have changed: a stale one is only
-    slower). Returns ``(status, info)``."""
-    st = state_views(fb, ib)
-    q, v, a, stats, sv, stress, sc = st.q, st.v, st.a, st.stats, st.saved, st.stress, st.sc
-    N = q.shape[0]
-    for j in range(N):
-        sv[j], sv[N + j], sv[2 * N + j] = q[j], v[j], a[j]
-    for j in range(5):
-        sv[3 * N + j] = stats[j]
-    status, h, info = advance(st, None, dt, V, F)  # the paper's stage problem (hooks below)
-    if status == OK and sc[lay.CHECK_TENSION] != 0.0:
-        scratch = work_arrays(st)[3]
-        r, z = scratch[0, :st.n + 1], scratch[1, :st.n + 1]
-        nodes_into(q, st.n, sc[lay.R_O], sc[lay.R_I], r, z)
-        stress[0], stress[1], stress[2] = elements_least_stress(
-            r, z, V, st.H, st.Sig, sc[lay.LAMBDA_P], sc[lay.C10], sc[lay.C20], sc[lay.C30], sc[lay.EPS_T0])
-        if not stress[0] > 0.0:
-            status, info = LOST_TENSION, int(stress[1])
-    if status != OK:
-        for j in range(N):
-            q[j], v[j], a[j] = sv[j], sv[N + j], sv[2 * N + j]
-        for j in range(5):
-            stats[j] = sv[3 * N + j]
-        st.pred[:] = 0.0  # the kept stages may be the failed interval's: none
-        return status, info
-    sc[lay.T] += dt
-    sc[lay.H_NEXT] = h
-    return OK, 0
+    """One communication interval of the packed state, committed only if it succeeds
+    (:func:`conedea_plant.esdirk.committed` with the paper's stage problem): advance ``dt`` [s], then
+    (with ``check_tension``) refuse an end state with a stress <= 0 (the least stress is left in the
+    ``stress`` segment). On failure the state (``q``, ``v``, ``a``, ``stats``, ``t``, ``h``) is as
+    before the call (the Newton factor may have changed: a stale one is only slower). Returns
+    ``(status, info)``."""
+    return committed(state_views(fb, ib), None, dt, V, F)
 
 
 @njit(cache=True)

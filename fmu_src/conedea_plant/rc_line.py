@@ -69,8 +69,8 @@ from . import layout as lay
 from .banded import band_lu_solve
 from .dynamics import force, geometry_code, output_acceleration, plant_outputs
 from .elements import band_matvec_into, element_capacitance, element_stretches, true_stresses
-from .esdirk import (AI, FOLDED, LOST_TENSION, NEWTON_FAILED, NEWTON_KAPPA, NEWTON_MAX, NOT_FINITE, OK, YQ, YV,
-                     advance, plant_constants, predict_stage)
+from .esdirk import (AI, FOLDED, NEWTON_FAILED, NEWTON_KAPPA, NEWTON_MAX, NOT_FINITE, OK, YQ, YV, committed,
+                     plant_constants, predict_stage)
 from .errors import ParameterError
 from .kernels import assemble_energy, assemble_viscous
 from .layout import keep_stages, matrix_view, state_views
@@ -500,38 +500,40 @@ def _least_stress_rc(q, Vel, st, out):
     out[0], out[1], out[2] = worst, element, direction
 
 
+@overload(esdirk.keep, jit_options={"cache": True})
+def _keep(line, st):
+    if _line(line):
+        def impl(line, st):
+            n = st.n
+            for e in range(n):
+                st.saved_rc[e], st.saved_rc[n + e] = st.Q_el[e], st.V_el[e]
+        return impl
+
+
+@overload(esdirk.restore, jit_options={"cache": True})
+def _restore(line, st):
+    if _line(line):
+        def impl(line, st):
+            n = st.n
+            for e in range(n):
+                st.Q_el[e], st.V_el[e] = st.saved_rc[e], st.saved_rc[n + e]
+            st.pred_rc[:] = 0.0
+        return impl
+
+
+@overload(esdirk.least_stress, jit_options={"cache": True})
+def _least_stress(line, st, V):
+    if _line(line):
+        return lambda line, st, V: _least_stress_rc(st.q, st.V_el, st, st.stress)  # at the element voltages
+
+
 @njit(cache=True)
 def step_rc(fb, ib, dt, V_a, F):
     """:func:`conedea_plant.integrator.step` with the RC line (``V_a``: the amplifier's open-circuit
-    voltage [V]): committed only if it succeeds, the tension checked at the element voltages."""
+    voltage [V]): :func:`conedea_plant.esdirk.committed` with the line's stage problem, the tension
+    checked at the element voltages, ``Q_el`` and ``V_el`` rolled back with the mechanics."""
     st = state_views(fb, ib)
-    q, v, a, stats, sv, stress, sc = st.q, st.v, st.a, st.stats, st.saved, st.stress, st.sc
-    Q, Vel, sv_rc = st.Q_el, st.V_el, st.saved_rc
-    N, n = q.shape[0], Q.shape[0]
-    for j in range(N):
-        sv[j], sv[N + j], sv[2 * N + j] = q[j], v[j], a[j]
-    for j in range(5):
-        sv[3 * N + j] = stats[j]
-    for e in range(n):
-        sv_rc[e], sv_rc[n + e] = Q[e], Vel[e]
-    status, h, info = advance(st, rc_work_arrays(st), dt, V_a, F)  # the line's stage problem
-    if status == OK and sc[lay.CHECK_TENSION] != 0.0:
-        _least_stress_rc(q, Vel, st, stress)
-        if not stress[0] > 0.0:
-            status, info = LOST_TENSION, int(stress[1])
-    if status != OK:
-        for j in range(N):
-            q[j], v[j], a[j] = sv[j], sv[N + j], sv[2 * N + j]
-        for j in range(5):
-            stats[j] = sv[3 * N + j]
-        for e in range(n):
-            Q[e], Vel[e] = sv_rc[e], sv_rc[n + e]
-        st.pred[:] = 0.0  # the kept stages may be the failed interval's: none
-        st.pred_rc[:] = 0.0
-        return status, info
-    sc[lay.T] += dt
-    sc[lay.H_NEXT] = h
-    return OK, 0
+    return committed(st, rc_work_arrays(st), dt, V_a, F)
 
 
 @njit(cache=True)
