@@ -400,3 +400,47 @@ def test_every_benchmark_script_prints_its_usage_on_help_without_running():
     scripts = sorted(str(p) for p in (Path(__file__).parent / "benchmarks").glob("*.py"))
     run = subprocess.run([sys.executable, "-c", HELP_PROBE, *scripts], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0 and run.stdout.strip() == "", run.stdout + run.stderr
+
+
+# ------------------------------------------------------------------------------ a HOME that cannot be written
+def test_caches_fall_back_to_a_private_temporary_folder_where_home_cannot_be_written(tmp_path, monkeypatch):
+    """With ~/.cache unwritable (a service user; nobody with a 0700 HOME), ``play`` failed with
+    '.../.cache/conedea/fmu/n5-.../ConeDEADynamics.fmu: Permission denied' (the FMUs), then with
+    'component speaker could not be run: Permission denied' (the master's C loop), and every
+    command that imports matplotlib (python-control does) printed its 3-line warning."""
+    from conedea import io
+
+    blocked = tmp_path / "not-a-folder"
+    blocked.write_text("")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocked))
+    folder = io.user_cache_folder("fmu", "n5-x")
+    assert folder.parent.parent.name == f"conedea-cache-{os.getuid()}" and folder.is_relative_to(folder.parent.parent)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    assert io.user_cache_folder("stepper") == tmp_path / "cache" / "conedea" / "stepper"
+    monkeypatch.delenv("MPLCONFIGDIR", raising=False)
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(blocked))
+    io.matplotlib_config_place()
+    assert os.environ["MPLCONFIGDIR"].endswith(f"conedea-matplotlib-{os.getuid()}")
+
+
+def test_a_user_whose_home_cannot_be_written_gets_no_matplotlib_warnings(tmp_path):
+    """The same as a process: root without its file-permission capabilities (setpriv), with a
+    HOME of another user's 0700: ``static --plot`` writes its figure and nothing on stderr."""
+    import shutil
+    import subprocess
+    import sys
+
+    if os.geteuid() != 0 or not shutil.which("setpriv"):
+        pytest.skip("needs root and setpriv to take the file-permission capabilities away")
+    base = tmp_path / "base"
+    home = base / "home"
+    home.mkdir(parents=True)
+    os.chown(home, 65534, 65534)
+    home.chmod(0o700)
+    drop = "-dac_override,-dac_read_search,-fowner"
+    env = {k: v for k, v in os.environ.items() if k not in ("MPLCONFIGDIR", "XDG_CONFIG_HOME")} | {"HOME": str(home)}
+    run = subprocess.run(["setpriv", f"--bounding-set={drop}", f"--inh-caps={drop}", sys.executable, "-m", "conedea",
+                          "static", "--plot", str(base / "x.png")], capture_output=True, text=True, env=env,
+                         timeout=300)
+    assert run.returncode == 0 and run.stderr == "", run.stderr
+    assert (base / "x.png").stat().st_size > 0

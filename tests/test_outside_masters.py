@@ -181,13 +181,13 @@ def test_ecos_hand_wired(fmus, reference):
     assert rel_rms(p, reference[1]) < 1e-3
 
 
-def test_ecos_runs_the_shipped_ssp_with_every_binding(ssp, reference):
+def test_ecos_runs_the_shipped_ssp_with_every_binding(ssp, reference, tmp_path):
     _ecospy()
     from ecospy import EcosSimulation
 
     from conedea.cosim.ssp import PARAMETER_SET, read_ssp
 
-    bound = {c.name: c.start_values for c in read_ssp(ssp).components}
+    bound = {c.name: c.start_values for c in read_ssp(ssp, tmp_path / "unpacked").components}  # none left in /tmp
     with EcosSimulation(ssp_path=str(ssp), step_size=H) as sim:
         sim.init(parameter_set=PARAMETER_SET)
         # every bound Real parameter of every component is what the SSD says (one named set)

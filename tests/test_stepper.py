@@ -327,8 +327,9 @@ def test_the_component_times_are_most_of_the_speaker_chains_wall_time(table1, fm
 
 @pytest.mark.parametrize("problem", ["unwritable", "damaged"])
 def test_a_cache_that_cannot_be_used_gives_a_library_for_the_process(tmp_path, monkeypatch, problem):
-    """The cache folder cannot be made (its parent is a file), or the cached library does not load:
-    the C loop is compiled into a temporary folder instead, which is gone once it is loaded."""
+    """The cache folder cannot be made (its parent is a file): the C loop is cached in the user's
+    private temporary folder instead (conedea.io.user_cache_folder). The cached library does not
+    load: it is compiled into a temporary folder, which is gone once it is loaded."""
     if stepper._compiler() is None:
         pytest.skip("no C compiler")
     if problem == "unwritable":
@@ -346,7 +347,10 @@ def test_a_cache_that_cannot_be_used_gives_a_library_for_the_process(tmp_path, m
     try:
         lib, why = stepper.library()
         assert lib is not None and why is None
-        assert made[0] is None and made[1].name.startswith("conedea-stepper-") and not made[1].exists()
+        if problem == "unwritable":
+            assert made == [None] and stepper.cache_folder().parent.name.startswith("conedea-cache-")
+        else:
+            assert made[0] is None and made[1].name.startswith("conedea-stepper-") and not made[1].exists()
     finally:
         stepper._load.cache_clear()
 

@@ -118,10 +118,10 @@ def check(root: Path | None = None, environ=os.environ, fallback: bool = True) -
     return deleted
 
 
-def private_temp_folder() -> Path | None:
-    """``conedea-numba-<uid>`` in the temporary directory, made 0700; None if it cannot be made or is
-    not a folder of this user's that the user can write."""
-    path = Path(tempfile.gettempdir()) / f"conedea-numba-{os.getuid()}"
+def private_temp_folder(what: str = "numba") -> Path | None:
+    """``conedea-<what>-<uid>`` in the temporary directory, made 0700; None if it cannot be made or
+    is not a folder of this user's that the user can write."""
+    path = Path(tempfile.gettempdir()) / f"conedea-{what}-{os.getuid()}"
     try:
         path.mkdir(mode=0o700, exist_ok=True)
         st = path.lstat()

@@ -282,6 +282,45 @@ def locked(folder: str | Path, name: str = ".conedea.lock", wait: bool = True,
         os.close(fd)
 
 
+def user_cache_folder(*parts: str) -> Path:
+    """``$XDG_CACHE_HOME/conedea/<parts>`` (``~/.cache``), made, if it can be made and written; else
+    the same under the user's private temporary folder ``conedea-cache-<uid>`` (a HOME that cannot
+    be written or read, as for a service user: the FMUs and the master's C loop could not be built at
+    all before); else the first, whose failure then names it."""
+    from conedea_plant.compiled_cache import private_temp_folder
+
+    home = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache").joinpath("conedea", *parts)
+    try:
+        home.mkdir(parents=True, exist_ok=True)
+        if os.access(home, os.W_OK | os.X_OK):
+            return home
+    except OSError:
+        pass
+    spare = private_temp_folder("cache")
+    return home if spare is None else spare.joinpath(*parts)
+
+
+def matplotlib_config_place() -> None:
+    """Point matplotlib at a writable configuration folder before it is imported: where its own
+    (``$MPLCONFIGDIR``, else ``$XDG_CONFIG_HOME/matplotlib``, ``~/.config/matplotlib``) cannot be
+    made or written (a service user's HOME, a 0700 HOME of another user), matplotlib warns on three
+    lines of stderr at every start; the user's private ``conedea-matplotlib-<uid>`` temporary folder
+    is used then instead (as the compiled kernels do, :mod:`conedea_plant.compiled_cache`)."""
+    if os.environ.get("MPLCONFIGDIR"):
+        return
+    base = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
+    own = os.path.join(base, "matplotlib")
+    with contextlib.suppress(OSError):
+        os.makedirs(own, exist_ok=True)
+    if os.path.isdir(own) and os.access(own, os.W_OK | os.X_OK):
+        return
+    from conedea_plant.compiled_cache import private_temp_folder
+
+    spare = private_temp_folder("matplotlib")
+    if spare is not None:
+        os.environ["MPLCONFIGDIR"] = str(spare)
+
+
 def plain(value: Any) -> Any:
     """``value`` as strict JSON data: NumPy arrays and scalars as lists and numbers, tuples as lists,
     and every non-finite float (NaN, +-inf: e.g. the SPL of a zero pressure, -inf dB) as ``None``

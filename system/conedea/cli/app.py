@@ -20,7 +20,7 @@ from typing import Any
 
 from conedea_plant import ConedeaError, ConedeaWarning, Parameters
 
-from conedea.io import check_writable, dumps
+from conedea.io import check_writable, dumps, matplotlib_config_place
 from conedea.results import Result
 from conedea.cli.common import (_COMMANDS, Command, UsageError, _Parser, command_options, fidelity_options,
                                 speaker_options, speaker_parameters)
@@ -209,6 +209,7 @@ def _main(argv: list[str] | None) -> int:
             parser.print_help(sys.stderr)
             return 2
         cmd = _COMMANDS[args.command]
+        matplotlib_config_place()  # python-control imports matplotlib too: before any of the work
         args.options = command_options(cmd, args)
         params = speaker_parameters(args)
         if getattr(args, "plot", None):  # before the work: a figure that cannot be written is refused now

@@ -37,6 +37,7 @@ from conedea_plant.parameters import SPEC_BY_NAME
 
 from conedea.cosim import fmu_build
 from conedea.cosim.master import ComponentSpec, Connection, SystemSpec
+from conedea.io import user_cache_folder
 
 DEA, RADIATOR, SPEAKER = "ConeDEADynamics", "ConeDEARadiator", "ConeDEASpeaker"
 #: every FMU model a build makes (``fmu_build.SLAVES`` and a driver per drive with a driver FMU)
@@ -83,8 +84,7 @@ def fmu_directory(elements: int) -> Path:
     if base:
         folder = Path(base) / f"n{elements}"
     else:
-        cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "conedea" / "fmu"
-        folder = cache / f"n{elements}-{_build_hash()[:12]}"
+        folder = user_cache_folder("fmu", f"n{elements}-{_build_hash()[:12]}")
     wanted = [folder / f"{m}.fmu" for m in FMU_MODELS]
     if all(p.is_file() for p in wanted) and _build_config(folder / f"{DEA}.fmu")["elements"] == elements:
         return folder

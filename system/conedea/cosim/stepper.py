@@ -104,7 +104,9 @@ def _key(cc: str) -> str:
 
 
 def cache_folder() -> Path:
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "conedea" / "stepper"
+    from conedea.io import user_cache_folder
+
+    return user_cache_folder("stepper")
 
 
 def build(folder: Path | None = None) -> tuple[Path | None, str | None]:

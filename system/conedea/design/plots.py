@@ -12,6 +12,9 @@ SENS_LABELS = {"spl": "dSPL / d ln p [dB]", "thd": "dTHD / d ln p [% points]", "
 
 
 def _axes(ax, figsize=(7.5, 4.5)):
+    from conedea.io import matplotlib_config_place
+
+    matplotlib_config_place()
     import matplotlib
 
     matplotlib.use("Agg")

@@ -10,7 +10,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+from conedea.io import matplotlib_config_place
+
+matplotlib_config_place()  # before matplotlib is imported: a HOME it cannot write is no warning
+import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
