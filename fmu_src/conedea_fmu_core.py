@@ -16,8 +16,9 @@ bundled copy otherwise:
 3. else the bundled copy, imported as ``conedea_plant``.
 
 The bundled copy is imported from a copy of it at a stable path, ``$XDG_CACHE_HOME/conedea/core/<hash>``
-(``~/.cache``; else ``conedea-core-<uid>`` in the temporary directory; made once per core, checked
-against the hash at every load, made again if it differs), so that numba's cache of its kernels
+(``~/.cache``; else ``conedea-core-<uid>`` in the temporary directory, made 0700; a folder that is
+not the user's own is passed over; made once per core, checked against the hash at every load, made
+again if it differs), so that numba's cache of its kernels
 outlives the extraction folder: the first load compiles them (about a minute for the DEA FMU), later
 loads of any FMU with that core read them back (``tests/benchmarks/bench_fmu_load.py``). Where no such
 folder can be written, the extracted ``resources/conedea_plant`` itself is imported, as before.
@@ -36,6 +37,7 @@ import json
 import os
 import shutil
 import site
+import stat
 import sys
 import tempfile
 import threading
@@ -106,6 +108,11 @@ def _import_alias(bundled: Path, alias: str):
     return module
 
 
+def _owned(folder: Path) -> bool:
+    st = folder.lstat()
+    return stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid()
+
+
 def stable_copy(bundled: Path, expected: str, roots: list[Path] | None = None) -> Path:
     """A copy of the bundled core at a path that outlives the FMU's extraction folder (the module
     docstring): the first of ``roots`` (default: the user's cache, then the temporary directory)
@@ -117,9 +124,11 @@ def stable_copy(bundled: Path, expected: str, roots: list[Path] | None = None) -
     for root in roots:
         target = root / expected / CORE
         try:
-            if target.is_dir() and core_hash(target) == expected:
+            if target.is_dir() and _owned(root) and core_hash(target) == expected:
                 return target
-            root.mkdir(parents=True, exist_ok=True)
+            root.mkdir(mode=0o700, parents=True, exist_ok=True)
+            if not _owned(root):  # (a folder or link planted by another user)
+                continue
             staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=root))
             shutil.copytree(bundled, staging / CORE, ignore=shutil.ignore_patterns("__pycache__"))
             if core_hash(staging / CORE) != expected:

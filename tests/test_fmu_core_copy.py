@@ -67,3 +67,14 @@ def test_the_default_place_is_the_users_cache(tmp_path, monkeypatch):
     core, digest = _bundled(tmp_path)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert fc.stable_copy(core, digest) == tmp_path / "xdg" / "conedea" / "core" / digest / fc.CORE
+
+
+def test_a_place_that_is_not_the_users_own_folder_is_passed_over(tmp_path):
+    """A symlink where the place should be (planted by another user in the temporary directory) is not
+    followed: the copy goes to the next place."""
+    core, digest = _bundled(tmp_path)
+    (tmp_path / "elsewhere").mkdir()
+    planted = tmp_path / "planted"
+    planted.symlink_to(tmp_path / "elsewhere")
+    assert fc.stable_copy(core, digest, [planted, tmp_path / "next"]) == tmp_path / "next" / digest / fc.CORE
+    assert list((tmp_path / "elsewhere").iterdir()) == []
