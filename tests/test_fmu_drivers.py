@@ -80,7 +80,8 @@ def test_wav_errors_name_the_file(fmus, tmp_path):
     junk.write_bytes(b"not a wav file")
     for path, words in ((tmp_path / "missing.wav", "does not exist"), (bad, "not finite"),
                         (empty, "no samples"), (junk, "not a readable WAV")):
-        s = Slave(fmus["ConeDEADriverWav"], {"file": str(path)})
+        s = Slave(fmus["ConeDEADriverWav"], {"file": str(path)}, init_fails=True)
+        assert s.init_status == 3  # fmi2Error
         assert any(words in m and path.name in m for m in s.messages), (path, s.messages)
         with pytest.raises(FMICallException):
             s.step(H48)
@@ -99,7 +100,8 @@ def test_driver_state_roll_back_and_bad_parameter(fmus):
     second = [(s.step(H48), s.get(["V"]))[1] for _ in range(5)]
     assert first == second
     s.close()
-    s = Slave(fmus["ConeDEADriverSine"], {"f": -3.0})
+    s = Slave(fmus["ConeDEADriverSine"], {"f": -3.0}, init_fails=True)
+    assert s.init_status == 3  # fmi2Error
     assert any("f = -3" in m for m in s.messages)
     with pytest.raises(FMICallException):
         s.step(H48)
