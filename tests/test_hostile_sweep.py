@@ -65,10 +65,16 @@ def test_sigterm_during_a_sweep_keeps_the_points_done_with_status_143(capsys, tm
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the command's handler is gone again
 
 
-def test_sigterm_during_play_keeps_the_samples_computed_and_no_temporary_file(capsys, tmp_path, fmu_env):
+@pytest.mark.parametrize("sigint", ["default", "ignored"])
+def test_sigterm_during_play_keeps_the_samples_computed_and_no_temporary_file(capsys, tmp_path, fmu_env, sigint):
     """SIGTERM during the co-simulation of ``play``: before, the process died leaving
-    ``.out.wav.*.tmp.samples`` and no WAV; now the samples so far are in out.wav, status 143."""
+    ``.out.wav.*.tmp.samples`` and no WAV; now the samples so far are in out.wav, status 143. Also
+    where the process ignores SIGINT (a background job of a shell, nohup: where SIGTERM is how a run
+    is stopped), which once left SIGTERM undeferred: it reached the driver's Python step, fatal."""
     from conedea import interrupt
+
+    if sigint == "ignored":
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # restored below, whatever happens
 
     rate = 8000
     src, out = tmp_path / "in.wav", tmp_path / "out.wav"
@@ -91,6 +97,8 @@ def test_sigterm_during_play_keeps_the_samples_computed_and_no_temporary_file(ca
         code, _, err = run(capsys, "play", src, out)
     finally:
         shooter.join()
+        if sigint == "ignored":
+            signal.signal(signal.SIGINT, previous)
     assert code == 143 and err.strip().splitlines()[-1] == "conedea: interrupted (SIGTERM)", err
     assert "fatal" not in err
     got_rate, p = wavfile.read(out)

@@ -106,10 +106,13 @@ def deferred() -> Iterator[Deferred]:
         yield state  # signals are only delivered to the main thread: nothing to defer
         return
     previous = {s: signal.getsignal(s) for s in SIGNALS}
-    if previous[signal.SIGINT] in (signal.SIG_IGN, None):
+    # SIGINT unless the process ignores it (a background job of a shell, nohup: where SIGTERM is the
+    # way to stop a run, so SIGTERM is deferred all the same), SIGTERM where it would raise Terminated
+    deferred_here = [s for s in SIGNALS if (previous[s] not in (signal.SIG_IGN, None) if s == signal.SIGINT
+                                             else previous[s] is _raise_terminated)]
+    if not deferred_here:
         yield state
         return
-    deferred_here = [s for s in SIGNALS if s == signal.SIGINT or previous[s] is _raise_terminated]
     for s in deferred_here:
         signal.signal(s, state._handler)
     _active = state
