@@ -425,7 +425,8 @@ def test_caches_fall_back_to_a_private_temporary_folder_where_home_cannot_be_wri
     assert folder.parent.parent.name == f"conedea-cache-{os.getuid()}" and folder.is_relative_to(folder.parent.parent)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     assert io.user_cache_folder("stepper") == tmp_path / "cache" / "conedea" / "stepper"
-    monkeypatch.delenv("MPLCONFIGDIR", raising=False)
+    monkeypatch.setenv("MPLCONFIGDIR", "")  # recorded, so that what the call sets is undone after the test
+    monkeypatch.delenv("MPLCONFIGDIR")
     monkeypatch.setenv("XDG_CONFIG_HOME", str(blocked))
     io.matplotlib_config_place()
     assert os.environ["MPLCONFIGDIR"].endswith(f"conedea-matplotlib-{os.getuid()}")
