@@ -245,3 +245,22 @@ def typed_fmus(tmp_path_factory):
         return build(tmp_path_factory.mktemp("typed"))
     except FileNotFoundError as exc:
         pytest.skip(str(exc))
+
+
+def run(capsys, *argv):
+    """``conedea *argv`` in-process: ``(exit status, stdout, stderr)``."""
+    from conedea.cli import main
+
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(code, out, err, fragment):
+    """Status 2, nothing on stdout, one line on stderr naming the problem, no traceback."""
+    assert code == 2, err
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("conedea: error: ") and "Traceback" not in err
+    assert fragment in lines[0], lines[0]

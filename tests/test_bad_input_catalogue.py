@@ -15,25 +15,9 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from scipy.io import wavfile
 
-from conedea.cli import main
+from conftest import assert_one_line_error, run
 
 H48 = 1.0 / 48000.0
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def assert_one_line_error(code, out, err, fragment):
-    """Status 2, nothing on stdout, one line on stderr naming the problem, no traceback."""
-    assert code == 2, err
-    assert out == ""
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("conedea: error: ") and "Traceback" not in err
-    assert fragment in lines[0], lines[0]
 
 
 # ------------------------------------------------------------------------------ command line

@@ -17,13 +17,7 @@ import numpy as np
 import pytest
 from scipy.io import wavfile
 
-from conedea.cli import main
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
+from conftest import assert_one_line_error, run
 
 
 def _sigterm_self() -> None:
@@ -31,16 +25,6 @@ def _sigterm_self() -> None:
     if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
         raise AssertionError("SIGTERM has its default action during the run: it would end the process at once")
     os.kill(os.getpid(), signal.SIGTERM)
-
-
-def assert_one_line_error(code, out, err, fragment):
-    """Status 2, nothing on stdout, one line on stderr naming the problem, no traceback."""
-    assert code == 2, err
-    assert out == ""
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("conedea: error: ") and "Traceback" not in err
-    assert fragment in lines[0], lines[0]
 
 
 # ------------------------------------------------------------------------------ SIGTERM
