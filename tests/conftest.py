@@ -264,3 +264,18 @@ def assert_one_line_error(code, out, err, fragment):
     assert len(lines) == 1, err
     assert lines[0].startswith("conedea: error: ") and "Traceback" not in err
     assert fragment in lines[0], lines[0]
+
+
+def unprivileged() -> tuple[list[str], str]:
+    """A prefix that runs a command as a user to whom file permissions apply (``nobody`` when we are
+    root, as in CI: root writes into a folder of mode 0555), or the reason there is none."""
+    import os
+    import shutil
+
+    if os.geteuid() != 0:
+        return [], ""
+    if shutil.which("setpriv"):
+        return ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"], ""
+    if shutil.which("runuser"):
+        return ["runuser", "-u", "nobody", "--"], ""
+    return [], "running as root without setpriv or runuser, no user to whom the folder's permissions apply"

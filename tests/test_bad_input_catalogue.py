@@ -15,7 +15,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from scipy.io import wavfile
 
-from conftest import assert_one_line_error, run
+from conftest import assert_one_line_error, run, unprivileged
 
 H48 = 1.0 / 48000.0
 
@@ -628,21 +628,6 @@ UNWRITABLE = [
 ]
 
 
-def _unprivileged() -> tuple[list[str], str]:
-    """A prefix that runs a command as a user to whom file permissions apply (``nobody`` when we are
-    root, as in CI: root writes into a folder of mode 0555), or the reason there is none."""
-    import os
-    import shutil
-
-    if os.geteuid() != 0:
-        return [], ""
-    if shutil.which("setpriv"):
-        return ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"], ""
-    if shutil.which("runuser"):
-        return ["runuser", "-u", "nobody", "--"], ""
-    return [], "running as root without setpriv or runuser, no user to whom the folder's permissions apply"
-
-
 def _read_only(folder) -> tuple[list[str], str]:
     """A prefix that runs a command in a mount namespace where ``folder`` is a read-only bind mount
     (root: ``unshare -m``; another user: ``unshare -rm``, a user namespace), or why there is none."""
@@ -696,7 +681,7 @@ def test_an_output_that_cannot_be_written_is_one_line_naming_it_also_as_root(sha
     scene.write_text(DRIVER + '[results]\nwant = ["pressure"]\n[simulation]\nduration = 0.01\nsample_rate = 8000.0\n')
     wavfile.write(wav, 8000, np.zeros(80, dtype=np.int16))
     if how == "no permission":
-        prefix, why_not = _unprivileged()
+        prefix, why_not = unprivileged()
         target.chmod(0o555)
         reason = "Permission denied"
     else:

@@ -117,11 +117,11 @@ def test_a_cache_place_that_cannot_even_be_looked_at_is_left_alone():
     import sys
     import tempfile
 
-    prefix = []
-    if os.geteuid() == 0:
-        if not shutil.which("setpriv"):
-            pytest.skip("running as root without setpriv: no user whom a 0700 folder stops")
-        prefix = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+    from conftest import unprivileged
+
+    prefix, why_not = unprivileged()
+    if why_not:
+        pytest.skip(why_not)
     base = Path(tempfile.mkdtemp(prefix="conedea-cache-"))
     try:
         base.chmod(0o755)

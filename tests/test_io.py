@@ -45,11 +45,11 @@ def test_an_unwritable_folder_is_one_line():
     import tempfile
     from pathlib import Path
 
-    prefix = []
-    if os.geteuid() == 0:
-        if not shutil.which("setpriv"):
-            pytest.skip("running as root without setpriv: no user to whom the folder's permissions apply")
-        prefix = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+    from conftest import unprivileged
+
+    prefix, why_not = unprivileged()
+    if why_not:
+        pytest.skip(why_not)
     base = Path(tempfile.mkdtemp(prefix="conedea-io-"))
     try:
         base.chmod(0o755)
