@@ -149,7 +149,7 @@ def fill(block: tuple, t0: float, t: float, h: float, voltages) -> None:
     else:  # missed after `served` points, by a master of no known rule: shrink
         size = max(1, min(BLOCK, 2 * served))
     if points is None:
-        rule, points = (GRID, math.nan), expected(GRID, t0, t, h, BLOCK)
+        rule, points = (GRID, math.nan), expected(GRID, t0, t, h, size)
     counters[RULE] = rule[0]
     times[:size], steps[:size] = points[0][:size], points[1][:size]
     values[:size] = voltages(times[:size] + steps[:size])
