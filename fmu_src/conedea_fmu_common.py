@@ -122,10 +122,6 @@ class ConedeaSlave(FastPaths, Fmi2Slave):
                 self.fail(f"{self.instance_name}: initialisation failed: {type(exc).__name__}: {exc}")
         self.fast_slots()
         self.arm_fast_step()
-        if self.failed is not None:  # fmi2Error (logged by fail); every later doStep is discarded with it
-            front = self._front()
-            if front is not None:
-                front(int(Fmi2Status.error))
 
     def changed(self) -> None:
         """A parameter or an input was set: the initial outputs are stale."""

@@ -112,10 +112,7 @@ class Slave:
     """A minimal FMI 2.0 co-simulation loop over ``fmpy.fmi2.FMU2Slave`` for the tests."""
 
     def __init__(self, path, start_values=None, instance_name="inst", t0=0.0, logging=True,
-                 unzipdir=None, init_fails=False):
-        """``init_fails``: the initialisation is expected to be refused (fmi2ExitInitializationMode
-        answers fmi2Error: a bad parameter); its status is then ``init_status`` (else an error)."""
-        self.init_fails, self.init_status = init_fails, None
+                 unzipdir=None):
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
 
@@ -147,16 +144,7 @@ class Slave:
         self.fmu.setupExperiment(startTime=t0)
         self.fmu.enterInitializationMode()
         self.set(start_values)
-        from fmpy.fmi1 import FMICallException
-
-        try:
-            self.fmu.exitInitializationMode()
-        except FMICallException as exc:
-            if not self.init_fails:
-                raise
-            self.init_status = exc.status
-        else:
-            assert not self.init_fails, "the initialisation was expected to fail"
+        self.fmu.exitInitializationMode()
         self.t = t0
 
     def set(self, values):

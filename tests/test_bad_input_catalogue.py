@@ -293,8 +293,7 @@ def test_a_scene_reports_every_problem_at_once():
 
 # ------------------------------------------------------------------------------ FMU inputs and parameters
 # (FMU, start values, inputs set before the first step, message fragment); "init" problems are
-# logged at initialisation, which answers fmi2Error, and every step is then discarded; step problems
-# discard that step only
+# logged at initialisation and every step is then discarded; step problems discard that step only
 FMU_CASES = [
     ("ConeDEADynamics", {"t0": -1.0}, {}, "t0 = -1 m violates t0 > 0"),
     ("ConeDEADynamics", {"rtol": 2.0}, {}, "rtol = 2.0 violates 1e-14 <= rtol <= 0.1"),
@@ -321,8 +320,7 @@ FMU_CASES = [
 
 @pytest.mark.parametrize("name,start,inputs,fragment", FMU_CASES, ids=[f"{c[0]}: {c[3]}" for c in FMU_CASES])
 def test_fmu_input_or_parameter(slave_factory, fmus, name, start, inputs, fragment):
-    s = slave_factory(fmus[name], start, init_fails=not inputs)
-    assert s.init_status == (None if inputs else 3)  # fmi2ExitInitializationMode: fmi2Error
+    s = slave_factory(fmus[name], start)
     s.set(inputs)
     with pytest.raises(FMICallException) as info:
         s.step(H48)
@@ -342,8 +340,7 @@ def test_fmu_problems_under_the_master_name_component_and_quantity(fmus, tmp_pat
     ), (Connection(("driver", "V"), ("dea", "V")),))
     with pytest.raises(CoSimulationError) as err:
         CoSimulation(system).run(1e-3, H48, record=[("dea", "z_disc")])
-    assert err.value.component == "driver" and err.value.status == 3  # at fmi2ExitInitializationMode
-    assert "fmi2ExitInitializationMode" in str(err.value)
+    assert err.value.component == "driver" and err.value.status == 2
     assert any("f = -400.0 Hz violates f > 0" in line for line in err.value.log)
 
 

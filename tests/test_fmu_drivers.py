@@ -80,8 +80,7 @@ def test_wav_errors_name_the_file(fmus, tmp_path):
     junk.write_bytes(b"not a wav file")
     for path, words in ((tmp_path / "missing.wav", "does not exist"), (bad, "not finite"),
                         (empty, "no samples"), (junk, "not a readable WAV")):
-        s = Slave(fmus["ConeDEADriverWav"], {"file": str(path)}, init_fails=True)
-        assert s.init_status == 3  # fmi2Error
+        s = Slave(fmus["ConeDEADriverWav"], {"file": str(path)})
         assert any(words in m and path.name in m for m in s.messages), (path, s.messages)
         with pytest.raises(FMICallException):
             s.step(H48)
@@ -100,8 +99,7 @@ def test_driver_state_roll_back_and_bad_parameter(fmus):
     second = [(s.step(H48), s.get(["V"]))[1] for _ in range(5)]
     assert first == second
     s.close()
-    s = Slave(fmus["ConeDEADriverSine"], {"f": -3.0}, init_fails=True)
-    assert s.init_status == 3  # fmi2Error
+    s = Slave(fmus["ConeDEADriverSine"], {"f": -3.0})
     assert any("f = -3" in m for m in s.messages)
     with pytest.raises(FMICallException):
         s.step(H48)

@@ -96,8 +96,7 @@ def test_step_longer_than_the_delay_is_discarded(fmus):
 
 
 def test_non_finite_input_and_bad_parameter(fmus):
-    s = Slave(fmus["ConeDEARadiator"], {"c0": -1.0}, init_fails=True)
-    assert s.init_status == 3  # fmi2Error
+    s = Slave(fmus["ConeDEARadiator"], {"c0": -1.0})
     assert any("c0 = -1" in m for m in s.messages)
     with pytest.raises(FMICallException):
         s.step(H48)
@@ -163,8 +162,7 @@ def test_off_axis_disc_reproduces_the_frequency_domain_piston(fmus, theta):
 
 
 def test_receptor_angle_bounds(fmus):
-    s = Slave(fmus["ConeDEARadiator"], {"theta": 95.0}, init_fails=True)
-    assert s.init_status == 3  # fmi2Error
+    s = Slave(fmus["ConeDEARadiator"], {"theta": 95.0})
     assert any("theta = 95 deg violates" in m for m in s.messages)
     with pytest.raises(FMICallException):
         s.step(H48)

@@ -57,8 +57,7 @@ def test_without_resistance_the_element_voltages_are_the_source(slave_factory, f
 
 
 def test_a_source_resistance_needs_a_sheet_resistance(slave_factory, fmus):
-    s = slave_factory(fmus["ConeDEADynamics"], {"V": 1500.0, "R_s": 100.0}, init_fails=True)
-    assert s.init_status == 3  # fmi2Error
+    s = slave_factory(fmus["ConeDEADynamics"], {"V": 1500.0, "R_s": 100.0})
     assert any("R_sq > 0" in m for m in s.messages), s.messages
 
 
@@ -109,8 +108,7 @@ def test_fused_equals_the_separate_chain(fmus):
 
 
 def test_air_loading_with_the_line_is_refused(slave_factory, fmus):
-    s = slave_factory(fmus["ConeDEADynamics"], {"V": 1500.0, "R_sq": 1e5, "air_loading": True}, init_fails=True)
-    assert s.init_status == 3  # fmi2Error
+    s = slave_factory(fmus["ConeDEADynamics"], {"V": 1500.0, "R_sq": 1e5, "air_loading": True})
     assert any("not both" in m for m in s.messages), s.messages
     from conedea_plant.options import OptionError
 

@@ -114,8 +114,7 @@ def test_non_finite_input_is_discarded_with_a_message(slave_factory, fmus):
 
 
 def test_bad_parameters_and_a_too_long_step_are_reported(slave_factory, fmus):
-    s = slave_factory(fmus["ConeDEASpeaker"], {"C10": -5.0, "c0": -1.0}, init_fails=True)
-    assert s.init_status == 3  # fmi2ExitInitializationMode: fmi2Error
+    s = slave_factory(fmus["ConeDEASpeaker"], {"C10": -5.0, "c0": -1.0})
     assert any("C10 = -5" in m or "c0 = -1" in m for m in s.messages)
     with pytest.raises(FMICallException) as info:
         s.step(H48)
